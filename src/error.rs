@@ -1,0 +1,76 @@
+//! The library's one error type.
+//!
+//! Every fallible function returns [`Result`]. Errors that concern a file name it
+//! (`path`), so the binary can print one line that says which file and why.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in trunkline.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The operating system refused a read or write.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// File concerned.
+        path: PathBuf,
+        /// Underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file was read but its content is malformed or unsupported.
+    #[error("{}: {message}", path.display())]
+    Format {
+        /// File concerned.
+        path: PathBuf,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// A parameter is out of range or inconsistent.
+    #[error("invalid parameter `{name}`: {message}")]
+    Param {
+        /// Parameter name as it appears in the TOML file (`stage.field`).
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// Input data handed to the library (not a file) is unusable.
+    #[error("invalid input: {0}")]
+    Input(String),
+    /// Rows were pushed out of order into a streaming extractor.
+    #[error("row {got} pushed after row {last}: rows must come in one monotonic order")]
+    RowOrder {
+        /// Index of the previous row.
+        last: u32,
+        /// Index of the offending row.
+        got: u32,
+    },
+}
+
+impl Error {
+    /// Shorthand for a [`Error::Format`] error.
+    pub fn format(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+        Error::Format {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+
+    /// Shorthand for a [`Error::Io`] error.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// Shorthand for a [`Error::Param`] error.
+    pub fn param(name: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Param {
+            name: name.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// `Result` with the library's [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;

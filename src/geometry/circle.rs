@@ -1,0 +1,97 @@
+//! Circle centre by least squares with a fixed radius (paper 003 eq. 7).
+
+use super::Vec2;
+
+/// A fitted circle in a 2D frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CircleFit {
+    /// Centre, metres.
+    pub center_m: Vec2,
+    /// Radius, metres.
+    pub radius_m: f64,
+    /// Root-mean-square of `|p − c| − R` over the points, metres.
+    pub rms_m: f64,
+    /// Gauss–Newton iterations used.
+    pub iterations: u32,
+}
+
+/// Minimises Σ(|pᵢ − c| − R)² over the centre `c` with `R = radius_m` fixed (eq. 7),
+/// by Gauss–Newton from `start_m`.
+///
+/// Returns `None` when fewer than two points are given, the radius is not positive or
+/// the normal equations are singular.
+///
+/// # Examples
+/// ```
+/// use trunkline::geometry::{fit_circle_fixed_radius, Vec2};
+/// let c = Vec2::new(5.0, 0.3);
+/// let pts: Vec<Vec2> = (0..9)
+///     .map(|i| { let a = 2.6 + i as f64 * 0.12; c + Vec2::new(a.cos(), a.sin()) * 0.2 })
+///     .collect();
+/// let fit = fit_circle_fixed_radius(&pts, 0.2, Vec2::new(5.3, 0.3)).unwrap();
+/// assert!((fit.center_m - c).norm() < 1e-9);
+/// ```
+pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) -> Option<CircleFit> {
+    if points.len() < 2 || !(radius_m > 0.0) || !radius_m.is_finite() {
+        return None;
+    }
+    let mut c = start_m;
+    let mut iterations = 0;
+    for _ in 0..50 {
+        iterations += 1;
+        // Residual r_i = |p_i - c| - R; Jacobian row = -(p_i - c)/|p_i - c|.
+        let (mut jtj, mut jtr) = (nalgebra::Matrix2::<f64>::zeros(), Vec2::zeros());
+        for p in points {
+            let d = p - c;
+            let n = d.norm();
+            if n < 1e-12 {
+                continue;
+            }
+            let j = -d / n;
+            jtj += j * j.transpose();
+            jtr += j * (n - radius_m);
+        }
+        let step = jtj.try_inverse()? * -jtr;
+        c += step;
+        if !c.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if step.norm() < 1e-12 {
+            break;
+        }
+    }
+    let ss: f64 = points.iter().map(|p| ((p - c).norm() - radius_m).powi(2)).sum();
+    Some(CircleFit {
+        center_m: c,
+        radius_m,
+        rms_m: (ss / points.len() as f64).sqrt(),
+        iterations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recovers_centre_of_noiseless_arc_from_far_start() {
+        let c = Vec2::new(-3.0, 7.0);
+        let pts: Vec<Vec2> = (0..15)
+            .map(|i| {
+                let a = -1.2 + i as f64 * 0.08;
+                c + Vec2::new(a.cos(), a.sin()) * 0.35
+            })
+            .collect();
+        let fit = fit_circle_fixed_radius(&pts, 0.35, c + Vec2::new(0.2, -0.1)).unwrap();
+        assert!((fit.center_m - c).norm() < 1e-9, "{:?}", fit);
+        assert!(fit.rms_m < 1e-9);
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let p = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)];
+        assert!(fit_circle_fixed_radius(&p[..1], 1.0, Vec2::zeros()).is_none());
+        assert!(fit_circle_fixed_radius(&p, -1.0, Vec2::zeros()).is_none());
+        assert!(fit_circle_fixed_radius(&p, f64::NAN, Vec2::zeros()).is_none());
+    }
+}

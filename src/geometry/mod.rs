@@ -1,0 +1,19 @@
+//! Shared geometry: line and circle fits, rotations, the frustum mesh.
+//!
+//! Used by the LiDAR pipeline (`trunk`), the camera modules (`crown`, `branch`) and the
+//! writers. No I/O here.
+
+pub mod circle;
+pub mod frame;
+pub mod line3;
+pub mod mesh;
+
+pub use circle::{fit_circle_fixed_radius, CircleFit};
+pub use frame::{orthonormal_basis, rotation_y_to, Basis};
+pub use line3::{fit_line3, Line3, LineFit};
+pub use mesh::{frustum, TriMesh};
+
+/// 3D vector in metres (f64).
+pub type Vec3 = nalgebra::Vector3<f64>;
+/// 2D vector in metres (f64).
+pub type Vec2 = nalgebra::Vector2<f64>;

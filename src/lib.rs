@@ -1,0 +1,16 @@
+//! # trunkline
+//!
+//! Tree-trunk landmarks — an axis segment and a radius per tree — from LiDAR scans of
+//! forests, after Song, Sun & Iagnemma, *Natural Landmark Extraction in Cluttered Forested
+//! Environments* (paper 003), with the fitting error of each trunk (eq. 13).
+//!
+//! Layout (DESIGN.md §4): [`geometry`] shared math; [`scan`] points, rows, sensors;
+//! [`sim`] forest scenes and a ray caster; [`io`] file formats. The core does no I/O.
+
+pub mod error;
+pub mod geometry;
+pub mod io;
+pub mod scan;
+pub mod sim;
+
+pub use error::{Error, Result};

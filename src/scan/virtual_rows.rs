@@ -1,0 +1,244 @@
+//! Virtual rows for unorganised clouds (DESIGN.md §1).
+//!
+//! Seen from a known sensor origin, each point gets a row from its vertical angle and a
+//! column from its horizontal angle, both binned with fixed steps; where several points
+//! fall in one cell the nearest is kept, so surfaces hidden from that origin drop out.
+//! Empty cells are missing beams: a column gap is a break for stage 1.
+//!
+//! Two projections:
+//! - [`Projection::Spinning`]: row = elevation bin (ascending), column = azimuth bin;
+//!   the natural choice for rings and for registered TLS plots;
+//! - [`Projection::Nodding`]: row = nod angle φ = atan2(z, x) bin (descending, as the
+//!   paper's rows), column = in-plane beam angle; reproduces a nodding scanner's rows.
+
+use super::{Point, RowSource, Scan};
+use crate::{Error, Result};
+
+/// How angles are taken for the grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Projection {
+    /// Elevation × azimuth (spinning LiDAR, TLS).
+    Spinning,
+    /// Nod angle × in-plane angle (nodding 2D scanner).
+    Nodding,
+}
+
+/// Grid used to build virtual rows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VirtualGrid {
+    /// Angle convention.
+    pub projection: Projection,
+    /// Sensor origin in the cloud's coordinates, metres; points are shifted by −origin.
+    pub origin_m: [f64; 3],
+    /// Angular height of a row, radians.
+    pub row_step_rad: f64,
+    /// Angular width of a column, radians.
+    pub col_step_rad: f64,
+}
+
+/// (row angle, column angle) of a point relative to the origin, radians.
+#[inline]
+fn angles(projection: Projection, x: f64, y: f64, z: f64) -> (f64, f64) {
+    match projection {
+        Projection::Spinning => (z.atan2(x.hypot(y)), y.atan2(x)),
+        Projection::Nodding => {
+            let h = x.hypot(z);
+            if x >= 0.0 {
+                (z.atan2(x), y.atan2(h))
+            } else {
+                ((-z).atan2(-x), y.atan2(-h))
+            }
+        }
+    }
+}
+
+/// Builds a scan of virtual rows from points in any order (their `row`/`column` are
+/// ignored). Coordinates of the result are relative to `grid.origin_m`.
+///
+/// Rows are numbered from the extreme angle seen in the cloud: ascending elevation for
+/// [`Projection::Spinning`], descending φ for [`Projection::Nodding`]; bins are centred
+/// on that extreme so a cloud with exactly `row_step_rad` spacing keeps one row per bin.
+///
+/// Errors: non-positive or non-finite steps, a non-finite origin or point.
+pub fn build_virtual_rows(points: &[[f64; 3]], grid: &VirtualGrid) -> Result<Scan> {
+    for (name, v) in [("row_step_rad", grid.row_step_rad), ("col_step_rad", grid.col_step_rad)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::param(name, format!("must be a positive angle, got {v}")));
+        }
+    }
+    if !grid.origin_m.iter().all(|v| v.is_finite()) {
+        return Err(Error::param("origin", "must be finite"));
+    }
+    let [ox, oy, oz] = grid.origin_m;
+    let mut rel = Vec::with_capacity(points.len());
+    let mut row_extreme = f64::NEG_INFINITY;
+    let mut col_min = f64::INFINITY;
+    for (i, p) in points.iter().enumerate() {
+        let (x, y, z) = (p[0] - ox, p[1] - oy, p[2] - oz);
+        if !(x.is_finite() && y.is_finite() && z.is_finite()) {
+            return Err(Error::Input(format!("point {i} has a non-finite coordinate")));
+        }
+        if x == 0.0 && y == 0.0 && z == 0.0 {
+            continue; // at the origin: no direction
+        }
+        let (ra, ca) = angles(grid.projection, x, y, z);
+        let key = match grid.projection {
+            Projection::Spinning => -ra,
+            Projection::Nodding => ra,
+        };
+        row_extreme = row_extreme.max(key);
+        col_min = col_min.min(ca);
+        rel.push((x, y, z, key, ca));
+    }
+    let pts = rel
+        .into_iter()
+        .map(|(x, y, z, key, ca)| {
+            let row = ((row_extreme - key) / grid.row_step_rad).round() as u32;
+            let column = ((ca - col_min) / grid.col_step_rad).round() as u32;
+            Point::new(x as f32, y as f32, z as f32, row, column)
+        })
+        .collect();
+    let mut scan = Scan::from_points(pts, RowSource::Virtual)?;
+    scan.origin_m = grid.origin_m;
+    Ok(scan)
+}
+
+/// Angular steps estimated from a cloud's own spacing, radians.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AngularSteps {
+    /// Row step: ring spacing when the vertical angles cluster into rings, else the
+    /// column step.
+    pub row_step_rad: f64,
+    /// Column step: median angular distance between neighbours along a row.
+    pub col_step_rad: f64,
+}
+
+/// Estimates grid steps from the cloud (a sample of at most 20,000 points).
+///
+/// The column step is the median gap between sorted column angles of points in the same
+/// fine row band; the row step is the median spacing of ring centres when the vertical
+/// angles form rings (gaps of empty histogram bins between them), else the column step.
+/// Returns `None` for fewer than 10 usable points.
+pub fn estimate_angular_step(
+    points: &[[f64; 3]],
+    origin_m: [f64; 3],
+    projection: Projection,
+) -> Option<AngularSteps> {
+    let stride = (points.len() / 20_000).max(1);
+    let mut ang: Vec<(f64, f64)> = points
+        .iter()
+        .step_by(stride)
+        .filter_map(|p| {
+            let (x, y, z) = (p[0] - origin_m[0], p[1] - origin_m[1], p[2] - origin_m[2]);
+            let ok = x.is_finite() && y.is_finite() && z.is_finite() && (x, y, z) != (0.0, 0.0, 0.0);
+            ok.then(|| angles(projection, x, y, z))
+        })
+        .collect();
+    if ang.len() < 10 {
+        return None;
+    }
+    // Column step: sort by (row angle band, column angle) and take median neighbour gap.
+    // The sample thins each row by `stride`, so the gap is divided back by it.
+    let band = 1e-3;
+    ang.sort_by(|a, b| {
+        ((a.0 / band).floor())
+            .total_cmp(&(b.0 / band).floor())
+            .then(a.1.total_cmp(&b.1))
+    });
+    let mut gaps: Vec<f64> = ang
+        .windows(2)
+        .filter(|w| (w[0].0 / band).floor() == (w[1].0 / band).floor())
+        .map(|w| w[1].1 - w[0].1)
+        .filter(|g| *g > 1e-9)
+        .collect();
+    let col_step = if gaps.is_empty() {
+        0.25f64.to_radians()
+    } else {
+        let m = gaps.len() / 2;
+        *gaps.select_nth_unstable_by(m, f64::total_cmp).1 / stride as f64
+    };
+    // Row step: histogram of row angles with bins of a quarter column step.
+    let (lo, hi) = ang
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), a| (l.min(a.0), h.max(a.0)));
+    let bin = col_step / 4.0;
+    let nbins = (((hi - lo) / bin) as usize + 1).min(1_000_000);
+    let mut hist = vec![0u32; nbins];
+    for a in &ang {
+        hist[(((a.0 - lo) / bin) as usize).min(nbins - 1)] += 1;
+    }
+    let mut centres = Vec::new();
+    let mut empty = 0usize;
+    let mut run: Option<(usize, usize)> = None;
+    for (i, &c) in hist.iter().enumerate() {
+        match (c > 0, run) {
+            (true, None) => run = Some((i, i)),
+            (true, Some((s, _))) => run = Some((s, i)),
+            (false, Some((s, e))) => {
+                centres.push((s + e) as f64 / 2.0 * bin);
+                run = None;
+                empty += 1;
+            }
+            (false, None) => empty += 1,
+        }
+    }
+    if let Some((s, e)) = run {
+        centres.push((s + e) as f64 / 2.0 * bin);
+    }
+    let ringed = centres.len() >= 2 && empty as f64 > 0.5 * nbins as f64;
+    let row_step = if ringed {
+        let mut d: Vec<f64> = centres.windows(2).map(|w| w[1] - w[0]).collect();
+        let m = d.len() / 2;
+        *d.select_nth_unstable_by(m, f64::total_cmp).1
+    } else {
+        col_step
+    };
+    Some(AngularSteps {
+        row_step_rad: row_step,
+        col_step_rad: col_step,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_bad_steps() {
+        let g = VirtualGrid {
+            projection: Projection::Spinning,
+            origin_m: [0.0; 3],
+            row_step_rad: 0.0,
+            col_step_rad: 0.01,
+        };
+        assert!(build_virtual_rows(&[[1.0, 0.0, 0.0]], &g).is_err());
+    }
+
+    #[test]
+    fn rings_on_a_grid_are_recovered() {
+        // Two rings 2° apart, columns 0.5° apart, seen from origin (10, 0, 0).
+        let mut pts = Vec::new();
+        for ring in 0..4 {
+            for c in 0..100 {
+                let e = (ring as f64 * 2.0f64).to_radians();
+                let a = (c as f64 * 0.5f64).to_radians();
+                let r = 5.0;
+                pts.push([10.0 + r * e.cos() * a.cos(), r * e.cos() * a.sin(), r * e.sin()]);
+            }
+        }
+        pts.reverse();
+        let steps = estimate_angular_step(&pts, [10.0, 0.0, 0.0], Projection::Spinning).unwrap();
+        assert!((steps.col_step_rad.to_degrees() - 0.5).abs() < 0.01, "{steps:?}");
+        assert!((steps.row_step_rad.to_degrees() - 2.0).abs() < 0.05, "{steps:?}");
+        let g = VirtualGrid {
+            projection: Projection::Spinning,
+            origin_m: [10.0, 0.0, 0.0],
+            row_step_rad: steps.row_step_rad,
+            col_step_rad: steps.col_step_rad,
+        };
+        let s = build_virtual_rows(&pts, &g).unwrap();
+        assert_eq!(s.rows.len(), 4);
+        assert!(s.rows.iter().all(|r| r.points.len() == 100));
+        assert_eq!(s.rows[3].points[99].column, 99);
+    }
+}
