@@ -9,6 +9,7 @@
 
 pub mod error;
 pub mod geometry;
+pub mod imaging;
 pub mod io;
 pub mod scan;
 pub mod sim;

@@ -1,1 +1,10 @@
-//! File formats.
+//! File formats: LAS/LAZ scans, images, meshes, atomic output files.
+//!
+//! Readers validate everything they hand to the core; writers go through
+//! [`atomic::write_atomic`] so that a failed run leaves no half-written file.
+
+pub mod atomic;
+pub mod image;
+pub mod mesh;
+
+pub use atomic::write_atomic;

@@ -1,0 +1,2 @@
+//! Image primitives shared by the camera modules (`crown`, `branch`). In-memory images
+//! only (the `image` crate's buffers); loading lives in `io::image`.
