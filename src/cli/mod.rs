@@ -1,5 +1,8 @@
 //! Flag parsing and dispatch; one file per subcommand.
 
+mod common;
+mod info;
+
 use clap::{Parser, Subcommand};
 
 /// Tree-trunk landmarks from forest LiDAR scans.
@@ -12,12 +15,16 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Show what a scan file holds: format, points, rows, columns, bounds.
+    Info(info::InfoArgs),
 }
 
 /// Runs the command line; returns the process exit code (0 ok, 2 error).
 pub fn main() -> i32 {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result = match cli.command {
+        Command::Info(a) => info::run(a),
+    };
     match result {
         Ok(()) => 0,
         Err(e) => {

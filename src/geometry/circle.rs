@@ -60,7 +60,10 @@ pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) ->
             break;
         }
     }
-    let ss: f64 = points.iter().map(|p| ((p - c).norm() - radius_m).powi(2)).sum();
+    let ss: f64 = points
+        .iter()
+        .map(|p| ((p - c).norm() - radius_m).powi(2))
+        .sum();
     Some(CircleFit {
         center_m: c,
         radius_m,

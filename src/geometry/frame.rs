@@ -25,7 +25,11 @@ pub fn orthonormal_basis(normal: Vec3) -> Option<Basis> {
     }
     let n = normal / len;
     // Project X on the plane; fall back to Y when n is close to X.
-    let seed = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+    let seed = if n.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
     let u = (seed - n * seed.dot(&n)).normalize();
     let v = n.cross(&u);
     Some(Basis { u, v, n })
@@ -68,7 +72,11 @@ mod tests {
     fn basis_is_orthonormal_and_identity_for_z() {
         let b = orthonormal_basis(Vec3::z()).unwrap();
         assert!((b.u - Vec3::x()).norm() < 1e-15 && (b.v - Vec3::y()).norm() < 1e-15);
-        for n in [Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.2, 0.3, 0.9), Vec3::new(-1.0, 1e-9, 0.0)] {
+        for n in [
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.2, 0.3, 0.9),
+            Vec3::new(-1.0, 1e-9, 0.0),
+        ] {
             let b = orthonormal_basis(n).unwrap();
             assert!(b.u.dot(&b.v).abs() < 1e-12 && b.u.dot(&b.n).abs() < 1e-12);
             assert!((b.u.cross(&b.v) - b.n).norm() < 1e-12);
@@ -78,7 +86,13 @@ mod tests {
 
     #[test]
     fn rotation_maps_y_onto_any_direction() {
-        for d in [Vec3::z(), -Vec3::z(), Vec3::x(), -Vec3::y(), Vec3::new(1.0, 2.0, -3.0)] {
+        for d in [
+            Vec3::z(),
+            -Vec3::z(),
+            Vec3::x(),
+            -Vec3::y(),
+            Vec3::new(1.0, 2.0, -3.0),
+        ] {
             let r = rotation_y_to(d).unwrap();
             assert!((r * Vec3::y() - d.normalize()).norm() < 1e-12, "{d:?}");
         }

@@ -21,8 +21,12 @@ impl TriMesh {
     pub fn append(&mut self, other: &TriMesh) {
         let base = self.vertices.len() as u32;
         self.vertices.extend_from_slice(&other.vertices);
-        self.faces
-            .extend(other.faces.iter().map(|f| [f[0] + base, f[1] + base, f[2] + base]));
+        self.faces.extend(
+            other
+                .faces
+                .iter()
+                .map(|f| [f[0] + base, f[1] + base, f[2] + base]),
+        );
     }
 
     /// True when the mesh has no faces.

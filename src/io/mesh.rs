@@ -26,12 +26,22 @@ impl MeshFormat {
 }
 
 /// Writes `mesh` to `w` as binary PLY, vertices as float32, optional per-vertex colour.
-pub fn write_ply(w: &mut dyn Write, mesh: &TriMesh, colors: Option<&[[u8; 3]]>) -> std::io::Result<()> {
-    writeln!(w, "ply\nformat binary_little_endian 1.0\ncomment made by trunkline")?;
+pub fn write_ply(
+    w: &mut dyn Write,
+    mesh: &TriMesh,
+    colors: Option<&[[u8; 3]]>,
+) -> std::io::Result<()> {
+    writeln!(
+        w,
+        "ply\nformat binary_little_endian 1.0\ncomment made by trunkline"
+    )?;
     writeln!(w, "element vertex {}", mesh.vertices.len())?;
     writeln!(w, "property float x\nproperty float y\nproperty float z")?;
     if colors.is_some() {
-        writeln!(w, "property uchar red\nproperty uchar green\nproperty uchar blue")?;
+        writeln!(
+            w,
+            "property uchar red\nproperty uchar green\nproperty uchar blue"
+        )?;
     }
     writeln!(w, "element face {}", mesh.faces.len())?;
     writeln!(w, "property list uchar uint vertex_indices\nend_header")?;

@@ -14,7 +14,9 @@ pub mod sensor;
 pub mod virtual_rows;
 
 pub use sensor::{NoddingSensor, Sensor, SpinningSensor};
-pub use virtual_rows::{build_virtual_rows, estimate_angular_step, Projection, VirtualGrid};
+pub use virtual_rows::{
+    build_virtual_rows, estimate_angular_step, rows_from_rings, Projection, VirtualGrid,
+};
 
 use crate::{Error, Result};
 

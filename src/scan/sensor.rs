@@ -91,7 +91,9 @@ impl SpinningSensor {
     pub fn vlp16() -> Self {
         SpinningSensor {
             name: "vlp16".into(),
-            ring_elevation_rad: (0..16).map(|i| (-15.0 + 2.0 * i as f64).to_radians()).collect(),
+            ring_elevation_rad: (0..16)
+                .map(|i| (-15.0 + 2.0 * i as f64).to_radians())
+                .collect(),
             ring_azimuth_offset_rad: vec![0.0; 16],
             columns: 1800,
             max_range_m: 100.0,
@@ -120,7 +122,11 @@ impl SpinningSensor {
     /// Azimuth of (`ring`, `column`), radians.
     pub fn azimuth_rad(&self, ring: u32, column: u32) -> f64 {
         let step = std::f64::consts::TAU / self.columns as f64;
-        let offset = self.ring_azimuth_offset_rad.get(ring as usize).copied().unwrap_or(0.0);
+        let offset = self
+            .ring_azimuth_offset_rad
+            .get(ring as usize)
+            .copied()
+            .unwrap_or(0.0);
         -std::f64::consts::PI + column as f64 * step + offset
     }
 

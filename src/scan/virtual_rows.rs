@@ -61,9 +61,15 @@ fn angles(projection: Projection, x: f64, y: f64, z: f64) -> (f64, f64) {
 ///
 /// Errors: non-positive or non-finite steps, a non-finite origin or point.
 pub fn build_virtual_rows(points: &[[f64; 3]], grid: &VirtualGrid) -> Result<Scan> {
-    for (name, v) in [("row_step_rad", grid.row_step_rad), ("col_step_rad", grid.col_step_rad)] {
+    for (name, v) in [
+        ("row_step_rad", grid.row_step_rad),
+        ("col_step_rad", grid.col_step_rad),
+    ] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(Error::param(name, format!("must be a positive angle, got {v}")));
+            return Err(Error::param(
+                name,
+                format!("must be a positive angle, got {v}"),
+            ));
         }
     }
     if !grid.origin_m.iter().all(|v| v.is_finite()) {
@@ -76,7 +82,9 @@ pub fn build_virtual_rows(points: &[[f64; 3]], grid: &VirtualGrid) -> Result<Sca
     for (i, p) in points.iter().enumerate() {
         let (x, y, z) = (p[0] - ox, p[1] - oy, p[2] - oz);
         if !(x.is_finite() && y.is_finite() && z.is_finite()) {
-            return Err(Error::Input(format!("point {i} has a non-finite coordinate")));
+            return Err(Error::Input(format!(
+                "point {i} has a non-finite coordinate"
+            )));
         }
         if x == 0.0 && y == 0.0 && z == 0.0 {
             continue; // at the origin: no direction
@@ -130,7 +138,8 @@ pub fn estimate_angular_step(
         .step_by(stride)
         .filter_map(|p| {
             let (x, y, z) = (p[0] - origin_m[0], p[1] - origin_m[1], p[2] - origin_m[2]);
-            let ok = x.is_finite() && y.is_finite() && z.is_finite() && (x, y, z) != (0.0, 0.0, 0.0);
+            let ok =
+                x.is_finite() && y.is_finite() && z.is_finite() && (x, y, z) != (0.0, 0.0, 0.0);
             ok.then(|| angles(projection, x, y, z))
         })
         .collect();
@@ -160,7 +169,9 @@ pub fn estimate_angular_step(
     // Row step: histogram of row angles with bins of a quarter column step.
     let (lo, hi) = ang
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), a| (l.min(a.0), h.max(a.0)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), a| {
+            (l.min(a.0), h.max(a.0))
+        });
     let bin = col_step / 4.0;
     let nbins = (((hi - lo) / bin) as usize + 1).min(1_000_000);
     let mut hist = vec![0u32; nbins];
@@ -223,13 +234,23 @@ mod tests {
                 let e = (ring as f64 * 2.0f64).to_radians();
                 let a = (c as f64 * 0.5f64).to_radians();
                 let r = 5.0;
-                pts.push([10.0 + r * e.cos() * a.cos(), r * e.cos() * a.sin(), r * e.sin()]);
+                pts.push([
+                    10.0 + r * e.cos() * a.cos(),
+                    r * e.cos() * a.sin(),
+                    r * e.sin(),
+                ]);
             }
         }
         pts.reverse();
         let steps = estimate_angular_step(&pts, [10.0, 0.0, 0.0], Projection::Spinning).unwrap();
-        assert!((steps.col_step_rad.to_degrees() - 0.5).abs() < 0.01, "{steps:?}");
-        assert!((steps.row_step_rad.to_degrees() - 2.0).abs() < 0.05, "{steps:?}");
+        assert!(
+            (steps.col_step_rad.to_degrees() - 0.5).abs() < 0.01,
+            "{steps:?}"
+        );
+        assert!(
+            (steps.row_step_rad.to_degrees() - 2.0).abs() < 0.05,
+            "{steps:?}"
+        );
         let g = VirtualGrid {
             projection: Projection::Spinning,
             origin_m: [10.0, 0.0, 0.0],
@@ -241,4 +262,67 @@ mod tests {
         assert!(s.rows.iter().all(|r| r.points.len() == 100));
         assert_eq!(s.rows[3].points[99].column, 99);
     }
+}
+
+/// Rows from a recorded ring number, columns rebuilt by azimuth (clouds with a `ring`
+/// but no column, and Ouster's staggered columns): rings are renumbered by ascending mean
+/// elevation, and within a ring each point's column is its azimuth bin of width
+/// `col_step_rad` (estimated from the median azimuth gap in the rings when `None`).
+///
+/// Returns the scan and the column step used.
+pub fn rows_from_rings(mut points: Vec<Point>, col_step_rad: Option<f64>) -> Result<(Scan, f64)> {
+    if let Some(s) = col_step_rad {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(Error::param(
+                "col_step_rad",
+                format!("must be a positive angle, got {s}"),
+            ));
+        }
+    }
+    if points.iter().any(|p| !p.is_finite()) {
+        return Err(Error::Input("a point has a non-finite coordinate".into()));
+    }
+    let azimuth = |p: &Point| (p.y as f64).atan2(p.x as f64);
+    points.sort_unstable_by(|a, b| a.row.cmp(&b.row).then(azimuth(a).total_cmp(&azimuth(b))));
+    // Per ring: mean elevation, and azimuth gaps for the step.
+    let mut rings: Vec<(u32, f64, usize)> = Vec::new(); // (ring, sum elevation, count)
+    let mut gaps = Vec::new();
+    for (i, p) in points.iter().enumerate() {
+        let e = (p.z as f64).atan2((p.x as f64).hypot(p.y as f64));
+        match rings.last_mut() {
+            Some(r) if r.0 == p.row => {
+                r.1 += e;
+                r.2 += 1;
+                let g = azimuth(p) - azimuth(&points[i - 1]);
+                if g > 1e-9 {
+                    gaps.push(g);
+                }
+            }
+            _ => rings.push((p.row, e, 1)),
+        }
+    }
+    let step = match col_step_rad {
+        Some(s) => s,
+        None if !gaps.is_empty() => {
+            let m = gaps.len() / 2;
+            *gaps.select_nth_unstable_by(m, f64::total_cmp).1
+        }
+        None => {
+            return Err(Error::Input(
+                "too few points to estimate the column step".into(),
+            ))
+        }
+    };
+    let mut order: Vec<(f64, u32)> = rings.iter().map(|r| (r.1 / r.2 as f64, r.0)).collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let rank: std::collections::HashMap<u32, u32> = order
+        .iter()
+        .enumerate()
+        .map(|(i, &(_, ring))| (ring, i as u32))
+        .collect();
+    for p in &mut points {
+        p.row = rank[&p.row];
+        p.column = ((azimuth(p) + std::f64::consts::PI) / step).round() as u32;
+    }
+    Ok((Scan::from_points(points, RowSource::Virtual)?, step))
 }

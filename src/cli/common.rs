@@ -1,0 +1,71 @@
+//! Flags shared by the subcommands that read scans.
+
+use anyhow::{bail, Context, Result};
+use trunkline::io::ReadOptions;
+use trunkline::scan::Projection;
+
+/// How to read scans: sensor origin and virtual-row grid.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ScanInput {
+    /// Sensor origin in the file's coordinates, metres ("X,Y,Z"); points are taken
+    /// relative to it and results are reported back in file coordinates.
+    #[arg(long, value_name = "X,Y,Z", default_value = "0,0,0")]
+    pub origin: String,
+    /// Row step of virtual rows for files without row/column, degrees [default: from the
+    /// cloud's own spacing].
+    #[arg(long, value_name = "DEG")]
+    pub row_step_deg: Option<f64>,
+    /// Column step of virtual rows, degrees [default: from the cloud's own spacing].
+    #[arg(long, value_name = "DEG")]
+    pub col_step_deg: Option<f64>,
+    /// Angle convention of virtual rows: `spinning` (elevation × azimuth) or `nodding`.
+    #[arg(long, value_name = "KIND", default_value = "spinning")]
+    pub projection: String,
+    /// Build virtual rows even when the file has row/column dimensions.
+    #[arg(long)]
+    pub virtual_rows: bool,
+}
+
+impl ScanInput {
+    pub fn read_options(&self) -> Result<ReadOptions> {
+        let origin_m = parse_xyz(&self.origin).context("--origin")?;
+        let projection = match self.projection.as_str() {
+            "spinning" => Projection::Spinning,
+            "nodding" => Projection::Nodding,
+            other => bail!("--projection: expected `spinning` or `nodding`, got `{other}`"),
+        };
+        let step = |v: Option<f64>, name: &str| -> Result<Option<f64>> {
+            match v {
+                Some(d) if !(d.is_finite() && d > 0.0 && d < 90.0) => {
+                    bail!("{name}: expected an angle in (0, 90) degrees, got {d}")
+                }
+                other => Ok(other.map(f64::to_radians)),
+            }
+        };
+        Ok(ReadOptions {
+            origin_m,
+            projection,
+            row_step_rad: step(self.row_step_deg, "--row-step-deg")?,
+            col_step_rad: step(self.col_step_deg, "--col-step-deg")?,
+            force_virtual: self.virtual_rows,
+        })
+    }
+}
+
+/// Parses "X,Y,Z" into three finite numbers.
+pub fn parse_xyz(s: &str) -> Result<[f64; 3]> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        bail!("expected three comma-separated numbers X,Y,Z, got `{s}`");
+    }
+    let mut out = [0.0; 3];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = p
+            .parse::<f64>()
+            .with_context(|| format!("`{p}` is not a number"))?;
+        if !o.is_finite() {
+            bail!("`{p}` is not finite");
+        }
+    }
+    Ok(out)
+}

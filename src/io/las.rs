@@ -1,0 +1,393 @@
+//! LAS/LAZ scans (the `las` crate, LAZ through its `laz` feature).
+//!
+//! Reading: any point format; row/column from the extra-bytes dimensions `row` and
+//! `column` (`ring` accepted for `row`, any integer type, names case-insensitive);
+//! without them, virtual rows are built from an origin ([`crate::scan::virtual_rows`]).
+//! Points are decoded in batches, so a header that promises more points than the file
+//! holds costs no more memory than the file can back.
+//!
+//! Writing: LAS 1.4, point format 6, scale 0.1 mm, extra bytes `row` and `column`
+//! (uint32), compressed when the path ends in `.laz`; atomic (temp file + rename).
+
+use super::extra_bytes::{ExtraBytes, ExtraType};
+use crate::scan::{
+    build_virtual_rows, estimate_angular_step, rows_from_rings, Point, Projection, RowSource, Scan,
+    VirtualGrid,
+};
+use crate::{Error, Result};
+use std::io::{BufWriter, Seek};
+use std::path::Path;
+
+/// Points decoded per batch.
+const BATCH: u64 = 65_536;
+
+/// How to get rows from a file without row/column dimensions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReadOptions {
+    /// Sensor origin in file coordinates, metres; points are returned relative to it.
+    pub origin_m: [f64; 3],
+    /// Projection for virtual rows.
+    pub projection: Projection,
+    /// Row step for virtual rows, radians; `None` = estimated from the cloud.
+    pub row_step_rad: Option<f64>,
+    /// Column step for virtual rows, radians; `None` = estimated from the cloud.
+    pub col_step_rad: Option<f64>,
+    /// Build virtual rows even when the file has row/column dimensions.
+    pub force_virtual: bool,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions {
+            origin_m: [0.0; 3],
+            projection: Projection::Spinning,
+            row_step_rad: None,
+            col_step_rad: None,
+            force_virtual: false,
+        }
+    }
+}
+
+/// What a LAS/LAZ header says, plus what was found while reading.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LasInfo {
+    /// LAS version, e.g. "1.4".
+    pub version: String,
+    /// Point data record format number.
+    pub point_format: u8,
+    /// True for LAZ.
+    pub compressed: bool,
+    /// Points announced by the header.
+    pub points: u64,
+    /// Header bounds `[min_x, min_y, min_z, max_x, max_y, max_z]`, metres.
+    pub bounds_m: [f64; 6],
+    /// Names of the extra-bytes dimensions.
+    pub extra_dimensions: Vec<String>,
+    /// Whether the file has a row dimension (`row` or `ring`) and a `column` one.
+    pub has_rows: bool,
+}
+
+/// A scan read from a LAS/LAZ file.
+#[derive(Debug, Clone)]
+pub struct LasScan {
+    /// The scan, points relative to `scan.origin_m`.
+    pub scan: Scan,
+    /// The header summary.
+    pub info: LasInfo,
+    /// The grid used when rows are virtual.
+    pub grid: Option<VirtualGrid>,
+}
+
+fn las_err(path: &Path, e: las::Error) -> Error {
+    match e {
+        las::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => Error::format(
+            path,
+            "file is truncated: fewer points than the header promises",
+        ),
+        las::Error::Io(io) => Error::io(path, io),
+        other => Error::format(path, format!("not a readable LAS/LAZ file: {other}")),
+    }
+}
+
+fn open(path: &Path) -> Result<las::Reader> {
+    // Open the file ourselves first so that a missing file is an I/O error, not a format one.
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    las::Reader::new(std::io::BufReader::new(file)).map_err(|e| las_err(path, e))
+}
+
+fn info_of(path: &Path, header: &las::Header, extra: &ExtraBytes) -> Result<LasInfo> {
+    let v = header.version();
+    let f = header.point_format();
+    let b = header.bounds();
+    let t = header.transforms();
+    for (axis, tr) in [("x", t.x), ("y", t.y), ("z", t.z)] {
+        if !(tr.scale.is_finite() && tr.scale != 0.0 && tr.offset.is_finite()) {
+            return Err(Error::format(
+                path,
+                format!(
+                    "non-finite coordinates: {axis} scale {} offset {}",
+                    tr.scale, tr.offset
+                ),
+            ));
+        }
+    }
+    Ok(LasInfo {
+        version: format!("{}.{}", v.major, v.minor),
+        point_format: f.to_u8().unwrap_or(255),
+        compressed: f.is_compressed,
+        points: header.number_of_points(),
+        bounds_m: [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z],
+        extra_dimensions: extra.fields.iter().map(|f| f.name.clone()).collect(),
+        has_rows: extra.find_row().is_some() && extra.find("column").is_some(),
+    })
+}
+
+/// Reads only the header of a LAS/LAZ file.
+pub fn read_las_info(path: &Path) -> Result<LasInfo> {
+    let reader = open(path)?;
+    let extra = ExtraBytes::from_header(reader.header()).map_err(|m| Error::format(path, m))?;
+    info_of(path, reader.header(), &extra)
+}
+
+/// Reads a LAS/LAZ file into a scan.
+///
+/// Errors (each naming the file): not LAS, truncated data, a header promising more
+/// points than present, non-finite coordinates, a `row`/`column` extra dimension that is
+/// not an integer, or no usable point for virtual rows.
+pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
+    let mut reader = open(path)?;
+    let header = reader.header().clone();
+    let extra = ExtraBytes::from_header(&header).map_err(|m| Error::format(path, m))?;
+    let info = info_of(path, &header, &extra)?;
+    let record_len = header.point_format().len() as usize;
+    let extra_offset = record_len - header.point_format().extra_bytes as usize;
+    let int_field = |name: &str,
+                     f: Option<&super::extra_bytes::ExtraField>|
+     -> Result<Option<(usize, ExtraType)>> {
+        match f {
+            None => Ok(None),
+            Some(f) if f.kind.is_scalar() => Ok(Some((extra_offset + f.offset, f.kind))),
+            Some(f) => Err(Error::format(
+                path,
+                format!(
+                    "extra-bytes dimension `{}` is {:?}, not a number: cannot be a {name}",
+                    f.name, f.kind
+                ),
+            )),
+        }
+    };
+    let ring_only =
+        extra.find_row().is_some() && extra.find("column").is_none() && !opts.force_virtual;
+    let use_rows = (info.has_rows && !opts.force_virtual) || ring_only;
+    let row_field = if use_rows {
+        int_field("row", extra.find_row())?
+    } else {
+        None
+    };
+    let col_field = if use_rows && !ring_only {
+        int_field("column", extra.find("column"))?
+    } else {
+        None
+    };
+
+    let file_len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    let plausible =
+        (file_len / record_len.max(1) as u64).saturating_mul(if info.compressed { 8 } else { 1 });
+    let capacity = info.points.min(plausible).min(50_000_000) as usize;
+    let [ox, oy, oz] = opts.origin_m;
+    let mut xyz: Vec<[f64; 3]> = Vec::new();
+    let mut points: Vec<Point> = Vec::new();
+    if use_rows {
+        points.reserve(capacity);
+    } else {
+        xyz.reserve(capacity);
+    }
+    let mut pd = las::PointDataBuilder::new().for_header(&header).build();
+    let mut read_total = 0u64;
+    loop {
+        let n = reader
+            .fill_points(BATCH, &mut pd)
+            .map_err(|e| las_err(path, e))?;
+        if n == 0 {
+            break;
+        }
+        let raw = pd.raw_bytes();
+        let times: Vec<f64> = pd.gps_time().map(|t| t.collect()).unwrap_or_default();
+        for (i, ((x, y), (z, intensity))) in pd
+            .x()
+            .zip(pd.y())
+            .zip(pd.z().zip(pd.intensity()))
+            .enumerate()
+        {
+            let (x, y, z) = (x - ox, y - oy, z - oz);
+            if !(x.is_finite() && y.is_finite() && z.is_finite()) {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "point {} has a non-finite coordinate",
+                        read_total + i as u64
+                    ),
+                ));
+            }
+            if use_rows {
+                let rec = &raw[i * record_len..(i + 1) * record_len];
+                let index = |field: Option<(usize, ExtraType)>, what: &str| -> Result<u32> {
+                    let Some((o, k)) = field else { return Ok(0) };
+                    let pi = read_total + i as u64;
+                    let v = k.read_index(&rec[o..]).ok_or_else(|| {
+                        Error::format(
+                            path,
+                            format!(
+                                "point {pi}: {what} value {} is not an integer",
+                                k.read_f64(&rec[o..])
+                            ),
+                        )
+                    })?;
+                    u32::try_from(v).map_err(|_| {
+                        Error::format(path, format!("point {pi}: {what} {v} is out of range"))
+                    })
+                };
+                let (row, column) = (index(row_field, "row")?, index(col_field, "column")?);
+                let mut p = Point::new(x as f32, y as f32, z as f32, row, column);
+                p.intensity = Some(intensity as f32);
+                p.time_s = times.get(i).copied();
+                points.push(p);
+            } else {
+                xyz.push([x, y, z]);
+            }
+        }
+        read_total += n;
+    }
+    if read_total < info.points {
+        return Err(Error::format(
+            path,
+            format!(
+                "header promises {} points, file holds {read_total}",
+                info.points
+            ),
+        ));
+    }
+    if ring_only {
+        let (mut scan, col_step_rad) = rows_from_rings(points, opts.col_step_rad)
+            .map_err(|e| Error::format(path, e.to_string()))?;
+        scan.origin_m = opts.origin_m;
+        let grid = VirtualGrid {
+            projection: Projection::Spinning,
+            origin_m: opts.origin_m,
+            row_step_rad: 0.0,
+            col_step_rad,
+        };
+        return Ok(LasScan {
+            scan,
+            info,
+            grid: Some(grid),
+        });
+    }
+    if use_rows {
+        let mut scan = Scan::from_points(points, RowSource::Real)
+            .map_err(|e| Error::format(path, e.to_string()))?;
+        scan.origin_m = opts.origin_m;
+        return Ok(LasScan {
+            scan,
+            info,
+            grid: None,
+        });
+    }
+    // Virtual rows: points are already relative to the origin.
+    let steps = match (opts.row_step_rad, opts.col_step_rad) {
+        (Some(r), Some(c)) => Some((r, c)),
+        (r, c) => estimate_angular_step(&xyz, [0.0; 3], opts.projection)
+            .map(|s| (r.unwrap_or(s.row_step_rad), c.unwrap_or(s.col_step_rad))),
+    };
+    let Some((row_step_rad, col_step_rad)) = steps else {
+        return Err(Error::format(path, "too few points to build virtual rows"));
+    };
+    let grid = VirtualGrid {
+        projection: opts.projection,
+        origin_m: [0.0; 3],
+        row_step_rad,
+        col_step_rad,
+    };
+    let mut scan =
+        build_virtual_rows(&xyz, &grid).map_err(|e| Error::format(path, e.to_string()))?;
+    scan.origin_m = opts.origin_m;
+    let grid = VirtualGrid {
+        origin_m: opts.origin_m,
+        ..grid
+    };
+    Ok(LasScan {
+        scan,
+        info,
+        grid: Some(grid),
+    })
+}
+
+/// Writes `scan` as LAS 1.4 (LAZ when `path` ends in `.laz`), with extra bytes `row` and
+/// `column`; coordinates are shifted back by `scan.origin_m`. Atomic.
+pub fn write_las(path: &Path, scan: &Scan) -> Result<()> {
+    let extra = ExtraBytes::row_column_u32();
+    let compress = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("laz"));
+    let mut format = las::point::Format::new(6).map_err(|e| Error::Input(e.to_string()))?;
+    format.extra_bytes = extra.record_len() as u16;
+    format.is_compressed = compress;
+    let [ox, oy, oz] = scan.origin_m;
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in scan.points() {
+        for (k, v) in [p.x as f64 + ox, p.y as f64 + oy, p.z as f64 + oz]
+            .into_iter()
+            .enumerate()
+        {
+            lo[k] = lo[k].min(v);
+            hi[k] = hi[k].max(v);
+        }
+    }
+    let offset = |k: usize| {
+        if lo[k].is_finite() {
+            (lo[k] / 1000.0).floor() * 1000.0
+        } else {
+            0.0
+        }
+    };
+    let tr = |k: usize| las::Transform {
+        scale: 1e-4,
+        offset: offset(k),
+    };
+    let mut builder = las::Builder::from((1, 4));
+    builder.point_format = format;
+    builder.transforms = las::Vector {
+        x: tr(0),
+        y: tr(1),
+        z: tr(2),
+    };
+    builder.gps_time_type = las::GpsTimeType::Standard;
+    builder.generating_software = format!("trunkline {}", env!("CARGO_PKG_VERSION"));
+    builder.vlrs.push(extra.to_vlr());
+    let header = builder
+        .into_header()
+        .map_err(|e| Error::Input(format!("LAS header: {e}")))?;
+
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(".trunkline-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| Error::io(path, e))?;
+    {
+        let file = tmp.as_file().try_clone().map_err(|e| Error::io(path, e))?;
+        let mut w = BufWriter::new(file);
+        w.rewind().map_err(|e| Error::io(path, e))?;
+        let werr = |e: las::Error| Error::format(path, format!("cannot write LAS: {e}"));
+        let mut writer = las::Writer::new(w, header).map_err(werr)?;
+        for p in scan.points() {
+            let mut extra_bytes = Vec::with_capacity(8);
+            extra_bytes.extend_from_slice(&p.row.to_le_bytes());
+            extra_bytes.extend_from_slice(&p.column.to_le_bytes());
+            let point = las::Point {
+                x: p.x as f64 + ox,
+                y: p.y as f64 + oy,
+                z: p.z as f64 + oz,
+                intensity: p
+                    .intensity
+                    .map(|v| v.clamp(0.0, 65535.0) as u16)
+                    .unwrap_or(0),
+                gps_time: Some(p.time_s.unwrap_or(0.0)),
+                extra_bytes,
+                return_number: 1,
+                number_of_returns: 1,
+                ..Default::default()
+            };
+            writer.write_point(point).map_err(werr)?;
+        }
+        let w = writer.into_inner().map_err(werr)?;
+        w.into_inner()
+            .map_err(|e| Error::io(path, e.into_error()))?;
+    }
+    tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    Ok(())
+}
