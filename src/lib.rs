@@ -11,7 +11,9 @@ pub mod error;
 pub mod geometry;
 pub mod imaging;
 pub mod io;
+pub mod params;
 pub mod scan;
 pub mod sim;
+pub mod trunk;
 
 pub use error::{Error, Result};

@@ -1,0 +1,4 @@
+//! The trunk extraction pipeline of paper 003 (Song, Sun & Iagnemma), DESIGN.md §2.
+pub mod circle;
+pub mod section;
+pub mod segment;

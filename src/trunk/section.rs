@@ -1,0 +1,322 @@
+//! Stage 2 — tree-section assembly (paper 003 §III-B, DESIGN.md §2).
+//!
+//! Segments narrower than 2 R_max (eq. 2) are grouped row by row: a segment joins the
+//! open section whose last segment is on the adjacent row (constraint 1) and whose last
+//! mass centre is within half that segment's width (constraint 2); the nearest wins and a
+//! section takes at most one segment per row. A section that the current row did not
+//! extend can never grow again, so it is closed at once. Open sections are looked up
+//! through a k-d tree (kiddo) over their last centres.
+
+use super::segment::Segment;
+use crate::params::SectionParams;
+use crate::scan::{Point, Row};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+
+/// One segment as stored in a section: its points are `start..end` of the section's
+/// point buffer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SectionSegment {
+    /// Row index.
+    pub row: u32,
+    /// First point in [`Section::points`].
+    pub start: u32,
+    /// One past the last point in [`Section::points`].
+    pub end: u32,
+    /// Column of the first point.
+    pub first_column: u32,
+    /// Column of the last point.
+    pub last_column: u32,
+    /// The return of the beam just before the segment, if that beam returned.
+    pub prev_m: Option<[f32; 3]>,
+    /// The return of the beam just after the segment, if that beam returned.
+    pub next_m: Option<[f32; 3]>,
+}
+
+/// A tree section: consecutive-row segments of one trunk piece.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Section {
+    /// Identifier, in order of creation.
+    pub id: u32,
+    /// Points of all segments, segment after segment, metres.
+    pub points: Vec<[f32; 3]>,
+    /// The segments, in row order of arrival.
+    pub segments: Vec<SectionSegment>,
+}
+
+impl Section {
+    /// Points of segment `k`.
+    pub fn segment_points(&self, k: usize) -> &[[f32; 3]] {
+        let s = &self.segments[k];
+        &self.points[s.start as usize..s.end as usize]
+    }
+
+    /// Vertical extent of the points, metres.
+    pub fn height_m(&self) -> f64 {
+        let (lo, hi) = self
+            .points
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| (l.min(p[2]), h.max(p[2])));
+        if lo.is_finite() {
+            (hi - lo) as f64
+        } else {
+            0.0
+        }
+    }
+
+    /// The height filter: "the sections not high enough are removed".
+    pub fn is_tall_enough(&self, params: &SectionParams) -> bool {
+        self.segments.len() as u32 >= params.min_segments && self.height_m() >= params.min_height_m
+    }
+}
+
+#[derive(Debug)]
+struct OpenSection {
+    section: Section,
+    last_row: u32,
+    last_center: [f64; 2],
+    last_width: f64,
+}
+
+/// Counts kept by the assembler.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct AssemblyCounts {
+    /// Segments produced by stage 1.
+    pub segments: u64,
+    /// Segments kept by the width filter (eq. 2).
+    pub segments_kept: u64,
+    /// Sections started.
+    pub sections: u64,
+}
+
+/// Builds sections row by row.
+#[derive(Debug)]
+pub struct SectionAssembler {
+    max_width_m: f64,
+    max_width_f32: f32,
+    open: Vec<OpenSection>,
+    next_id: u32,
+    counts: AssemblyCounts,
+    // Scratch buffers reused across rows.
+    candidates: Vec<(f64, usize, usize)>,
+    taken_section: Vec<bool>,
+    taken_segment: Vec<Option<usize>>,
+}
+
+impl SectionAssembler {
+    /// An assembler for trunks up to `max_trunk_radius_m`.
+    pub fn new(max_trunk_radius_m: f64) -> Self {
+        SectionAssembler {
+            max_width_m: 2.0 * max_trunk_radius_m,
+            max_width_f32: (2.0 * max_trunk_radius_m) as f32,
+            open: Vec::new(),
+            next_id: 0,
+            counts: AssemblyCounts::default(),
+            candidates: Vec::new(),
+            taken_section: Vec::new(),
+            taken_segment: Vec::new(),
+        }
+    }
+
+    /// Counts so far.
+    pub fn counts(&self) -> AssemblyCounts {
+        self.counts
+    }
+
+    /// Adds the segments of `row` (from [`super::segment::segment_row`]) and moves every
+    /// section that this row did not extend to `closed`.
+    pub fn push_row(&mut self, row: &Row, segments: &[Segment], closed: &mut Vec<Section>) {
+        self.counts.segments += segments.len() as u64;
+        let kept = |s: &&Segment| s.width_m < self.max_width_m;
+        // Candidate (distance, segment, section) pairs from the previous row's sections.
+        self.candidates.clear();
+        let adjacent: Vec<usize> = (0..self.open.len())
+            .filter(|&k| self.open[k].last_row.abs_diff(row.index) == 1)
+            .collect();
+        if !adjacent.is_empty() {
+            let centres: Vec<[f32; 2]> = adjacent
+                .iter()
+                .map(|&k| {
+                    let c = self.open[k].last_center;
+                    [c[0] as f32, c[1] as f32]
+                })
+                .collect();
+            let radius = 0.5 * self.max_width_f32;
+            if let Ok(tree) = ImmutableKdTree::<f32, 2>::new_from_slice(&centres) {
+                for (si, s) in segments.iter().enumerate().filter(|(_, s)| kept(s)) {
+                    let q = [s.center_xy_m[0] as f32, s.center_xy_m[1] as f32];
+                    let hits = tree
+                        .query(&q)
+                        .within::<SquaredEuclidean<f32>>(radius * radius)
+                        .unsorted()
+                        .execute();
+                    for h in hits {
+                        let k = adjacent[h.item as usize];
+                        let o = &self.open[k];
+                        let d = ((o.last_center[0] - s.center_xy_m[0]).powi(2)
+                            + (o.last_center[1] - s.center_xy_m[1]).powi(2))
+                        .sqrt();
+                        if d <= 0.5 * o.last_width {
+                            self.candidates.push((d, si, k));
+                        }
+                    }
+                }
+            }
+        }
+        // Nearest pairs first; one segment per section and one section per segment.
+        self.candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        self.taken_section.clear();
+        self.taken_section.resize(self.open.len(), false);
+        self.taken_segment.clear();
+        self.taken_segment.resize(segments.len(), None);
+        for &(_, si, k) in &self.candidates {
+            if !self.taken_section[k] && self.taken_segment[si].is_none() {
+                self.taken_section[k] = true;
+                self.taken_segment[si] = Some(k);
+            }
+        }
+        // Close sections not extended by this row (they can never grow again).
+        let mut extended_new_index = vec![usize::MAX; self.open.len()];
+        let mut still_open = Vec::with_capacity(self.open.len());
+        for (k, o) in std::mem::take(&mut self.open).into_iter().enumerate() {
+            if self.taken_section[k] {
+                extended_new_index[k] = still_open.len();
+                still_open.push(o);
+            } else {
+                closed.push(o.section);
+            }
+        }
+        self.open = still_open;
+        for (si, s) in segments.iter().enumerate() {
+            if !kept(&s) {
+                continue;
+            }
+            self.counts.segments_kept += 1;
+            let target = match self.taken_segment[si] {
+                Some(k) => extended_new_index[k],
+                None => {
+                    self.counts.sections += 1;
+                    self.open.push(OpenSection {
+                        section: Section {
+                            id: self.next_id,
+                            ..Section::default()
+                        },
+                        last_row: row.index,
+                        last_center: s.center_xy_m,
+                        last_width: s.width_m,
+                    });
+                    self.next_id += 1;
+                    self.open.len() - 1
+                }
+            };
+            let o = &mut self.open[target];
+            o.last_row = row.index;
+            o.last_center = s.center_xy_m;
+            o.last_width = s.width_m;
+            append_segment(&mut o.section, row, s);
+        }
+    }
+
+    /// Closes every open section (end of scan).
+    pub fn finish(&mut self, closed: &mut Vec<Section>) {
+        closed.extend(self.open.drain(..).map(|o| o.section));
+    }
+}
+
+fn append_segment(section: &mut Section, row: &Row, s: &Segment) {
+    let pts = &row.points;
+    let start = section.points.len() as u32;
+    section
+        .points
+        .extend(pts[s.start..s.end].iter().map(|p| [p.x, p.y, p.z]));
+    let first = &pts[s.start];
+    let last = &pts[s.end - 1];
+    let neighbour = |p: Option<&Point>, want: Option<u32>| match (p, want) {
+        (Some(p), Some(c)) if p.column == c => Some([p.x, p.y, p.z]),
+        _ => None,
+    };
+    section.segments.push(SectionSegment {
+        row: row.index,
+        start,
+        end: section.points.len() as u32,
+        first_column: first.column,
+        last_column: last.column,
+        prev_m: neighbour(
+            s.start.checked_sub(1).map(|i| &pts[i]),
+            first.column.checked_sub(1),
+        ),
+        next_m: neighbour(pts.get(s.end), last.column.checked_add(1)),
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trunk::segment::segment_row;
+
+    fn arc_row(index: u32, centre: [f64; 2], radius: f64, z: f64) -> Row {
+        // Beams every 0.25° from the origin hitting a circle: near hits only.
+        let mut points = Vec::new();
+        for c in 0..1440u32 {
+            let a = (c as f64 * 0.25).to_radians();
+            let d = [a.cos(), a.sin()];
+            let b = d[0] * centre[0] + d[1] * centre[1];
+            let disc = b * b - (centre[0].powi(2) + centre[1].powi(2) - radius * radius);
+            if disc >= 0.0 && b > 0.0 {
+                let t = b - disc.sqrt();
+                points.push(Point::new((t * d[0]) as f32, (t * d[1]) as f32, z as f32, index, c));
+            }
+        }
+        Row { index, points }
+    }
+
+    #[test]
+    fn stacked_arcs_form_one_section_and_close_when_passed() {
+        let mut asm = SectionAssembler::new(0.5);
+        let mut closed = Vec::new();
+        let mut segs = Vec::new();
+        for i in 0..6 {
+            let row = arc_row(i, [4.0, 1.0], 0.2, i as f64 * 0.3);
+            segs.clear();
+            segment_row(&row.points, 0.5, &mut segs);
+            asm.push_row(&row, &segs, &mut closed);
+        }
+        assert!(closed.is_empty());
+        // A row elsewhere closes the section.
+        let row = arc_row(6, [-4.0, -3.0], 0.2, 0.0);
+        segs.clear();
+        segment_row(&row.points, 0.5, &mut segs);
+        asm.push_row(&row, &segs, &mut closed);
+        assert_eq!(closed.len(), 1);
+        assert_eq!(closed[0].segments.len(), 6);
+        assert!((closed[0].height_m() - 1.5).abs() < 1e-6);
+        asm.finish(&mut closed);
+        assert_eq!(closed.len(), 2);
+        assert_eq!(asm.counts().sections, 2);
+    }
+
+    #[test]
+    fn skipped_row_breaks_a_section() {
+        let mut asm = SectionAssembler::new(0.5);
+        let mut closed = Vec::new();
+        let mut segs = Vec::new();
+        for i in [0u32, 1, 3, 4] {
+            let row = arc_row(i, [4.0, 1.0], 0.2, i as f64 * 0.3);
+            segs.clear();
+            segment_row(&row.points, 0.5, &mut segs);
+            asm.push_row(&row, &segs, &mut closed);
+        }
+        asm.finish(&mut closed);
+        assert_eq!(closed.len(), 2);
+    }
+
+    #[test]
+    fn wide_segments_are_dropped() {
+        let mut asm = SectionAssembler::new(0.1);
+        let mut closed = Vec::new();
+        let row = arc_row(0, [4.0, 1.0], 0.3, 0.0);
+        let mut segs = Vec::new();
+        segment_row(&row.points, 0.5, &mut segs);
+        asm.push_row(&row, &segs, &mut closed);
+        assert_eq!(asm.counts().segments_kept, 0);
+    }
+}
