@@ -10,7 +10,7 @@ pub mod mesh;
 
 pub use circle::{fit_circle_fixed_radius, CircleFit};
 pub use frame::{orthonormal_basis, rotation_y_to, Basis};
-pub use line3::{fit_line3, Line3, LineFit};
+pub use line3::{fit_line3, fit_line3_iter, Line3, LineFit};
 pub use mesh::{frustum, TriMesh};
 
 /// 3D vector in metres (f64).

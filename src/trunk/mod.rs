@@ -1,4 +1,33 @@
 //! The trunk extraction pipeline of paper 003 (Song, Sun & Iagnemma), DESIGN.md §2.
+//!
+//! Per row, as the rows stream in:
+//! 1. [`segment`] — split each row at missing beams and by the occlusion distance D_t;
+//! 2. [`section`] — keep segments narrower than 2 R_max and stack them into tree
+//!    sections over adjacent rows; close a section when a row passes it by, drop it if
+//!    it is not tall enough.
+//!
+//! Per closed section, in parallel:
+//! 3. [`circle`] — a circle per segment from its angular span (R_sub, R_sup) and a
+//!    fixed-radius centre fit, checked for convexity;
+//! 4. [`axis`] — a 3D line through the valid centres, iterated with step 3 until the
+//!    direction settles.
+//!
+//! At the end of the scan:
+//! 5. [`cluster`] — group sections of one tree by axis distance (eqs. 8–12) and label
+//!    the clusters WHOLE, NON_BRANCHED or BRANCHED;
+//! 6. [`integrate`] — drop branch sections, merge bottom-up while the orientation holds,
+//!    re-fit the axis and compute the fitting error e_k (eq. 13).
+//!
+//! [`Extractor`] composes the stages; [`extract`] runs it over a scan in memory.
+
+pub mod axis;
 pub mod circle;
+pub mod cluster;
+pub mod extractor;
+pub mod integrate;
 pub mod section;
 pub mod segment;
+
+pub use cluster::Label;
+pub use extractor::{extract, Extraction, Extractor, StageTimings, Stats};
+pub use integrate::Trunk;

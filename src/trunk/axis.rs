@@ -1,0 +1,212 @@
+//! Stage 4 — section axis (paper 003 §IV-B, DESIGN.md §2), iterated with stage 3.
+//!
+//! The valid circle centres of a section are fitted with a least-squares 3D line; the
+//! axis d_k is the part of it between the heights of the section's lowest and highest
+//! point, and the section radius is the mean valid radius. The new direction becomes the
+//! normal of the projection plane and stages 3–4 repeat until the direction settles.
+
+use super::circle::{fit_segment_circle, SegmentCircle, SegmentContext};
+use super::section::Section;
+use crate::geometry::{fit_line3_iter, orthonormal_basis, Line3, Vec3};
+use crate::params::Params;
+
+/// A section with its circles and axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SectionFit {
+    /// Section identifier (creation order).
+    pub id: u32,
+    /// Fitted axis line l_k (direction up).
+    pub axis: Line3,
+    /// Axis point at the height of the lowest point, metres.
+    pub bottom_m: Vec3,
+    /// Axis point at the height of the highest point, metres.
+    pub top_m: Vec3,
+    /// Mean radius of the valid circles, metres.
+    pub radius_m: f64,
+    /// Largest valid circle radius R^k_max (eq. 12), metres.
+    pub max_circle_radius_m: f64,
+    /// Height of the lowest point, metres.
+    pub lowest_z_m: f64,
+    /// Height of the highest point, metres.
+    pub highest_z_m: f64,
+    /// One circle per segment, in segment order.
+    pub circles: Vec<SegmentCircle>,
+    /// Circle/axis iterations run.
+    pub iterations: u32,
+    /// The section's points (for the fitting error), metres.
+    pub points: Vec<[f32; 3]>,
+}
+
+impl SectionFit {
+    /// Number of valid circles.
+    pub fn valid_circles(&self) -> usize {
+        self.circles.iter().filter(|c| c.valid).count()
+    }
+}
+
+/// Outcome of stages 3–4 for one section.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SectionOutcome {
+    /// The section has an axis.
+    Fitted(SectionFit),
+    /// Too few valid circles for an axis.
+    Rejected {
+        /// Section identifier.
+        id: u32,
+        /// Valid circles in the last iteration.
+        valid: u32,
+        /// Invalid circles in the last iteration.
+        invalid: u32,
+    },
+}
+
+fn circles_for(section: &Section, direction: Vec3, params: &Params) -> Vec<SegmentCircle> {
+    let Some(basis) = orthonormal_basis(direction) else {
+        return Vec::new();
+    };
+    (0..section.segments.len())
+        .map(|k| {
+            let s = &section.segments[k];
+            let ctx = SegmentContext {
+                basis: &basis,
+                prev_m: s.prev_m,
+                next_m: s.next_m,
+                column_span: s.last_column.saturating_sub(s.first_column),
+                max_radius_m: params.max_trunk_radius_m,
+                min_points: params.circle.min_segment_points as usize,
+            };
+            fit_segment_circle(section.segment_points(k), &ctx)
+        })
+        .collect()
+}
+
+/// Runs stages 3–4 on a closed section.
+pub fn fit_section(section: Section, params: &Params) -> SectionOutcome {
+    let mut direction = Vec3::z();
+    let mut iterations = 0;
+    let mut circles;
+    let mut line;
+    loop {
+        iterations += 1;
+        circles = circles_for(&section, direction, params);
+        let valid = circles.iter().filter(|c| c.valid).count() as u32;
+        let fit = (valid >= params.axis.min_valid_circles)
+            .then(|| fit_line3_iter(circles.iter().filter(|c| c.valid).map(|c| c.center_m)))
+            .flatten();
+        let Some(fit) = fit else {
+            return SectionOutcome::Rejected {
+                id: section.id,
+                valid,
+                invalid: circles.len() as u32 - valid,
+            };
+        };
+        line = fit.line;
+        let turn = direction.dot(&line.direction).clamp(-1.0, 1.0).acos();
+        direction = line.direction;
+        if turn < params.axis.convergence_rad || iterations >= params.axis.max_iterations {
+            break;
+        }
+    }
+    let (lo, hi) = section
+        .points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[2] as f64), h.max(p[2] as f64)));
+    let end_at = |z: f64| {
+        line.at_height(z).unwrap_or_else(|| {
+            // A near-horizontal axis: project the extreme point on the line.
+            let p = section
+                .points
+                .iter()
+                .map(|p| Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+                .min_by(|a, b| (a.z - z).abs().total_cmp(&(b.z - z).abs()))
+                .unwrap_or(line.point_m);
+            line.at(line.param_of(&p))
+        })
+    };
+    let valid: Vec<&SegmentCircle> = circles.iter().filter(|c| c.valid).collect();
+    let radius_m = valid.iter().map(|c| c.radius_m).sum::<f64>() / valid.len() as f64;
+    let max_circle_radius_m = valid.iter().map(|c| c.radius_m).fold(0.0, f64::max);
+    SectionOutcome::Fitted(SectionFit {
+        id: section.id,
+        axis: line,
+        bottom_m: end_at(lo),
+        top_m: end_at(hi),
+        radius_m,
+        max_circle_radius_m,
+        lowest_z_m: lo,
+        highest_z_m: hi,
+        circles,
+        iterations,
+        points: section.points,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trunk::section::SectionSegment;
+
+    /// A section of a tilted cylinder scanned by horizontal rows of beams every 0.25°.
+    fn cylinder_section(axis_dir: Vec3, base: Vec3, radius: f64, rows: u32) -> Section {
+        let dir = axis_dir.normalize();
+        let mut s = Section::default();
+        for row in 0..rows {
+            let z = 0.2 * row as f64;
+            let start = s.points.len() as u32;
+            let (mut first, mut last) = (u32::MAX, 0);
+            for c in 0..1440u32 {
+                let a = (c as f64 * 0.25).to_radians() - std::f64::consts::PI;
+                let elev = (z / base.xy().norm()).atan();
+                let d = Vec3::new(a.cos() * elev.cos(), a.sin() * elev.cos(), elev.sin());
+                // Ray–infinite cylinder: |(t d − base) × dir| = R.
+                let w = -base;
+                let dc = d - dir * d.dot(&dir);
+                let wc = w - dir * w.dot(&dir);
+                let (qa, qb, qc) = (dc.dot(&dc), 2.0 * dc.dot(&wc), wc.dot(&wc) - radius * radius);
+                let disc = qb * qb - 4.0 * qa * qc;
+                if disc < 0.0 {
+                    continue;
+                }
+                let t = (-qb - disc.sqrt()) / (2.0 * qa);
+                if t <= 0.0 {
+                    continue;
+                }
+                let p = d * t;
+                s.points.push([p.x as f32, p.y as f32, p.z as f32]);
+                first = first.min(c);
+                last = last.max(c);
+            }
+            s.segments.push(SectionSegment {
+                row,
+                start,
+                end: s.points.len() as u32,
+                first_column: first,
+                last_column: last,
+                prev_m: None,
+                next_m: None,
+            });
+        }
+        s
+    }
+
+    #[test]
+    fn recovers_a_ten_degree_tilt() {
+        let tilt = 10f64.to_radians();
+        let dir = Vec3::new(tilt.sin() * 0.6, tilt.sin() * 0.8, tilt.cos());
+        let s = cylinder_section(dir, Vec3::new(4.0, 3.0, 0.0), 0.2, 12);
+        let SectionOutcome::Fitted(f) = fit_section(s, &Params::default()) else {
+            panic!("rejected");
+        };
+        let err = f.axis.direction.dot(&dir).clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(err < 0.5, "axis error {err}°, {} iterations", f.iterations);
+        assert!((f.radius_m - 0.2).abs() < 0.01, "radius {}", f.radius_m);
+        assert!(f.iterations > 1);
+        assert!((f.bottom_m.z - f.lowest_z_m).abs() < 1e-9);
+    }
+
+    #[test]
+    fn too_few_valid_circles_is_a_rejection() {
+        let s = cylinder_section(Vec3::z(), Vec3::new(4.0, 3.0, 0.0), 0.2, 2);
+        assert!(matches!(fit_section(s, &Params::default()), SectionOutcome::Rejected { valid: 2, .. }));
+    }
+}

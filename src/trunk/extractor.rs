@@ -1,0 +1,219 @@
+//! The streaming extractor: rows in, trunks out (DESIGN.md §2).
+//!
+//! `push_row` runs stages 1–2 on each row and hands the sections it closes to stages 3–4
+//! (in parallel batches with rayon); `finish` fits the remaining sections and runs
+//! stages 5–6.
+
+use super::axis::{fit_section, SectionFit, SectionOutcome};
+use super::cluster::cluster_sections;
+use super::integrate::{integrate_cluster, Trunk};
+use super::section::{Section, SectionAssembler};
+use super::segment::{segment_row, Segment};
+use crate::params::Params;
+use crate::scan::{Row, Scan};
+use crate::{Error, Result};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Closed sections fitted per parallel batch.
+const BATCH: usize = 64;
+
+/// Wall time spent per group of stages, seconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct StageTimings {
+    /// Stages 1–2: segmentation and section assembly.
+    pub segment_assemble_s: f64,
+    /// Stages 3–4: circles and axes.
+    pub circle_axis_s: f64,
+    /// Stages 5–6: clustering and integration.
+    pub cluster_integrate_s: f64,
+}
+
+/// Counts per stage.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct Stats {
+    /// Rows pushed.
+    pub rows: u64,
+    /// Points pushed.
+    pub points: u64,
+    /// Points dropped because a coordinate was not finite.
+    pub points_nonfinite: u64,
+    /// Segments from stage 1.
+    pub segments: u64,
+    /// Segments kept by the width filter (eq. 2).
+    pub segments_kept: u64,
+    /// Sections started in stage 2.
+    pub sections: u64,
+    /// Sections kept by the height filter.
+    pub sections_kept: u64,
+    /// Sections dropped by the height filter.
+    pub sections_dropped_height: u64,
+    /// Sections dropped for too few valid circles (stage 3–4).
+    pub sections_dropped_circles: u64,
+    /// Valid circles over the fitted sections.
+    pub circles_valid: u64,
+    /// Invalid circles over the fitted sections.
+    pub circles_invalid: u64,
+    /// Clusters from stage 5.
+    pub clusters: u64,
+    /// Trunks from stage 6.
+    pub trunks: u64,
+    /// Timings.
+    pub timings: StageTimings,
+}
+
+/// Result of an extraction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Extraction {
+    /// One trunk per tree, nearest first.
+    pub trunks: Vec<Trunk>,
+    /// Every fitted section (for inspection and reports).
+    pub sections: Vec<SectionFit>,
+    /// Counts and timings.
+    pub stats: Stats,
+}
+
+/// Streaming trunk extractor.
+#[derive(Debug)]
+pub struct Extractor {
+    params: Params,
+    assembler: SectionAssembler,
+    segments: Vec<Segment>,
+    closed: Vec<Section>,
+    fits: Vec<SectionFit>,
+    stats: Stats,
+    last_row: Option<u32>,
+    ascending: Option<bool>,
+    clean: Row,
+}
+
+impl Extractor {
+    /// An extractor with validated parameters.
+    pub fn new(params: Params) -> Result<Self> {
+        params.validate()?;
+        Ok(Extractor {
+            assembler: SectionAssembler::new(params.max_trunk_radius_m),
+            params,
+            segments: Vec::new(),
+            closed: Vec::new(),
+            fits: Vec::new(),
+            stats: Stats::default(),
+            last_row: None,
+            ascending: None,
+            clean: Row::default(),
+        })
+    }
+
+    /// Stages 1–2 on one row. Rows must come in one strictly monotonic order (either
+    /// direction); points in ascending column order. Non-finite points are dropped and
+    /// counted.
+    pub fn push_row(&mut self, row: &Row) -> Result<()> {
+        let t0 = Instant::now();
+        if let Some(last) = self.last_row {
+            let up = row.index > last;
+            if row.index == last || self.ascending.is_some_and(|a| a != up) {
+                return Err(Error::RowOrder { last, got: row.index });
+            }
+            self.ascending = Some(up);
+        }
+        if row.points.windows(2).any(|w| w[1].column <= w[0].column) {
+            return Err(Error::Input(format!(
+                "row {}: points must be in strictly ascending column order",
+                row.index
+            )));
+        }
+        self.last_row = Some(row.index);
+        self.stats.rows += 1;
+        self.stats.points += row.points.len() as u64;
+        let row = if row.points.iter().all(|p| p.is_finite()) {
+            row
+        } else {
+            self.clean.index = row.index;
+            self.clean.points.clear();
+            self.clean.points.extend(row.points.iter().filter(|p| p.is_finite()));
+            self.stats.points_nonfinite += (row.points.len() - self.clean.points.len()) as u64;
+            &self.clean
+        };
+        self.segments.clear();
+        segment_row(&row.points, self.params.max_trunk_radius_m, &mut self.segments);
+        self.assembler.push_row(row, &self.segments, &mut self.closed);
+        self.stats.timings.segment_assemble_s += t0.elapsed().as_secs_f64();
+        if self.closed.len() >= BATCH {
+            self.fit_closed();
+        }
+        Ok(())
+    }
+
+    /// Stages 3–4 on the closed sections, in parallel.
+    fn fit_closed(&mut self) {
+        let t0 = Instant::now();
+        let params = &self.params;
+        let (tall, short): (Vec<Section>, Vec<Section>) = self
+            .closed
+            .drain(..)
+            .partition(|s| s.is_tall_enough(&params.section));
+        self.stats.sections_dropped_height += short.len() as u64;
+        self.stats.sections_kept += tall.len() as u64;
+        let outcomes: Vec<SectionOutcome> = tall.into_par_iter().map(|s| fit_section(s, params)).collect();
+        for o in outcomes {
+            match o {
+                SectionOutcome::Fitted(f) => {
+                    let v = f.valid_circles() as u64;
+                    self.stats.circles_valid += v;
+                    self.stats.circles_invalid += f.circles.len() as u64 - v;
+                    self.fits.push(f);
+                }
+                SectionOutcome::Rejected { valid, invalid, .. } => {
+                    self.stats.sections_dropped_circles += 1;
+                    self.stats.circles_valid += valid as u64;
+                    self.stats.circles_invalid += invalid as u64;
+                }
+            }
+        }
+        self.stats.timings.circle_axis_s += t0.elapsed().as_secs_f64();
+    }
+
+    /// Closes the scan: fits the remaining sections, clusters and integrates.
+    pub fn finish(mut self) -> Extraction {
+        self.assembler.finish(&mut self.closed);
+        self.fit_closed();
+        let t0 = Instant::now();
+        let counts = self.assembler.counts();
+        self.stats.segments = counts.segments;
+        self.stats.segments_kept = counts.segments_kept;
+        self.stats.sections = counts.sections;
+        self.fits.sort_by_key(|f| f.id);
+        let clusters = cluster_sections(&self.fits, &self.params.cluster);
+        let mut trunks: Vec<Trunk> = clusters
+            .iter()
+            .filter_map(|c| integrate_cluster(c, &self.fits, &self.params.integrate))
+            .collect();
+        trunks.sort_by(|a, b| {
+            a.bottom_m
+                .xy()
+                .norm()
+                .total_cmp(&b.bottom_m.xy().norm())
+                .then(a.bottom_m.z.total_cmp(&b.bottom_m.z))
+        });
+        for (i, t) in trunks.iter_mut().enumerate() {
+            t.id = i as u32;
+        }
+        self.stats.clusters = clusters.len() as u64;
+        self.stats.trunks = trunks.len() as u64;
+        self.stats.timings.cluster_integrate_s = t0.elapsed().as_secs_f64();
+        Extraction {
+            trunks,
+            sections: self.fits,
+            stats: self.stats,
+        }
+    }
+}
+
+/// Runs the whole pipeline over a scan held in memory.
+pub fn extract(scan: &Scan, params: &Params) -> Result<Extraction> {
+    let mut ex = Extractor::new(params.clone())?;
+    for row in &scan.rows {
+        ex.push_row(row)?;
+    }
+    Ok(ex.finish())
+}
