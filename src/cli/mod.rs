@@ -1,6 +1,7 @@
 //! Flag parsing and dispatch; one file per subcommand.
 
 mod common;
+mod extract;
 mod info;
 
 use clap::{Parser, Subcommand};
@@ -15,6 +16,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Extract tree-trunk landmarks from scans.
+    Extract(extract::ExtractArgs),
     /// Show what a scan file holds: format, points, rows, columns, bounds.
     Info(info::InfoArgs),
 }
@@ -23,6 +26,7 @@ enum Command {
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Extract(a) => extract::run(a),
         Command::Info(a) => info::run(a),
     };
     match result {

@@ -9,6 +9,7 @@ pub mod mesh;
 
 pub use atomic::write_atomic;
 pub mod extra_bytes;
+pub mod landmarks;
 pub mod las;
 
 pub use self::las::{read_las, read_las_info, write_las, LasInfo, LasScan, ReadOptions};

@@ -1,0 +1,180 @@
+//! `trunkline extract FILE...`: trunk landmarks from scans.
+
+use super::common::ScanInput;
+use anyhow::{bail, Context, Result};
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use trunkline::io::landmarks::{csv_row, ScanRecord, SourceRecord, CSV_HEADER};
+use trunkline::io::write_atomic;
+use trunkline::params::Params;
+
+/// Extract tree-trunk landmarks (axis + radius + fitting error) from scans.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:\n  trunkline extract scans/normal.laz\n  trunkline extract scans/*.laz --format csv -o trunks.csv\n  trunkline extract plot.laz --origin 5,5,1.3 --params my.toml --format json")]
+pub struct ExtractArgs {
+    /// LAS/LAZ scans; several run in parallel.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Output format: `json` (one document per input; JSON Lines for several inputs),
+    /// `csv` (one row per trunk) or `table` (readable) [default: table, or json when -o is given].
+    #[arg(long, value_name = "FORMAT")]
+    pub format: Option<String>,
+    /// Output file (written atomically) instead of standard output.
+    #[arg(short = 'o', long, value_name = "OUT")]
+    pub output: Option<PathBuf>,
+    /// Pipeline parameters (TOML; unknown keys are an error). Print defaults with
+    /// `--print-params`.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Print the default parameters as TOML and exit.
+    #[arg(long)]
+    pub print_params: bool,
+    #[command(flatten)]
+    pub input: ScanInput,
+}
+
+/// Loads `--params` or the defaults.
+pub fn load_params(path: Option<&Path>) -> Result<Params> {
+    match path {
+        None => Ok(Params::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
+            Params::from_toml_str(&text).with_context(|| format!("{}", p.display()))
+        }
+    }
+}
+
+/// Reads and extracts one file.
+pub fn extract_file(path: &Path, input: &ScanInput, params: &Params) -> Result<SourceRecord> {
+    let read = trunkline::io::read_las(path, &input.read_options()?)?;
+    let t0 = Instant::now();
+    let ex = trunkline::trunk::extract(&read.scan, params).with_context(|| format!("{}", path.display()))?;
+    let elapsed = t0.elapsed().as_secs_f64();
+    Ok(SourceRecord {
+        source: path.display().to_string(),
+        scans: vec![ScanRecord::new(0, read.scan.timestamp_s, read.scan.origin_m, &ex, elapsed)],
+    })
+}
+
+pub fn run(args: ExtractArgs) -> Result<()> {
+    if args.print_params {
+        print!("{}", Params::default().to_toml_string());
+        return Ok(());
+    }
+    let format = match (args.format.as_deref(), &args.output) {
+        (Some(f @ ("json" | "csv" | "table")), _) => f,
+        (Some(other), _) => bail!("--format: expected json, csv or table, got `{other}`"),
+        (None, Some(_)) => "json",
+        (None, None) => "table",
+    };
+    let params = load_params(args.params.as_deref())?;
+    let results: Vec<Result<SourceRecord>> = args
+        .files
+        .par_iter()
+        .map(|f| extract_file(f, &args.input, &params))
+        .collect();
+    let mut records = Vec::with_capacity(results.len());
+    for r in results {
+        records.push(r?);
+    }
+    let render = |w: &mut dyn Write| -> std::io::Result<()> {
+        match format {
+            "json" => write_json(w, &records),
+            "csv" => write_csv(w, &records),
+            _ => write_table(w, &records),
+        }
+    };
+    match &args.output {
+        Some(out) => write_atomic(out, |w| render(w).map_err(|e| trunkline::Error::io(out, e)))?,
+        None => {
+            let stdout = std::io::stdout();
+            let mut lock = stdout.lock();
+            render(&mut lock)?;
+        }
+    }
+    Ok(())
+}
+
+fn write_json(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<()> {
+    if records.len() == 1 {
+        serde_json::to_writer_pretty(&mut *w, &records[0])?;
+        writeln!(w)?;
+    } else {
+        for r in records {
+            serde_json::to_writer(&mut *w, r)?;
+            writeln!(w)?;
+        }
+    }
+    Ok(())
+}
+
+fn write_csv(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<()> {
+    let mut c = csv::Writer::from_writer(w);
+    c.write_record(CSV_HEADER)?;
+    for r in records {
+        for s in &r.scans {
+            for t in &s.trunks {
+                c.write_record(csv_row(&r.source, s, t))?;
+            }
+        }
+    }
+    c.flush()
+}
+
+fn write_table(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<()> {
+    for r in records {
+        for s in &r.scans {
+            writeln!(
+                w,
+                "{} (scan {}): {} points, {} rows, {} trunks in {:.1} ms",
+                r.source,
+                s.index,
+                s.points,
+                s.rows,
+                s.trunks.len(),
+                s.elapsed_s * 1e3
+            )?;
+            writeln!(
+                w,
+                "{:>4} {:>8} {:>8} {:>7} {:>8} {:>7} {:>6} {:>8}  {}",
+                "id", "x_m", "y_m", "z_m", "radius_m", "len_m", "tilt°", "e_k_mm", "label"
+            )?;
+            for t in &s.trunks {
+                let len = ((t.top[0] - t.bottom[0]).powi(2)
+                    + (t.top[1] - t.bottom[1]).powi(2)
+                    + (t.top[2] - t.bottom[2]).powi(2))
+                .sqrt();
+                writeln!(
+                    w,
+                    "{:>4} {:>8.3} {:>8.3} {:>7.3} {:>8.3} {:>7.2} {:>6.1} {:>8.2}  {}",
+                    t.id,
+                    t.bottom[0],
+                    t.bottom[1],
+                    t.bottom[2],
+                    t.radius,
+                    len,
+                    t.direction[2].clamp(-1.0, 1.0).acos().to_degrees(),
+                    t.fitting_error * 1e3,
+                    t.label
+                )?;
+            }
+            let st = &s.stats;
+            writeln!(
+                w,
+                "stages: {} segments ({} kept), {} sections ({} kept, {} too short, {} too few circles), circles {} valid / {} invalid, {} clusters",
+                st.segments,
+                st.segments_kept,
+                st.sections,
+                st.sections_kept,
+                st.sections_dropped_height,
+                st.sections_dropped_circles,
+                st.circles_valid,
+                st.circles_invalid,
+                st.clusters
+            )?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,127 @@
+//! Landmark output records: JSON documents and CSV rows (issue 3's format).
+//!
+//! Coordinates are metres in the sensor frame, shifted back by the scan's origin so they
+//! are in the input file's coordinates; `direction` is a unit vector pointing up.
+
+use crate::trunk::{Extraction, Stats, Trunk};
+use serde::{Deserialize, Serialize};
+
+/// One trunk as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrunkRecord {
+    /// Index within the scan.
+    pub id: u32,
+    /// Axis point at the lowest point's height, metres.
+    pub bottom: [f64; 3],
+    /// Axis point at the highest point's height, metres.
+    pub top: [f64; 3],
+    /// Unit direction, up.
+    pub direction: [f64; 3],
+    /// Radius, metres.
+    pub radius: f64,
+    /// Fitting error e_k (eq. 13), metres.
+    pub fitting_error: f64,
+    /// WHOLE, NON_BRANCHED or BRANCHED.
+    pub label: String,
+    /// Sections merged.
+    pub sections: u32,
+    /// Valid circles.
+    pub circles: u32,
+    /// Points.
+    pub points: u32,
+}
+
+impl TrunkRecord {
+    /// The record of `t`, shifted by `origin_m`.
+    pub fn new(t: &Trunk, origin_m: [f64; 3]) -> Self {
+        let shift = |v: &crate::geometry::Vec3| [v.x + origin_m[0], v.y + origin_m[1], v.z + origin_m[2]];
+        TrunkRecord {
+            id: t.id,
+            bottom: shift(&t.bottom_m),
+            top: shift(&t.top_m),
+            direction: [t.direction.x, t.direction.y, t.direction.z],
+            radius: t.radius_m,
+            fitting_error: t.fitting_error_m,
+            label: t.label.as_str().to_string(),
+            sections: t.sections,
+            circles: t.circles,
+            points: t.points,
+        }
+    }
+}
+
+/// One scan as written.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScanRecord {
+    /// Scan index within the source (0 for LAS/LAZ).
+    pub index: usize,
+    /// Scan time, seconds, if known.
+    pub timestamp: Option<f64>,
+    /// Points in the scan.
+    pub points: u64,
+    /// Rows in the scan.
+    pub rows: u64,
+    /// Extraction wall time, seconds.
+    pub elapsed_s: f64,
+    /// The trunks.
+    pub trunks: Vec<TrunkRecord>,
+    /// Per-stage counts and timings.
+    pub stats: Stats,
+}
+
+impl ScanRecord {
+    /// The record of one extraction.
+    pub fn new(index: usize, timestamp: Option<f64>, origin_m: [f64; 3], ex: &Extraction, elapsed_s: f64) -> Self {
+        ScanRecord {
+            index,
+            timestamp,
+            points: ex.stats.points,
+            rows: ex.stats.rows,
+            elapsed_s,
+            trunks: ex.trunks.iter().map(|t| TrunkRecord::new(t, origin_m)).collect(),
+            stats: ex.stats,
+        }
+    }
+}
+
+/// One input file as written: the JSON document of `trunkline extract`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SourceRecord {
+    /// Input path as given.
+    pub source: String,
+    /// Its scans.
+    pub scans: Vec<ScanRecord>,
+}
+
+/// CSV header matching [`csv_row`].
+pub const CSV_HEADER: [&str; 19] = [
+    "source", "scan", "timestamp", "id", "bottom_x", "bottom_y", "bottom_z", "top_x", "top_y", "top_z",
+    "direction_x", "direction_y", "direction_z", "radius", "fitting_error", "label", "sections", "circles",
+    "points",
+];
+
+/// One CSV row for a trunk.
+pub fn csv_row(source: &str, scan: &ScanRecord, t: &TrunkRecord) -> Vec<String> {
+    let f = |v: f64| format!("{v:.6}");
+    vec![
+        source.to_string(),
+        scan.index.to_string(),
+        scan.timestamp.map(|t| format!("{t:.9}")).unwrap_or_default(),
+        t.id.to_string(),
+        f(t.bottom[0]),
+        f(t.bottom[1]),
+        f(t.bottom[2]),
+        f(t.top[0]),
+        f(t.top[1]),
+        f(t.top[2]),
+        f(t.direction[0]),
+        f(t.direction[1]),
+        f(t.direction[2]),
+        f(t.radius),
+        f(t.fitting_error),
+        t.label.clone(),
+        t.sections.to_string(),
+        t.circles.to_string(),
+        t.points.to_string(),
+    ]
+}
