@@ -108,7 +108,9 @@ impl Default for SectionParams {
 
 impl Default for CircleParams {
     fn default() -> Self {
-        CircleParams { min_segment_points: 3 }
+        CircleParams {
+            min_segment_points: 3,
+        }
     }
 }
 
@@ -124,7 +126,9 @@ impl Default for AxisParams {
 
 impl Default for ClusterParams {
     fn default() -> Self {
-        ClusterParams { above_tolerance_m: 0.1 }
+        ClusterParams {
+            above_tolerance_m: 0.1,
+        }
     }
 }
 
@@ -140,7 +144,10 @@ fn positive(name: &str, v: f64) -> Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(Error::param(name, format!("must be a positive number, got {v}")))
+        Err(Error::param(
+            name,
+            format!("must be a positive number, got {v}"),
+        ))
     }
 }
 
@@ -148,7 +155,10 @@ fn non_negative(name: &str, v: f64) -> Result<()> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(Error::param(name, format!("must be zero or positive, got {v}")))
+        Err(Error::param(
+            name,
+            format!("must be zero or positive, got {v}"),
+        ))
     }
 }
 
@@ -161,14 +171,20 @@ impl Params {
             return Err(Error::param("section.min_segments", "must be at least 2"));
         }
         if self.circle.min_segment_points < 3 {
-            return Err(Error::param("circle.min_segment_points", "must be at least 3 (a circle needs 3 points)"));
+            return Err(Error::param(
+                "circle.min_segment_points",
+                "must be at least 3 (a circle needs 3 points)",
+            ));
         }
         positive("axis.convergence_rad", self.axis.convergence_rad)?;
         if self.axis.max_iterations == 0 {
             return Err(Error::param("axis.max_iterations", "must be at least 1"));
         }
         if self.axis.min_valid_circles < 2 {
-            return Err(Error::param("axis.min_valid_circles", "must be at least 2 (a line needs 2 points)"));
+            return Err(Error::param(
+                "axis.min_valid_circles",
+                "must be at least 2 (a line needs 2 points)",
+            ));
         }
         non_negative("cluster.above_tolerance_m", self.cluster.above_tolerance_m)?;
         positive("integrate.max_turn_rad", self.integrate.max_turn_rad)?;

@@ -12,7 +12,9 @@ use trunkline::params::Params;
 
 /// Extract tree-trunk landmarks (axis + radius + fitting error) from scans.
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Examples:\n  trunkline extract scans/normal.laz\n  trunkline extract scans/*.laz --format csv -o trunks.csv\n  trunkline extract plot.laz --origin 5,5,1.3 --params my.toml --format json")]
+#[command(
+    after_help = "Examples:\n  trunkline extract scans/normal.laz\n  trunkline extract scans/*.laz --format csv -o trunks.csv\n  trunkline extract plot.laz --origin 5,5,1.3 --params my.toml --format json"
+)]
 pub struct ExtractArgs {
     /// LAS/LAZ scans; several run in parallel.
     #[arg(required = true)]
@@ -50,11 +52,18 @@ pub fn load_params(path: Option<&Path>) -> Result<Params> {
 pub fn extract_file(path: &Path, input: &ScanInput, params: &Params) -> Result<SourceRecord> {
     let read = trunkline::io::read_las(path, &input.read_options()?)?;
     let t0 = Instant::now();
-    let ex = trunkline::trunk::extract(&read.scan, params).with_context(|| format!("{}", path.display()))?;
+    let ex = trunkline::trunk::extract(&read.scan, params)
+        .with_context(|| format!("{}", path.display()))?;
     let elapsed = t0.elapsed().as_secs_f64();
     Ok(SourceRecord {
         source: path.display().to_string(),
-        scans: vec![ScanRecord::new(0, read.scan.timestamp_s, read.scan.origin_m, &ex, elapsed)],
+        scans: vec![ScanRecord::new(
+            0,
+            read.scan.timestamp_s,
+            read.scan.origin_m,
+            &ex,
+            elapsed,
+        )],
     })
 }
 

@@ -34,7 +34,8 @@ pub struct TrunkRecord {
 impl TrunkRecord {
     /// The record of `t`, shifted by `origin_m`.
     pub fn new(t: &Trunk, origin_m: [f64; 3]) -> Self {
-        let shift = |v: &crate::geometry::Vec3| [v.x + origin_m[0], v.y + origin_m[1], v.z + origin_m[2]];
+        let shift =
+            |v: &crate::geometry::Vec3| [v.x + origin_m[0], v.y + origin_m[1], v.z + origin_m[2]];
         TrunkRecord {
             id: t.id,
             bottom: shift(&t.bottom_m),
@@ -71,14 +72,24 @@ pub struct ScanRecord {
 
 impl ScanRecord {
     /// The record of one extraction.
-    pub fn new(index: usize, timestamp: Option<f64>, origin_m: [f64; 3], ex: &Extraction, elapsed_s: f64) -> Self {
+    pub fn new(
+        index: usize,
+        timestamp: Option<f64>,
+        origin_m: [f64; 3],
+        ex: &Extraction,
+        elapsed_s: f64,
+    ) -> Self {
         ScanRecord {
             index,
             timestamp,
             points: ex.stats.points,
             rows: ex.stats.rows,
             elapsed_s,
-            trunks: ex.trunks.iter().map(|t| TrunkRecord::new(t, origin_m)).collect(),
+            trunks: ex
+                .trunks
+                .iter()
+                .map(|t| TrunkRecord::new(t, origin_m))
+                .collect(),
             stats: ex.stats,
         }
     }
@@ -95,8 +106,24 @@ pub struct SourceRecord {
 
 /// CSV header matching [`csv_row`].
 pub const CSV_HEADER: [&str; 19] = [
-    "source", "scan", "timestamp", "id", "bottom_x", "bottom_y", "bottom_z", "top_x", "top_y", "top_z",
-    "direction_x", "direction_y", "direction_z", "radius", "fitting_error", "label", "sections", "circles",
+    "source",
+    "scan",
+    "timestamp",
+    "id",
+    "bottom_x",
+    "bottom_y",
+    "bottom_z",
+    "top_x",
+    "top_y",
+    "top_z",
+    "direction_x",
+    "direction_y",
+    "direction_z",
+    "radius",
+    "fitting_error",
+    "label",
+    "sections",
+    "circles",
     "points",
 ];
 
@@ -106,7 +133,9 @@ pub fn csv_row(source: &str, scan: &ScanRecord, t: &TrunkRecord) -> Vec<String> 
     vec![
         source.to_string(),
         scan.index.to_string(),
-        scan.timestamp.map(|t| format!("{t:.9}")).unwrap_or_default(),
+        scan.timestamp
+            .map(|t| format!("{t:.9}"))
+            .unwrap_or_default(),
         t.id.to_string(),
         f(t.bottom[0]),
         f(t.bottom[1]),

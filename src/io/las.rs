@@ -18,6 +18,10 @@ use crate::{Error, Result};
 use std::io::{BufWriter, Seek};
 use std::path::Path;
 
+/// Largest coordinate accepted relative to the origin, metres: beyond it f32 sensor-frame
+/// coordinates lose millimetre precision (and no LiDAR sees that far).
+const MAX_OFFSET_M: f64 = 10_000.0;
+
 /// Points decoded per batch.
 const BATCH: u64 = 65_536;
 
@@ -206,6 +210,18 @@ pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
                     format!(
                         "point {} has a non-finite coordinate",
                         read_total + i as u64
+                    ),
+                ));
+            }
+            if x.abs().max(y.abs()).max(z.abs()) > MAX_OFFSET_M {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "point {} lies {:.0} m from the sensor origin {:?}: scans are processed in the \
+                         sensor frame, give the sensor position with --origin X,Y,Z",
+                        read_total + i as u64,
+                        x.abs().max(y.abs()).max(z.abs()),
+                        opts.origin_m
                     ),
                 ));
             }

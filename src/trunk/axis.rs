@@ -110,7 +110,9 @@ pub fn fit_section(section: Section, params: &Params) -> SectionOutcome {
     let (lo, hi) = section
         .points
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p[2] as f64), h.max(p[2] as f64)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+            (l.min(p[2] as f64), h.max(p[2] as f64))
+        });
     let end_at = |z: f64| {
         line.at_height(z).unwrap_or_else(|| {
             // A near-horizontal axis: project the extreme point on the line.
@@ -162,7 +164,11 @@ mod tests {
                 let w = -base;
                 let dc = d - dir * d.dot(&dir);
                 let wc = w - dir * w.dot(&dir);
-                let (qa, qb, qc) = (dc.dot(&dc), 2.0 * dc.dot(&wc), wc.dot(&wc) - radius * radius);
+                let (qa, qb, qc) = (
+                    dc.dot(&dc),
+                    2.0 * dc.dot(&wc),
+                    wc.dot(&wc) - radius * radius,
+                );
                 let disc = qb * qb - 4.0 * qa * qc;
                 if disc < 0.0 {
                     continue;
@@ -197,7 +203,13 @@ mod tests {
         let SectionOutcome::Fitted(f) = fit_section(s, &Params::default()) else {
             panic!("rejected");
         };
-        let err = f.axis.direction.dot(&dir).clamp(-1.0, 1.0).acos().to_degrees();
+        let err = f
+            .axis
+            .direction
+            .dot(&dir)
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees();
         assert!(err < 0.5, "axis error {err}°, {} iterations", f.iterations);
         assert!((f.radius_m - 0.2).abs() < 0.01, "radius {}", f.radius_m);
         assert!(f.iterations > 1);
@@ -207,6 +219,9 @@ mod tests {
     #[test]
     fn too_few_valid_circles_is_a_rejection() {
         let s = cylinder_section(Vec3::z(), Vec3::new(4.0, 3.0, 0.0), 0.2, 2);
-        assert!(matches!(fit_section(s, &Params::default()), SectionOutcome::Rejected { valid: 2, .. }));
+        assert!(matches!(
+            fit_section(s, &Params::default()),
+            SectionOutcome::Rejected { valid: 2, .. }
+        ));
     }
 }

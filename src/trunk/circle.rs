@@ -115,7 +115,8 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
     }
     let r_sub = radius_lower_bound_m(r_first, r_last, alpha_sub);
     let r_sup = 0.5
-        * (radius_upper_bound_m(r_first, d_first, alpha_sup) + radius_upper_bound_m(r_last, d_last, alpha_sup));
+        * (radius_upper_bound_m(r_first, d_first, alpha_sup)
+            + radius_upper_bound_m(r_last, d_last, alpha_sup));
     let radius = 0.5 * (r_sub + r_sup);
 
     // Centre with R fixed (eq. 7), from a start behind the segment's middle.
@@ -275,7 +276,10 @@ mod tests {
                         continue;
                     }
                     let s = fit(c, radius, step);
-                    assert!(s.r_sub_m <= radius + 1e-9, "range {range} R {radius}: {s:?}");
+                    assert!(
+                        s.r_sub_m <= radius + 1e-9,
+                        "range {range} R {radius}: {s:?}"
+                    );
                     assert!(radius < s.r_sup_m, "range {range} R {radius}: {s:?}");
                 }
             }
@@ -319,7 +323,13 @@ mod tests {
             .iter()
             .map(|&a| [(4.7 + 0.3 * a.cos()) as f32, (0.3 * a.sin()) as f32, 0.0])
             .collect();
-        let s = fit_segment_circle(&pts, &SegmentContext { column_span: 4, ..ctx });
+        let s = fit_segment_circle(
+            &pts,
+            &SegmentContext {
+                column_span: 4,
+                ..ctx
+            },
+        );
         assert!(!s.valid, "{s:?}");
         assert!(!fit_segment_circle(&pts[..1], &ctx).valid);
         let same = [[1.0f32, 0.0, 0.0]; 3];

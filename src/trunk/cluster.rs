@@ -57,7 +57,11 @@ pub fn axis_distance_m(a: &SectionFit, b: &SectionFit) -> f64 {
             return (a.axis.at(s) - b.axis.at(t)).norm();
         }
     }
-    let (lower, upper) = if a.lowest_z_m <= b.lowest_z_m { (a, b) } else { (b, a) };
+    let (lower, upper) = if a.lowest_z_m <= b.lowest_z_m {
+        (a, b)
+    } else {
+        (b, a)
+    };
     upper
         .axis
         .distance_to(&lower.top_m)
@@ -104,7 +108,9 @@ fn insert(c: &mut Cluster, i: usize, fits: &[SectionFit], params: &ClusterParams
     let ti = &fits[i];
     let highest = c.sections[c.sections.len() - 1];
     // (1) Not branched and above the highest section: the tree continues upwards.
-    if c.label != Label::Branched && ti.lowest_z_m >= fits[highest].highest_z_m - params.above_tolerance_m {
+    if c.label != Label::Branched
+        && ti.lowest_z_m >= fits[highest].highest_z_m - params.above_tolerance_m
+    {
         c.sections.push(i);
         c.label = Label::NonBranched;
         return;
@@ -162,7 +168,10 @@ pub(crate) mod tests {
         let a = fit(0, Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0), 0.2);
         let b = fit(1, Vec3::new(0.05, 0.0, 3.0), Vec3::new(0.15, 0.0, 5.0), 0.2);
         let d = axis_distance_m(&a, &b);
-        let want = b.axis.distance_to(&a.top_m).min(a.axis.distance_to(&b.bottom_m));
+        let want = b
+            .axis
+            .distance_to(&a.top_m)
+            .min(a.axis.distance_to(&b.bottom_m));
         assert!((d - want).abs() < 1e-12);
         assert!((a.axis.distance_to(&b.bottom_m) - 0.05).abs() < 1e-12);
         assert_eq!(axis_distance_m(&b, &a), d, "symmetric");

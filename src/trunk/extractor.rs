@@ -112,7 +112,10 @@ impl Extractor {
         if let Some(last) = self.last_row {
             let up = row.index > last;
             if row.index == last || self.ascending.is_some_and(|a| a != up) {
-                return Err(Error::RowOrder { last, got: row.index });
+                return Err(Error::RowOrder {
+                    last,
+                    got: row.index,
+                });
             }
             self.ascending = Some(up);
         }
@@ -130,13 +133,20 @@ impl Extractor {
         } else {
             self.clean.index = row.index;
             self.clean.points.clear();
-            self.clean.points.extend(row.points.iter().filter(|p| p.is_finite()));
+            self.clean
+                .points
+                .extend(row.points.iter().filter(|p| p.is_finite()));
             self.stats.points_nonfinite += (row.points.len() - self.clean.points.len()) as u64;
             &self.clean
         };
         self.segments.clear();
-        segment_row(&row.points, self.params.max_trunk_radius_m, &mut self.segments);
-        self.assembler.push_row(row, &self.segments, &mut self.closed);
+        segment_row(
+            &row.points,
+            self.params.max_trunk_radius_m,
+            &mut self.segments,
+        );
+        self.assembler
+            .push_row(row, &self.segments, &mut self.closed);
         self.stats.timings.segment_assemble_s += t0.elapsed().as_secs_f64();
         if self.closed.len() >= BATCH {
             self.fit_closed();
@@ -154,7 +164,10 @@ impl Extractor {
             .partition(|s| s.is_tall_enough(&params.section));
         self.stats.sections_dropped_height += short.len() as u64;
         self.stats.sections_kept += tall.len() as u64;
-        let outcomes: Vec<SectionOutcome> = tall.into_par_iter().map(|s| fit_section(s, params)).collect();
+        let outcomes: Vec<SectionOutcome> = tall
+            .into_par_iter()
+            .map(|s| fit_section(s, params))
+            .collect();
         for o in outcomes {
             match o {
                 SectionOutcome::Fitted(f) => {

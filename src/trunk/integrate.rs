@@ -69,7 +69,11 @@ fn turn_rad(a: &Vec3, b: &Vec3) -> f64 {
 }
 
 /// Integrates one cluster into a trunk; `None` if its merged circles give no axis.
-pub fn integrate_cluster(cluster: &Cluster, fits: &[SectionFit], params: &IntegrateParams) -> Option<Trunk> {
+pub fn integrate_cluster(
+    cluster: &Cluster,
+    fits: &[SectionFit],
+    params: &IntegrateParams,
+) -> Option<Trunk> {
     let mut chain: &[usize] = &cluster.sections;
     if cluster.label == Label::Branched {
         if let Some(b) = cluster.branch {
@@ -85,9 +89,13 @@ pub fn integrate_cluster(cluster: &Cluster, fits: &[SectionFit], params: &Integr
         merged.push(w[1]);
     }
     let centres = || {
-        merged
-            .iter()
-            .flat_map(|&k| fits[k].circles.iter().filter(|c| c.valid).map(|c| c.center_m))
+        merged.iter().flat_map(|&k| {
+            fits[k]
+                .circles
+                .iter()
+                .filter(|c| c.valid)
+                .map(|c| c.center_m)
+        })
     };
     let axis = if merged.len() == 1 {
         fits[merged[0]].axis
@@ -105,10 +113,18 @@ pub fn integrate_cluster(cluster: &Cluster, fits: &[SectionFit], params: &Integr
         return None;
     }
     let radius_m = rsum / circles as f64;
-    let lo = merged.iter().map(|&k| fits[k].lowest_z_m).fold(f64::INFINITY, f64::min);
-    let hi = merged.iter().map(|&k| fits[k].highest_z_m).fold(f64::NEG_INFINITY, f64::max);
+    let lo = merged
+        .iter()
+        .map(|&k| fits[k].lowest_z_m)
+        .fold(f64::INFINITY, f64::min);
+    let hi = merged
+        .iter()
+        .map(|&k| fits[k].highest_z_m)
+        .fold(f64::NEG_INFINITY, f64::max);
     let bottom_m = axis.at_height(lo).unwrap_or(fits[merged[0]].bottom_m);
-    let top_m = axis.at_height(hi).unwrap_or(fits[merged[merged.len() - 1]].top_m);
+    let top_m = axis
+        .at_height(hi)
+        .unwrap_or(fits[merged[merged.len() - 1]].top_m);
     let points = merged.iter().flat_map(|&k| fits[k].points.iter());
     let fitting_error_m = fitting_error_m(&axis, radius_m, points)?;
     Some(Trunk {
@@ -145,7 +161,13 @@ mod tests {
         f.points = f
             .circles
             .iter()
-            .map(|c| [(c.center_m.x + c.radius_m) as f32, c.center_m.y as f32, c.center_m.z as f32])
+            .map(|c| {
+                [
+                    (c.center_m.x + c.radius_m) as f32,
+                    c.center_m.y as f32,
+                    c.center_m.z as f32,
+                ]
+            })
             .collect();
         f
     }
@@ -170,8 +192,14 @@ mod tests {
 
     #[test]
     fn bent_cluster_stops_at_the_kink_and_branch_is_dropped() {
-        let lower = with_circles(fit(0, Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 2.0), 0.2), 5);
-        let upper = with_circles(fit(1, Vec3::new(3.0, 0.0, 2.0), Vec3::new(3.7, 0.0, 4.0), 0.2), 5);
+        let lower = with_circles(
+            fit(0, Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 2.0), 0.2),
+            5,
+        );
+        let upper = with_circles(
+            fit(1, Vec3::new(3.0, 0.0, 2.0), Vec3::new(3.7, 0.0, 4.0), 0.2),
+            5,
+        );
         let c = Cluster {
             sections: vec![0, 1],
             label: Label::NonBranched,
@@ -192,8 +220,14 @@ mod tests {
 
     #[test]
     fn broken_cluster_merges_and_refits() {
-        let a = with_circles(fit(0, Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 1.5), 0.2), 4);
-        let b = with_circles(fit(1, Vec3::new(3.0, 0.0, 2.5), Vec3::new(3.0, 0.0, 5.0), 0.2), 6);
+        let a = with_circles(
+            fit(0, Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 1.5), 0.2),
+            4,
+        );
+        let b = with_circles(
+            fit(1, Vec3::new(3.0, 0.0, 2.5), Vec3::new(3.0, 0.0, 5.0), 0.2),
+            6,
+        );
         let c = Cluster {
             sections: vec![0, 1],
             label: Label::NonBranched,

@@ -55,7 +55,9 @@ impl Section {
         let (lo, hi) = self
             .points
             .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| (l.min(p[2]), h.max(p[2])));
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| {
+                (l.min(p[2]), h.max(p[2]))
+            });
         if lo.is_finite() {
             (hi - lo) as f64
         } else {
@@ -163,7 +165,8 @@ impl SectionAssembler {
             }
         }
         // Nearest pairs first; one segment per section and one section per segment.
-        self.candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        self.candidates
+            .sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         self.taken_section.clear();
         self.taken_section.resize(self.open.len(), false);
         self.taken_segment.clear();
@@ -263,7 +266,13 @@ mod tests {
             let disc = b * b - (centre[0].powi(2) + centre[1].powi(2) - radius * radius);
             if disc >= 0.0 && b > 0.0 {
                 let t = b - disc.sqrt();
-                points.push(Point::new((t * d[0]) as f32, (t * d[1]) as f32, z as f32, index, c));
+                points.push(Point::new(
+                    (t * d[0]) as f32,
+                    (t * d[1]) as f32,
+                    z as f32,
+                    index,
+                    c,
+                ));
             }
         }
         Row { index, points }

@@ -47,7 +47,12 @@ impl Segment {
 /// assert!((dt - 0.2068).abs() < 1e-4);
 /// ```
 #[inline]
-pub fn occlusion_distance_m(r_m: f64, cos_delta: f64, sin_delta: f64, radius_m: f64) -> Option<f64> {
+pub fn occlusion_distance_m(
+    r_m: f64,
+    cos_delta: f64,
+    sin_delta: f64,
+    radius_m: f64,
+) -> Option<f64> {
     let b = r_m * cos_delta + radius_m * sin_delta;
     let disc = b * b - r_m * r_m;
     if disc < 0.0 || b <= 0.0 {
@@ -171,15 +176,26 @@ mod tests {
         let d = 0.25f64.to_radians();
         let dt = occlusion_distance_m(10.0, d.cos(), d.sin(), 0.5).unwrap();
         assert!((dt - 0.2068).abs() < 5e-5, "{dt}");
-        for &(r, deg, radius) in &[(10.0, 0.25, 0.5), (2.0, 0.25, 0.5), (25.0, 1.0, 0.3), (5.0, 2.0, 0.45)] {
+        for &(r, deg, radius) in &[
+            (10.0, 0.25, 0.5),
+            (2.0, 0.25, 0.5),
+            (25.0, 1.0, 0.3),
+            (5.0, 2.0, 0.45),
+        ] {
             let d = f64::to_radians(deg);
             let a = occlusion_distance_m(r, d.cos(), d.sin(), radius).unwrap();
             let exact = tangent_construction(r, d, radius);
-            assert!((a - exact).abs() < 1e-9, "r={r} δ={deg}° R={radius}: {a} vs {exact}");
+            assert!(
+                (a - exact).abs() < 1e-9,
+                "r={r} δ={deg}° R={radius}: {a} vs {exact}"
+            );
             // The tangent circle is one of all circles of radius R through P (P visible):
             // the search over them can only find a larger gap, and not much larger.
             let search = brute_dt(r, d, radius);
-            assert!(a <= search + 1e-9 && a > 0.95 * search, "r={r} δ={deg}°: {a} vs {search}");
+            assert!(
+                a <= search + 1e-9 && a > 0.95 * search,
+                "r={r} δ={deg}°: {a} vs {search}"
+            );
         }
     }
 
@@ -202,7 +218,13 @@ mod tests {
             }
             let r = if c < 10 { 5.0 } else { 9.0 };
             let a = c as f64 * step;
-            pts.push(Point::new((r * a.cos()) as f32, (r * a.sin()) as f32, 0.0, 0, c));
+            pts.push(Point::new(
+                (r * a.cos()) as f32,
+                (r * a.sin()) as f32,
+                0.0,
+                0,
+                c,
+            ));
         }
         let mut segs = Vec::new();
         segment_row(&pts, 0.5, &mut segs);
