@@ -8,7 +8,10 @@ use trunkline::Error;
 fn row(index: u32, pts: &[(f32, f32, f32, u32)]) -> Row {
     Row {
         index,
-        points: pts.iter().map(|&(x, y, z, c)| Point::new(x, y, z, index, c)).collect(),
+        points: pts
+            .iter()
+            .map(|&(x, y, z, c)| Point::new(x, y, z, index, c))
+            .collect(),
     }
 }
 
@@ -27,23 +30,37 @@ fn one_row_and_one_point_rows_give_empty_results() {
     e.push_row(&row(0, &[(3.0, 0.0, 0.0, 5)])).unwrap();
     let ex = e.finish();
     assert!(ex.trunks.is_empty());
-    assert_eq!((ex.stats.rows, ex.stats.points, ex.stats.segments), (1, 1, 1));
+    assert_eq!(
+        (ex.stats.rows, ex.stats.points, ex.stats.segments),
+        (1, 1, 1)
+    );
 
     let mut e = Extractor::new(Params::default()).unwrap();
     for i in 0..20 {
-        e.push_row(&row(i, &[(3.0, 0.0, i as f32 * 0.1, 5)])).unwrap();
+        e.push_row(&row(i, &[(3.0, 0.0, i as f32 * 0.1, 5)]))
+            .unwrap();
     }
     let ex = e.finish();
     assert!(ex.trunks.is_empty());
-    assert_eq!(ex.stats.sections_kept + ex.stats.sections_dropped_height, ex.stats.sections);
+    assert_eq!(
+        ex.stats.sections_kept + ex.stats.sections_dropped_height,
+        ex.stats.sections
+    );
 }
 
 #[test]
 fn all_nan_points_are_dropped_and_counted() {
     let mut e = Extractor::new(Params::default()).unwrap();
     for i in 0..5 {
-        e.push_row(&row(i, &[(f32::NAN, 0.0, 0.0, 0), (1.0, f32::INFINITY, 0.0, 1), (f32::NAN, f32::NAN, f32::NAN, 2)]))
-            .unwrap();
+        e.push_row(&row(
+            i,
+            &[
+                (f32::NAN, 0.0, 0.0, 0),
+                (1.0, f32::INFINITY, 0.0, 1),
+                (f32::NAN, f32::NAN, f32::NAN, 2),
+            ],
+        ))
+        .unwrap();
     }
     let ex = e.finish();
     assert!(ex.trunks.is_empty());
@@ -57,12 +74,23 @@ fn extreme_values_do_not_panic() {
     let vals = [0.0f32, -0.0, 1e-40, f32::MIN_POSITIVE, 3e38, -3e38, 1e-3];
     for i in 0..10u32 {
         let pts: Vec<(f32, f32, f32, u32)> = (0..vals.len() as u32)
-            .map(|c| (vals[(c as usize + i as usize) % vals.len()], vals[c as usize], 0.5, c))
+            .map(|c| {
+                (
+                    vals[(c as usize + i as usize) % vals.len()],
+                    vals[c as usize],
+                    0.5,
+                    c,
+                )
+            })
             .collect();
         e.push_row(&row(i, &pts)).unwrap();
     }
     // Duplicate points and a ring of identical points.
-    e.push_row(&row(10, &[(2.0, 2.0, 0.0, 0), (2.0, 2.0, 0.0, 1), (2.0, 2.0, 0.0, 2)])).unwrap();
+    e.push_row(&row(
+        10,
+        &[(2.0, 2.0, 0.0, 0), (2.0, 2.0, 0.0, 1), (2.0, 2.0, 0.0, 2)],
+    ))
+    .unwrap();
     let _ = e.finish();
 }
 
@@ -75,21 +103,31 @@ fn rows_out_of_order_are_an_error() {
     assert!(matches!(err, Error::RowOrder { last: 4, got: 6 }), "{err}");
     let mut e = Extractor::new(Params::default()).unwrap();
     e.push_row(&row(5, &[])).unwrap();
-    assert!(e.push_row(&row(5, &[])).is_err(), "a repeated row is out of order");
+    assert!(
+        e.push_row(&row(5, &[])).is_err(),
+        "a repeated row is out of order"
+    );
     let mut e = Extractor::new(Params::default()).unwrap();
-    let err = e.push_row(&row(0, &[(1.0, 0.0, 0.0, 3), (1.0, 0.1, 0.0, 2)])).unwrap_err();
+    let err = e
+        .push_row(&row(0, &[(1.0, 0.0, 0.0, 3), (1.0, 0.1, 0.0, 2)]))
+        .unwrap_err();
     assert!(err.to_string().contains("ascending column"), "{err}");
 }
 
 #[test]
 fn parameters_out_of_range_are_errors() {
-    let mut p = Params::default();
-    p.max_trunk_radius_m = -0.5;
+    let p = Params {
+        max_trunk_radius_m: -0.5,
+        ..Params::default()
+    };
     let e = Extractor::new(p).unwrap_err().to_string();
     assert!(e.contains("max_trunk_radius_m"), "{e}");
     let mut p = Params::default();
     p.axis.max_iterations = 0;
-    assert!(Extractor::new(p).unwrap_err().to_string().contains("axis.max_iterations"));
+    assert!(Extractor::new(p)
+        .unwrap_err()
+        .to_string()
+        .contains("axis.max_iterations"));
     let mut p = Params::default();
     p.integrate.max_turn_rad = f64::NAN;
     assert!(Extractor::new(p).is_err());

@@ -147,8 +147,7 @@ fn write_table(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<(
             )?;
             writeln!(
                 w,
-                "{:>4} {:>8} {:>8} {:>7} {:>8} {:>7} {:>6} {:>8}  {}",
-                "id", "x_m", "y_m", "z_m", "radius_m", "len_m", "tilt°", "e_k_mm", "label"
+                "  id      x_m      y_m     z_m radius_m   len_m  tilt°   e_k_mm  label"
             )?;
             for t in &s.trunks {
                 let len = ((t.top[0] - t.bottom[0]).powi(2)

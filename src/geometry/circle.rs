@@ -32,7 +32,7 @@ pub struct CircleFit {
 /// assert!((fit.center_m - c).norm() < 1e-9);
 /// ```
 pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) -> Option<CircleFit> {
-    if points.len() < 2 || !(radius_m > 0.0) || !radius_m.is_finite() {
+    if points.len() < 2 || !(radius_m.is_finite() && radius_m > 0.0) {
         return None;
     }
     let mut c = start_m;

@@ -31,7 +31,7 @@ impl Line3 {
     /// Returns `None` when `direction` is zero or not finite.
     pub fn new(point_m: Vec3, direction: Vec3) -> Option<Self> {
         let n = direction.norm();
-        if !(n.is_finite() && n > 0.0) || !point_m.iter().all(|v| v.is_finite()) {
+        if !(n.is_finite() && n > 0.0 && point_m.iter().all(|v| v.is_finite())) {
             return None;
         }
         Some(Line3 {
@@ -133,7 +133,7 @@ where
     let eig = cov.symmetric_eigen();
     let imax = eig.eigenvalues.imax();
     let lmax = eig.eigenvalues[imax];
-    if !(lmax > 0.0) {
+    if lmax.is_nan() || lmax <= 0.0 {
         return None;
     }
     let mut dir: Vec3 = eig.eigenvectors.column(imax).into_owned();

@@ -210,60 +210,6 @@ pub fn estimate_angular_step(
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn rejects_bad_steps() {
-        let g = VirtualGrid {
-            projection: Projection::Spinning,
-            origin_m: [0.0; 3],
-            row_step_rad: 0.0,
-            col_step_rad: 0.01,
-        };
-        assert!(build_virtual_rows(&[[1.0, 0.0, 0.0]], &g).is_err());
-    }
-
-    #[test]
-    fn rings_on_a_grid_are_recovered() {
-        // Two rings 2° apart, columns 0.5° apart, seen from origin (10, 0, 0).
-        let mut pts = Vec::new();
-        for ring in 0..4 {
-            for c in 0..100 {
-                let e = (ring as f64 * 2.0f64).to_radians();
-                let a = (c as f64 * 0.5f64).to_radians();
-                let r = 5.0;
-                pts.push([
-                    10.0 + r * e.cos() * a.cos(),
-                    r * e.cos() * a.sin(),
-                    r * e.sin(),
-                ]);
-            }
-        }
-        pts.reverse();
-        let steps = estimate_angular_step(&pts, [10.0, 0.0, 0.0], Projection::Spinning).unwrap();
-        assert!(
-            (steps.col_step_rad.to_degrees() - 0.5).abs() < 0.01,
-            "{steps:?}"
-        );
-        assert!(
-            (steps.row_step_rad.to_degrees() - 2.0).abs() < 0.05,
-            "{steps:?}"
-        );
-        let g = VirtualGrid {
-            projection: Projection::Spinning,
-            origin_m: [10.0, 0.0, 0.0],
-            row_step_rad: steps.row_step_rad,
-            col_step_rad: steps.col_step_rad,
-        };
-        let s = build_virtual_rows(&pts, &g).unwrap();
-        assert_eq!(s.rows.len(), 4);
-        assert!(s.rows.iter().all(|r| r.points.len() == 100));
-        assert_eq!(s.rows[3].points[99].column, 99);
-    }
-}
-
 /// Rows from a recorded ring number, columns rebuilt by azimuth (clouds with a `ring`
 /// but no column, and Ouster's staggered columns): rings are renumbered by ascending mean
 /// elevation, and within a ring each point's column is its azimuth bin of width
@@ -325,4 +271,58 @@ pub fn rows_from_rings(mut points: Vec<Point>, col_step_rad: Option<f64>) -> Res
         p.column = ((azimuth(p) + std::f64::consts::PI) / step).round() as u32;
     }
     Ok((Scan::from_points(points, RowSource::Virtual)?, step))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_bad_steps() {
+        let g = VirtualGrid {
+            projection: Projection::Spinning,
+            origin_m: [0.0; 3],
+            row_step_rad: 0.0,
+            col_step_rad: 0.01,
+        };
+        assert!(build_virtual_rows(&[[1.0, 0.0, 0.0]], &g).is_err());
+    }
+
+    #[test]
+    fn rings_on_a_grid_are_recovered() {
+        // Two rings 2° apart, columns 0.5° apart, seen from origin (10, 0, 0).
+        let mut pts = Vec::new();
+        for ring in 0..4 {
+            for c in 0..100 {
+                let e = (ring as f64 * 2.0f64).to_radians();
+                let a = (c as f64 * 0.5f64).to_radians();
+                let r = 5.0;
+                pts.push([
+                    10.0 + r * e.cos() * a.cos(),
+                    r * e.cos() * a.sin(),
+                    r * e.sin(),
+                ]);
+            }
+        }
+        pts.reverse();
+        let steps = estimate_angular_step(&pts, [10.0, 0.0, 0.0], Projection::Spinning).unwrap();
+        assert!(
+            (steps.col_step_rad.to_degrees() - 0.5).abs() < 0.01,
+            "{steps:?}"
+        );
+        assert!(
+            (steps.row_step_rad.to_degrees() - 2.0).abs() < 0.05,
+            "{steps:?}"
+        );
+        let g = VirtualGrid {
+            projection: Projection::Spinning,
+            origin_m: [10.0, 0.0, 0.0],
+            row_step_rad: steps.row_step_rad,
+            col_step_rad: steps.col_step_rad,
+        };
+        let s = build_virtual_rows(&pts, &g).unwrap();
+        assert_eq!(s.rows.len(), 4);
+        assert!(s.rows.iter().all(|r| r.points.len() == 100));
+        assert_eq!(s.rows[3].points[99].column, 99);
+    }
 }
