@@ -2,6 +2,11 @@
 
 use super::Vec2;
 
+/// Gauss–Newton stops when the centre moves less than this, metres.
+const STEP_TOLERANCE_M: f64 = 1e-9;
+/// Gauss–Newton iteration cap.
+const MAX_ITERATIONS: u32 = 30;
+
 /// A fitted circle in a 2D frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CircleFit {
@@ -37,26 +42,35 @@ pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) ->
     }
     let mut c = start_m;
     let mut iterations = 0;
-    for _ in 0..50 {
+    while iterations < MAX_ITERATIONS {
         iterations += 1;
-        // Residual r_i = |p_i - c| - R; Jacobian row = -(p_i - c)/|p_i - c|.
-        let (mut jtj, mut jtr) = (nalgebra::Matrix2::<f64>::zeros(), Vec2::zeros());
+        // Residual r_i = |p_i − c| − R; Jacobian row j_i = −(p_i − c)/|p_i − c|.
+        let (mut a, mut b, mut d, mut gx, mut gy) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for p in points {
-            let d = p - c;
-            let n = d.norm();
+            let (dx, dy) = (p.x - c.x, p.y - c.y);
+            let n = (dx * dx + dy * dy).sqrt();
             if n < 1e-12 {
                 continue;
             }
-            let j = -d / n;
-            jtj += j * j.transpose();
-            jtr += j * (n - radius_m);
+            let (jx, jy) = (-dx / n, -dy / n);
+            let r = n - radius_m;
+            a += jx * jx;
+            b += jx * jy;
+            d += jy * jy;
+            gx += jx * r;
+            gy += jy * r;
         }
-        let step = jtj.try_inverse()? * -jtr;
-        c += step;
-        if !c.iter().all(|v| v.is_finite()) {
+        // Solve [a b; b d] · step = −g.
+        let det = a * d - b * b;
+        if !(det.is_finite() && det.abs() > 1e-18) {
             return None;
         }
-        if step.norm() < 1e-12 {
+        let step = Vec2::new(-(d * gx - b * gy) / det, -(a * gy - b * gx) / det);
+        c += step;
+        if !(c.x.is_finite() && c.y.is_finite()) {
+            return None;
+        }
+        if step.norm() < STEP_TOLERANCE_M {
             break;
         }
     }

@@ -136,21 +136,26 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
     mean_z /= n;
     mean_n /= n;
     let out = mean.try_normalize(1e-12).unwrap_or(Vec2::x());
-    // Start behind the segment (a convex contour) and in front of it (a concave one);
-    // keep the better fit, so the convexity check below can reject a concave segment.
-    let pts2 = proj_pts.as_slice();
-    let fit = [1.0, -1.0]
-        .into_iter()
-        .filter_map(|side| fit_circle_fixed_radius(pts2, radius, mean + out * (side * radius)))
-        .min_by(|a, b| a.rms_m.total_cmp(&b.rms_m));
-    let Some(fit) = fit else {
+    // Chord first→last; `side(q)` > 0 on one side. O's side is the sensor side.
+    let chord = last - first;
+    let side = |q: Vec2| chord.x * (q.y - first.y) - chord.y * (q.x - first.x);
+    let o_side = side(Vec2::zeros());
+    // Start the centre search on the side opposite to the bulge of the points: behind
+    // the segment for a contour bulging towards O (convex), in front for one bulging
+    // away (concave). Gauss–Newton then finds the least-squares centre of that side, and
+    // the convexity check below accepts only centres behind the segment.
+    let bulge: f64 = proj_pts.as_slice().iter().map(|&q| side(q)).sum();
+    let start_side = if bulge * o_side >= 0.0 { 1.0 } else { -1.0 };
+    let Some(fit) = fit_circle_fixed_radius(
+        proj_pts.as_slice(),
+        radius,
+        mean + out * (start_side * radius),
+    ) else {
         return invalid;
     };
     let c = fit.center_m;
     // Convexity: the centre and O on opposite sides of the chord first→last.
-    let chord = last - first;
-    let side = |q: Vec2| chord.x * (q.y - first.y) - chord.y * (q.x - first.x);
-    let convex = side(c) * side(Vec2::zeros()) < 0.0;
+    let convex = side(c) * o_side < 0.0;
     // Back to 3D: on the axis line through the plane centre, at the mass-centre height.
     let base = b.u * c.x + b.v * c.y;
     let t = if b.n.z > 0.1 {

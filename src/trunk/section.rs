@@ -102,6 +102,10 @@ pub struct SectionAssembler {
     candidates: Vec<(f64, usize, usize)>,
     taken_section: Vec<bool>,
     taken_segment: Vec<Option<usize>>,
+    adjacent: Vec<usize>,
+    centres: Vec<[f32; 2]>,
+    new_index: Vec<usize>,
+    still_open: Vec<OpenSection>,
 }
 
 impl SectionAssembler {
@@ -116,6 +120,10 @@ impl SectionAssembler {
             candidates: Vec::new(),
             taken_section: Vec::new(),
             taken_segment: Vec::new(),
+            adjacent: Vec::new(),
+            centres: Vec::new(),
+            new_index: Vec::new(),
+            still_open: Vec::new(),
         }
     }
 
@@ -131,19 +139,19 @@ impl SectionAssembler {
         let kept = |s: &&Segment| s.width_m < self.max_width_m;
         // Candidate (distance, segment, section) pairs from the previous row's sections.
         self.candidates.clear();
-        let adjacent: Vec<usize> = (0..self.open.len())
-            .filter(|&k| self.open[k].last_row.abs_diff(row.index) == 1)
-            .collect();
-        if !adjacent.is_empty() {
-            let centres: Vec<[f32; 2]> = adjacent
-                .iter()
-                .map(|&k| {
-                    let c = self.open[k].last_center;
-                    [c[0] as f32, c[1] as f32]
-                })
-                .collect();
+        self.adjacent.clear();
+        self.adjacent.extend(
+            (0..self.open.len()).filter(|&k| self.open[k].last_row.abs_diff(row.index) == 1),
+        );
+        let adjacent = &self.adjacent;
+        if !adjacent.is_empty() && segments.iter().any(|s| kept(&s)) {
+            self.centres.clear();
+            self.centres.extend(adjacent.iter().map(|&k| {
+                let c = self.open[k].last_center;
+                [c[0] as f32, c[1] as f32]
+            }));
             let radius = 0.5 * self.max_width_f32;
-            if let Ok(tree) = ImmutableKdTree::<f32, 2>::new_from_slice(&centres) {
+            if let Ok(tree) = ImmutableKdTree::<f32, 2>::new_from_slice(&self.centres) {
                 for (si, s) in segments.iter().enumerate().filter(|(_, s)| kept(s)) {
                     let q = [s.center_xy_m[0] as f32, s.center_xy_m[1] as f32];
                     let hits = tree
@@ -178,24 +186,25 @@ impl SectionAssembler {
             }
         }
         // Close sections not extended by this row (they can never grow again).
-        let mut extended_new_index = vec![usize::MAX; self.open.len()];
-        let mut still_open = Vec::with_capacity(self.open.len());
-        for (k, o) in std::mem::take(&mut self.open).into_iter().enumerate() {
+        self.new_index.clear();
+        self.new_index.resize(self.open.len(), usize::MAX);
+        self.still_open.clear();
+        for (k, o) in self.open.drain(..).enumerate() {
             if self.taken_section[k] {
-                extended_new_index[k] = still_open.len();
-                still_open.push(o);
+                self.new_index[k] = self.still_open.len();
+                self.still_open.push(o);
             } else {
                 closed.push(o.section);
             }
         }
-        self.open = still_open;
+        std::mem::swap(&mut self.open, &mut self.still_open);
         for (si, s) in segments.iter().enumerate() {
             if !kept(&s) {
                 continue;
             }
             self.counts.segments_kept += 1;
             let target = match self.taken_segment[si] {
-                Some(k) => extended_new_index[k],
+                Some(k) => self.new_index[k],
                 None => {
                     self.counts.sections += 1;
                     self.open.push(OpenSection {
