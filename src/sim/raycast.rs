@@ -1,0 +1,468 @@
+//! The ray caster: a uniform XY grid over the primitives, walked by a 2D DDA
+//! (Amanatides & Woo), and the sensor loop with noise, mixed pixels and dropouts.
+
+use super::hit;
+use super::scene::{Scene, Shape};
+use super::shapes::Ray;
+use super::truth::build_truth;
+use super::SimulatedScan;
+use crate::geometry::{orthonormal_basis, Vec3};
+use crate::scan::{Point, Row, RowSource, Scan, Sensor};
+use crate::{Error, Result};
+use nalgebra::Isometry3;
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+
+/// The nearest hit of a ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayHit {
+    /// Distance along the (unit) ray, metres.
+    pub range_m: f64,
+    /// Hit id: a tree id or a [`hit`] constant.
+    pub target: u32,
+    /// Outward unit surface normal at the hit, world frame.
+    pub normal: Vec3,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    prim: u32,
+    z_min: f32,
+    z_max: f32,
+}
+
+/// A uniform XY grid over a scene's primitives (the ground is tested analytically).
+#[derive(Debug, Clone)]
+pub struct SceneIndex<'a> {
+    scene: &'a Scene,
+    origin_xy_m: [f64; 2],
+    cell_m: f64,
+    nx: usize,
+    ny: usize,
+    cell_start: Vec<u32>,
+    entries: Vec<Entry>,
+}
+
+impl<'a> SceneIndex<'a> {
+    /// Builds the grid (cells of 1 m, coarser if the scene is larger than ~2 km).
+    pub fn new(scene: &'a Scene) -> Self {
+        let bounds: Vec<_> = scene.primitives.iter().map(|p| p.shape.bounds()).collect();
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for b in &bounds {
+            for k in 0..2 {
+                lo[k] = lo[k].min(b.min_m[k]);
+                hi[k] = hi[k].max(b.max_m[k]);
+            }
+        }
+        let mut index = SceneIndex {
+            scene,
+            origin_xy_m: [0.0; 2],
+            cell_m: 1.0,
+            nx: 0,
+            ny: 0,
+            cell_start: vec![0],
+            entries: Vec::new(),
+        };
+        if !(lo[0].is_finite() && lo[1].is_finite() && hi[0].is_finite() && hi[1].is_finite()) {
+            return index;
+        }
+        let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        let cell_m = (extent / 2048.0).max(1.0);
+        let nx = ((hi[0] - lo[0]) / cell_m).floor() as usize + 1;
+        let ny = ((hi[1] - lo[1]) / cell_m).floor() as usize + 1;
+        let cell_of =
+            |v: f64, o: f64, n: usize| (((v - o) / cell_m).floor().max(0.0) as usize).min(n - 1);
+        let ranges: Vec<_> = bounds
+            .iter()
+            .map(|b| {
+                (
+                    cell_of(b.min_m.x, lo[0], nx)..=cell_of(b.max_m.x, lo[0], nx),
+                    cell_of(b.min_m.y, lo[1], ny)..=cell_of(b.max_m.y, lo[1], ny),
+                )
+            })
+            .collect();
+        let mut counts = vec![0u32; nx * ny + 1];
+        for (xs, ys) in &ranges {
+            for iy in ys.clone() {
+                for ix in xs.clone() {
+                    counts[iy * nx + ix + 1] += 1;
+                }
+            }
+        }
+        for i in 1..counts.len() {
+            counts[i] += counts[i - 1];
+        }
+        let mut fill = counts.clone();
+        let mut entries = vec![
+            Entry {
+                prim: 0,
+                z_min: 0.0,
+                z_max: 0.0
+            };
+            counts[nx * ny] as usize
+        ];
+        for (i, ((xs, ys), b)) in ranges.iter().zip(&bounds).enumerate() {
+            // Rounded outwards so the f32 bounds stay conservative.
+            let e = Entry {
+                prim: i as u32,
+                z_min: (b.min_m.z - 1e-3) as f32,
+                z_max: (b.max_m.z + 1e-3) as f32,
+            };
+            for iy in ys.clone() {
+                for ix in xs.clone() {
+                    let c = iy * nx + ix;
+                    entries[fill[c] as usize] = e;
+                    fill[c] += 1;
+                }
+            }
+        }
+        index.origin_xy_m = lo;
+        index.cell_m = cell_m;
+        index.nx = nx;
+        index.ny = ny;
+        index.cell_start = counts;
+        index.entries = entries;
+        index
+    }
+
+    /// Nearest hit of `ray` (unit direction) within `max_range_m`: ground or primitive.
+    pub fn cast(&self, ray: &Ray, max_range_m: f64) -> Option<RayHit> {
+        // Best so far: (range, primitive index or None for the ground).
+        let mut best: Option<(f64, Option<u32>)> = self
+            .scene
+            .ground
+            .intersect(ray, 0.0, max_range_m)
+            .map(|t| (t, None));
+        let mut t_best = best.map_or(max_range_m, |b| b.0);
+        if self.nx > 0 {
+            let prims = &self.scene.primitives;
+            self.walk(ray, t_best, |entries, t_enter, t_exit| {
+                let (z0, z1) = (
+                    ray.origin_m.z + ray.direction.z * t_enter,
+                    ray.origin_m.z + ray.direction.z * t_exit.min(t_best),
+                );
+                let (zlo, zhi) = (z0.min(z1) as f32, z0.max(z1) as f32);
+                for e in entries {
+                    if e.z_max < zlo || e.z_min > zhi {
+                        continue;
+                    }
+                    let t = match &prims[e.prim as usize].shape {
+                        Shape::Cylinder(c) => c.intersect(ray, 0.0, t_best),
+                        Shape::Sphere(s) => s.intersect(ray, 0.0, t_best),
+                    };
+                    if let Some(t) = t.filter(|t| *t < t_best) {
+                        t_best = t;
+                        best = Some((t, Some(e.prim)));
+                    }
+                }
+                t_best > t_exit
+            });
+        }
+        let (range_m, prim) = best?;
+        let p = ray.origin_m + ray.direction * range_m;
+        Some(match prim {
+            None => RayHit {
+                range_m,
+                target: hit::GROUND,
+                normal: self.scene.ground.normal(),
+            },
+            Some(i) => {
+                let prim = &self.scene.primitives[i as usize];
+                let normal = match &prim.shape {
+                    Shape::Cylinder(c) => c.normal_at(&p),
+                    Shape::Sphere(s) => s.normal_at(&p),
+                };
+                RayHit {
+                    range_m,
+                    target: prim.target,
+                    normal,
+                }
+            }
+        })
+    }
+
+    /// Visits the cells the ray crosses up to `t_end`, nearest first, calling
+    /// `visit(entries, t_enter, t_exit)` until it returns `false`.
+    fn walk(&self, ray: &Ray, t_end: f64, mut visit: impl FnMut(&[Entry], f64, f64) -> bool) {
+        let (w, h) = (self.nx as f64 * self.cell_m, self.ny as f64 * self.cell_m);
+        let o = [
+            ray.origin_m.x - self.origin_xy_m[0],
+            ray.origin_m.y - self.origin_xy_m[1],
+        ];
+        let d = [ray.direction.x, ray.direction.y];
+        let (mut t0, mut t1) = (0.0f64, t_end);
+        for (k, size) in [w, h].into_iter().enumerate() {
+            if d[k] == 0.0 {
+                if o[k] < 0.0 || o[k] > size {
+                    return;
+                }
+            } else {
+                let (ta, tb) = ((0.0 - o[k]) / d[k], (size - o[k]) / d[k]);
+                t0 = t0.max(ta.min(tb));
+                t1 = t1.min(ta.max(tb));
+            }
+        }
+        if !(t0 <= t1) {
+            return;
+        }
+        let n = [self.nx, self.ny];
+        let mut cell = [0usize; 2];
+        let mut t_next = [f64::INFINITY; 2];
+        let mut t_delta = [f64::INFINITY; 2];
+        for k in 0..2 {
+            let p = o[k] + d[k] * t0;
+            cell[k] = ((p / self.cell_m).floor().max(0.0) as usize).min(n[k] - 1);
+            if d[k] > 0.0 {
+                t_next[k] = ((cell[k] + 1) as f64 * self.cell_m - o[k]) / d[k];
+                t_delta[k] = self.cell_m / d[k];
+            } else if d[k] < 0.0 {
+                t_next[k] = (cell[k] as f64 * self.cell_m - o[k]) / d[k];
+                t_delta[k] = -self.cell_m / d[k];
+            }
+        }
+        let mut t_enter = t0;
+        loop {
+            let t_exit = t_next[0].min(t_next[1]).min(t1);
+            let c = cell[1] * self.nx + cell[0];
+            let slice = &self.entries[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
+            if !visit(slice, t_enter, t_exit) || t_exit >= t1 {
+                return;
+            }
+            let k = if t_next[0] < t_next[1] { 0 } else { 1 };
+            if d[k] > 0.0 {
+                cell[k] += 1;
+                if cell[k] >= n[k] {
+                    return;
+                }
+            } else {
+                if cell[k] == 0 {
+                    return;
+                }
+                cell[k] -= 1;
+            }
+            t_enter = t_next[k];
+            t_next[k] += t_delta[k];
+        }
+    }
+}
+
+/// Sensor and noise options of [`simulate`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimOptions {
+    /// Master switch: `false` gives exact ranges, no mixed pixels, no dropouts.
+    pub noise: bool,
+    /// Range noise σ, metres; `None` = the sensor's (10 mm for the UTM-30LX).
+    pub range_noise_m: Option<f64>,
+    /// Probability that a beam returns nothing, whatever it hits. Default 0.01.
+    pub dropout_probability: f64,
+    /// Full beam divergence, radians. Default 0.15° (assumed, typical of 2D scanners):
+    /// a second ray at half of it probes the footprint edge for mixed pixels.
+    pub beam_divergence_rad: f64,
+    /// Probability of a mixed pixel when the footprint straddles a depth step.
+    /// Default 0.5.
+    pub mixed_pixel_probability: f64,
+    /// Least range difference between the two rays that counts as a depth step, metres.
+    /// Default 0.15.
+    pub mixed_pixel_min_gap_m: f64,
+    /// Start time of the scan, seconds. Default 0.
+    pub scan_start_s: f64,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            noise: true,
+            range_noise_m: None,
+            dropout_probability: 0.01,
+            beam_divergence_rad: 0.15f64.to_radians(),
+            mixed_pixel_probability: 0.5,
+            mixed_pixel_min_gap_m: 0.15,
+            scan_start_s: 0.0,
+        }
+    }
+}
+
+impl SimOptions {
+    /// No noise of any kind (analytic tests).
+    pub fn noiseless() -> Self {
+        SimOptions {
+            noise: false,
+            ..SimOptions::default()
+        }
+    }
+
+    /// Checks every field; the error names it (`sim.<field>`).
+    pub fn validate(&self) -> Result<()> {
+        let check = |name: &str, v: f64, lo: f64, hi: f64| -> Result<()> {
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(Error::param(
+                    format!("sim.{name}"),
+                    format!("{v} is outside [{lo}, {hi}]"),
+                ))
+            }
+        };
+        if let Some(s) = self.range_noise_m {
+            check("range_noise_m", s, 0.0, 1.0)?;
+        }
+        check("dropout_probability", self.dropout_probability, 0.0, 1.0)?;
+        check("beam_divergence_rad", self.beam_divergence_rad, 0.0, 0.1)?;
+        check(
+            "mixed_pixel_probability",
+            self.mixed_pixel_probability,
+            0.0,
+            1.0,
+        )?;
+        check(
+            "mixed_pixel_min_gap_m",
+            self.mixed_pixel_min_gap_m,
+            0.0,
+            100.0,
+        )?;
+        check("scan_start_s", self.scan_start_s, f64::MIN, f64::MAX)
+    }
+}
+
+/// Diffuse reflectivity per hit class (intensity = albedo · |cos incidence|, in 0..1).
+fn albedo(target: u32) -> f64 {
+    match target {
+        hit::GROUND => 0.25,
+        hit::SHRUB => 0.45,
+        hit::LEAF => 0.5,
+        _ => 0.35,
+    }
+}
+
+/// Time of a beam, seconds after the scan start: UTM-30LX 25 ms per line, 1440 steps
+/// per turn; spinning sensors 10 Hz.
+fn beam_time_s(sensor: &Sensor, row: u32, column: u32) -> f64 {
+    match sensor {
+        Sensor::Nodding(_) => row as f64 * 0.025 + column as f64 * (0.025 / 1440.0),
+        Sensor::Spinning(s) => column as f64 * 0.1 / s.columns.max(1) as f64,
+    }
+}
+
+/// Simulates one scan of `scene` by `sensor` at `world_from_sensor`; points are in the
+/// sensor frame L (DESIGN.md §1), rows in the sensor's row order.
+///
+/// Rows run in parallel; each row's random stream comes from (`seed`, row), so the
+/// result does not depend on the thread count.
+pub fn simulate(
+    scene: &Scene,
+    sensor: &Sensor,
+    world_from_sensor: &Isometry3<f64>,
+    opts: &SimOptions,
+    seed: u64,
+) -> Result<SimulatedScan> {
+    opts.validate()?;
+    if !world_from_sensor
+        .translation
+        .vector
+        .iter()
+        .all(|v| v.is_finite())
+        || !world_from_sensor
+            .rotation
+            .coords
+            .iter()
+            .all(|v| v.is_finite())
+    {
+        return Err(Error::Input("world_from_sensor is not finite".into()));
+    }
+    let index = SceneIndex::new(scene);
+    let sigma = opts.range_noise_m.unwrap_or_else(|| sensor.range_noise_m());
+    let rows: Vec<(Row, Vec<u32>)> = (0..sensor.rows())
+        .into_par_iter()
+        .map(|r| simulate_row(&index, sensor, world_from_sensor, opts, sigma, r, seed))
+        .collect();
+    let mut hit_ids = Vec::new();
+    let mut scan_rows = Vec::new();
+    for (row, ids) in rows {
+        if !row.points.is_empty() {
+            hit_ids.extend(ids);
+            scan_rows.push(row);
+        }
+    }
+    let scan = Scan {
+        rows: scan_rows,
+        timestamp_s: Some(opts.scan_start_s),
+        row_source: RowSource::Real,
+        origin_m: [0.0; 3],
+    };
+    let truth = build_truth(scene, sensor, world_from_sensor, seed, &scan, hit_ids);
+    Ok(SimulatedScan { scan, truth })
+}
+
+/// One row's points and their hit ids.
+fn simulate_row(
+    index: &SceneIndex<'_>,
+    sensor: &Sensor,
+    pose: &Isometry3<f64>,
+    opts: &SimOptions,
+    sigma: f64,
+    row: u32,
+    seed: u64,
+) -> (Row, Vec<u32>) {
+    let mut rng = Pcg64::seed_from_u64(seed ^ (row as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03));
+    let (max_r, min_r) = (sensor.max_range_m(), sensor.min_range_m());
+    let origin_m = pose.translation.vector;
+    let half_div = 0.5 * opts.beam_divergence_rad;
+    let mixed = opts.noise && opts.mixed_pixel_probability > 0.0 && half_div > 0.0;
+    let mut points = Vec::new();
+    let mut ids = Vec::new();
+    for column in 0..sensor.columns() {
+        if opts.noise && rng.random_bool(opts.dropout_probability) {
+            continue;
+        }
+        let d_l = sensor.direction(row, column);
+        let ray = Ray {
+            origin_m,
+            direction: pose.rotation * d_l,
+        };
+        let Some(h) = index.cast(&ray, max_r) else {
+            continue;
+        };
+        let (mut range_m, mut target) = (h.range_m, h.target);
+        let mut intensity = albedo(h.target) * h.normal.dot(&ray.direction).abs();
+        if mixed {
+            let b = orthonormal_basis(ray.direction).expect("unit beam direction");
+            let psi = rng.random_range(0.0..std::f64::consts::TAU);
+            let off = b.u * psi.cos() + b.v * psi.sin();
+            let probe = Ray {
+                origin_m,
+                direction: (ray.direction * half_div.cos() + off * half_div.sin()).normalize(),
+            };
+            if let Some(h2) = index.cast(&probe, max_r) {
+                if (h2.range_m - range_m).abs() > opts.mixed_pixel_min_gap_m
+                    && rng.random_bool(opts.mixed_pixel_probability)
+                {
+                    let u = rng.random_range(0.1..0.9);
+                    range_m += u * (h2.range_m - range_m);
+                    target = hit::MIXED;
+                    intensity = 0.5
+                        * (intensity + albedo(h2.target) * h2.normal.dot(&probe.direction).abs());
+                }
+            }
+        }
+        if opts.noise && sigma > 0.0 {
+            range_m += sigma * rng.sample::<f64, _>(StandardNormal);
+        }
+        if !(range_m >= min_r && range_m <= max_r) {
+            continue;
+        }
+        let p = d_l * range_m;
+        points.push(Point {
+            x: p.x as f32,
+            y: p.y as f32,
+            z: p.z as f32,
+            row,
+            column,
+            intensity: Some(intensity as f32),
+            time_s: Some(opts.scan_start_s + beam_time_s(sensor, row, column)),
+        });
+        ids.push(target);
+    }
+    (Row { index: row, points }, ids)
+}
