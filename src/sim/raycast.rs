@@ -24,6 +24,8 @@ pub struct RayHit {
     pub target: u32,
     /// Outward unit surface normal at the hit, world frame.
     pub normal: Vec3,
+    /// Index in [`Scene::primitives`] of the surface hit; `None` for the ground plane.
+    pub primitive: Option<u32>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -167,6 +169,7 @@ impl<'a> SceneIndex<'a> {
                 range_m,
                 target: hit::GROUND,
                 normal: self.scene.ground.normal(),
+                primitive: None,
             },
             Some(i) => {
                 let prim = &self.scene.primitives[i as usize];
@@ -178,6 +181,7 @@ impl<'a> SceneIndex<'a> {
                     range_m,
                     target: prim.target,
                     normal,
+                    primitive: Some(i),
                 }
             }
         })
@@ -260,8 +264,8 @@ pub struct SimOptions {
     /// Full beam divergence, radians. Default 0.15° (assumed, typical of 2D scanners):
     /// a second ray at half of it probes the footprint edge for mixed pixels.
     pub beam_divergence_rad: f64,
-    /// Probability of a mixed pixel when the footprint straddles a depth step.
-    /// Default 0.5.
+    /// Probability of a mixed pixel when the footprint straddles a depth step (the probe
+    /// hits another surface more than `mixed_pixel_min_gap_m` away). Default 0.5.
     pub mixed_pixel_probability: f64,
     /// Least range difference between the two rays that counts as a depth step, metres.
     /// Default 0.15.
@@ -435,7 +439,9 @@ fn simulate_row(
                 direction: (ray.direction * half_div.cos() + off * half_div.sin()).normalize(),
             };
             if let Some(h2) = index.cast(&probe, max_r) {
-                if (h2.range_m - range_m).abs() > opts.mixed_pixel_min_gap_m
+                // A depth step between two surfaces, not the spread of one surface.
+                if h2.primitive != h.primitive
+                    && (h2.range_m - range_m).abs() > opts.mixed_pixel_min_gap_m
                     && rng.random_bool(opts.mixed_pixel_probability)
                 {
                     let u = rng.random_range(0.1..0.9);
