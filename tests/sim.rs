@@ -5,8 +5,8 @@ use trunkline::geometry::Vec3;
 use trunkline::scan::{NoddingSensor, Sensor, SpinningSensor};
 use trunkline::sim::shapes::{Cylinder, Ray};
 use trunkline::sim::{
-    generate_scene, generate_scene_with, hit, pose_on_ground, simulate, GroundPlane, SceneIndex, SceneKind,
-    SceneParams, Shape, SimOptions, Truth,
+    generate_scene, generate_scene_with, hit, pose_on_ground, simulate, GroundPlane, SceneIndex,
+    SceneKind, SceneParams, Shape, SimOptions, Truth,
 };
 use trunkline::Error;
 
@@ -31,7 +31,10 @@ fn nodding() -> Sensor {
 #[test]
 fn vertical_cylinder_at_analytic_range() {
     let mut scene = trunkline::sim::Scene::new(GroundPlane::flat(-100.0));
-    scene.add_primitive(cylinder(Vec3::new(5.0, 0.0, -1.0), Vec3::new(5.0, 0.0, 3.0), 0.2), 0);
+    scene.add_primitive(
+        cylinder(Vec3::new(5.0, 0.0, -1.0), Vec3::new(5.0, 0.0, 3.0), 0.2),
+        0,
+    );
     // Front of the trunk at x = 5 − 0.2.
     let t = cast(&scene, Vec3::new(0.0, 0.0, 1.0), Vec3::x()).unwrap();
     assert!((t - 4.8).abs() < TOL_M, "{t}");
@@ -52,13 +55,19 @@ fn tilted_cylinders_at_analytic_range() {
     // where the perpendicular distance (x_axis − x)·cos a equals r.
     let mut scene = trunkline::sim::Scene::new(GroundPlane::flat(-100.0));
     let base = Vec3::new(5.0, 0.0, 0.0);
-    scene.add_primitive(cylinder(base, base + Vec3::new(a.sin(), 0.0, a.cos()) * 4.0, r), 0);
+    scene.add_primitive(
+        cylinder(base, base + Vec3::new(a.sin(), 0.0, a.cos()) * 4.0, r),
+        0,
+    );
     let t = cast(&scene, Vec3::new(0.0, 0.0, 1.0), Vec3::x()).unwrap();
     assert!((t - (5.0 + a.tan() - r / a.cos())).abs() < TOL_M, "{t}");
     // Leaning sideways along Y: from (5, 0, 0) the ray point (x, 0, 1) has axial part
     // cos a and squared distance (x − 5)² + sin² a to the axis, so x = 5 − sqrt(r² − sin² a).
     let mut scene = trunkline::sim::Scene::new(GroundPlane::flat(-100.0));
-    scene.add_primitive(cylinder(base, base + Vec3::new(0.0, a.sin(), a.cos()) * 4.0, r), 0);
+    scene.add_primitive(
+        cylinder(base, base + Vec3::new(0.0, a.sin(), a.cos()) * 4.0, r),
+        0,
+    );
     let t = cast(&scene, Vec3::new(0.0, 0.0, 1.0), Vec3::x()).unwrap();
     let expected = 5.0 - (r * r - a.sin() * a.sin()).sqrt();
     assert!((t - expected).abs() < TOL_M, "{t} vs {expected}");
@@ -77,7 +86,10 @@ fn sphere_at_analytic_range_and_nearest_wins() {
     let t = cast(&scene, Vec3::new(0.0, 0.0, 1.0), Vec3::x()).unwrap();
     assert!((t - 3.6).abs() < TOL_M, "{t}");
     // A trunk in front of the sphere is hit first.
-    scene.add_primitive(cylinder(Vec3::new(2.0, 0.0, 0.0), Vec3::new(2.0, 0.0, 2.0), 0.1), 0);
+    scene.add_primitive(
+        cylinder(Vec3::new(2.0, 0.0, 0.0), Vec3::new(2.0, 0.0, 2.0), 0.1),
+        0,
+    );
     let ray = Ray {
         origin_m: Vec3::new(0.0, 0.0, 1.0),
         direction: Vec3::x(),
@@ -131,7 +143,10 @@ fn simulate_places_points_in_the_sensor_frame() {
         range_noise_m: 0.0,
     });
     let mut scene = trunkline::sim::Scene::new(GroundPlane::flat(0.0));
-    scene.add_primitive(cylinder(Vec3::new(0.0, 5.0, -1.0), Vec3::new(0.0, 5.0, 3.0), 0.2), 0);
+    scene.add_primitive(
+        cylinder(Vec3::new(0.0, 5.0, -1.0), Vec3::new(0.0, 5.0, 3.0), 0.2),
+        0,
+    );
     // Yaw 90°: L's X is world +Y, so the trunk at world (0, 5) is 4.8 m ahead.
     let pose = Isometry3::from_parts(
         Translation3::new(0.0, 0.0, 1.0),
@@ -139,11 +154,18 @@ fn simulate_places_points_in_the_sensor_frame() {
     );
     let sim = simulate(&scene, &sensor, &pose, &SimOptions::noiseless(), 0).unwrap();
     let p = sim.scan.points().find(|p| p.column == 2).unwrap();
-    assert!((p.x - 4.8).abs() < 1e-5 && p.y.abs() < 1e-5 && p.z.abs() < 1e-5, "{p:?}");
+    assert!(
+        (p.x - 4.8).abs() < 1e-5 && p.y.abs() < 1e-5 && p.z.abs() < 1e-5,
+        "{p:?}"
+    );
     assert_eq!(sim.truth.hit_ids, vec![0]);
 }
 
-fn run(kind: SceneKind, scene_seed: u64, scan_seed: u64) -> (trunkline::sim::Scene, trunkline::sim::SimulatedScan) {
+fn run(
+    kind: SceneKind,
+    scene_seed: u64,
+    scan_seed: u64,
+) -> (trunkline::sim::Scene, trunkline::sim::SimulatedScan) {
     let scene = generate_scene(kind, scene_seed);
     let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
     let sim = simulate(&scene, &nodding(), &pose, &SimOptions::default(), scan_seed).unwrap();
@@ -157,7 +179,10 @@ fn same_seed_same_scan_whatever_the_thread_count() {
     assert_ne!(scene, generate_scene(SceneKind::Cluttered, 12));
     let pose = pose_on_ground(&scene, 0.5, -0.3, 0.4, 0.05, -0.03);
     let go = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| simulate(&scene, &nodding(), &pose, &SimOptions::default(), 5).unwrap())
     };
     let one = go(1);
@@ -176,11 +201,14 @@ fn points_within_range_and_on_their_tree() {
         let mut on_trees = 0;
         for (p, &id) in scan.points().zip(&truth.hit_ids) {
             let r = (p.range_sq() as f64).sqrt();
-            assert!(r <= 30.0 + 1e-4 && r >= 0.1, "range {r}");
+            assert!((0.1..=30.0 + 1e-4).contains(&r), "range {r}");
             if hit::is_tree(id) {
                 let q = Vec3::new(p.x as f64, p.y as f64, p.z as f64);
                 let d = truth.tree(id).unwrap().surface_distance(&q);
-                assert!(d.abs() < 4.0 * 0.01 + 1e-4, "{kind}: tree {id} point off by {d}");
+                assert!(
+                    d.abs() < 4.0 * 0.01 + 1e-4,
+                    "{kind}: tree {id} point off by {d}"
+                );
                 on_trees += 1;
             }
         }
@@ -230,7 +258,11 @@ fn nodding_scan_sees_most_trees_on_many_rows() {
         // Trees that are seen at all are seen on many rows.
         let seen: Vec<_> = sim.truth.trees_seen(1).collect();
         let seen_many = seen.iter().filter(|t| t.rows_hit >= 12).count();
-        assert!(seen_many * 10 >= seen.len() * 8, "seed {seed}: {seen_many} of {}", seen.len());
+        assert!(
+            seen_many * 10 >= seen.len() * 8,
+            "seed {seed}: {seen_many} of {}",
+            seen.len()
+        );
     }
 }
 
@@ -265,13 +297,46 @@ fn occlusion_breaks_some_trunks_into_parts() {
 }
 
 #[test]
+fn shrubs_and_leaves_stand_in_front_of_trunks() {
+    // In a row, a shrub or leaf return right next to (±1 column) a trunk return and
+    // nearer than it: the trunk's silhouette is cut by understorey in front of it.
+    for kind in [SceneKind::Normal, SceneKind::Cluttered] {
+        let (_, sim) = run(kind, 1, 1);
+        let mut ids = sim.truth.hit_ids.iter();
+        let mut cuts = 0;
+        for row in &sim.scan.rows {
+            let row_ids: Vec<u32> = ids.by_ref().take(row.points.len()).copied().collect();
+            for (k, w) in row.points.windows(2).enumerate() {
+                let (a, b) = (row_ids[k], row_ids[k + 1]);
+                let near_clutter =
+                    |c: u32, t: u32, pc: &trunkline::scan::Point, pt: &trunkline::scan::Point| {
+                        (c == hit::SHRUB || c == hit::LEAF)
+                            && hit::is_tree(t)
+                            && pc.range_sq() < pt.range_sq()
+                    };
+                if w[1].column == w[0].column + 1
+                    && (near_clutter(a, b, &w[0], &w[1]) || near_clutter(b, a, &w[1], &w[0]))
+                {
+                    cuts += 1;
+                }
+            }
+        }
+        assert!(cuts >= 5, "{kind}: {cuts} occlusion edges");
+    }
+}
+
+#[test]
 fn scenes_follow_their_parameters() {
     let mut forms = std::collections::HashSet::new();
     for kind in [SceneKind::Normal, SceneKind::Cluttered, SceneKind::Sloped] {
         for seed in 0..4 {
             let scene = generate_scene(kind, seed);
             let p = &scene.params;
-            assert!(scene.trees.len() >= 15, "{kind} {seed}: {} trees", scene.trees.len());
+            assert!(
+                scene.trees.len() >= 15,
+                "{kind} {seed}: {} trees",
+                scene.trees.len()
+            );
             for t in &scene.trees {
                 forms.insert(t.form);
                 assert!((0.04..=0.45).contains(&t.radius_m));
@@ -280,7 +345,10 @@ fn scenes_follow_their_parameters() {
                 assert!((foot.z - scene.ground.height_at(foot.x, foot.y)).abs() < 1e-9);
                 for q in &t.pieces {
                     for e in [q.bottom_m, q.top_m] {
-                        assert!(e.x.hypot(e.y) >= p.clear_radius_m, "{kind} {seed}: piece in the clear zone");
+                        assert!(
+                            e.x.hypot(e.y) >= p.clear_radius_m,
+                            "{kind} {seed}: piece in the clear zone"
+                        );
                     }
                 }
             }
@@ -289,7 +357,9 @@ fn scenes_follow_their_parameters() {
                 SceneKind::Sloped => assert!((15.0..=25.0).contains(&slope), "{slope}"),
                 _ => assert!(slope.abs() < 1e-9),
             }
-            let sensor = pose_on_ground(&scene, 2.0, -3.0, 0.0, 0.0, 0.0).translation.vector;
+            let sensor = pose_on_ground(&scene, 2.0, -3.0, 0.0, 0.0, 0.0)
+                .translation
+                .vector;
             assert!((sensor.z - scene.ground.height_at(2.0, -3.0) - 1.0).abs() < 1e-12);
         }
     }
@@ -316,10 +386,19 @@ fn truth_round_trips_through_json() {
     let back: Truth = serde_json::from_str(&json).unwrap();
     // serde_json's float parsing may differ in the last bit: compare the rest exactly.
     let t = &sim.truth;
-    assert!(back.hit_ids == t.hit_ids && back.counts == t.counts && back.scene_params.kind == t.scene_params.kind);
+    assert!(
+        back.hit_ids == t.hit_ids
+            && back.counts == t.counts
+            && back.scene_params.kind == t.scene_params.kind
+    );
     assert_eq!(back.trees.len(), t.trees.len());
     for (a, b) in back.trees.iter().zip(&t.trees) {
-        assert!(a.id == b.id && a.form == b.form && a.rows_hit == b.rows_hit && a.points_hit == b.points_hit);
+        assert!(
+            a.id == b.id
+                && a.form == b.form
+                && a.rows_hit == b.rows_hit
+                && a.points_hit == b.points_hit
+        );
         assert!((a.radius_m - b.radius_m).abs() < 1e-12);
         for (p, q) in a.pieces.iter().zip(&b.pieces) {
             assert!(p.role == q.role && (0..3).all(|k| (p.top_m[k] - q.top_m[k]).abs() < 1e-12));
@@ -332,10 +411,15 @@ fn truth_round_trips_through_json() {
 
 #[test]
 fn bad_input_is_an_error() {
-    let mut p = SceneParams::default();
-    p.tree_density_per_100m2 = -1.0;
+    let p = SceneParams {
+        tree_density_per_100m2: -1.0,
+        ..SceneParams::default()
+    };
     assert!(matches!(p.validate(), Err(Error::Param { .. })));
-    assert!(matches!(generate_scene_with(&p, 1), Err(Error::Param { .. })));
+    assert!(matches!(
+        generate_scene_with(&p, 1),
+        Err(Error::Param { .. })
+    ));
     for edit in [
         |p: &mut SceneParams| p.radius_min_m = f64::NAN,
         |p: &mut SceneParams| p.radius_max_m = 0.01,
@@ -349,7 +433,10 @@ fn bad_input_is_an_error() {
         assert!(generate_scene_with(&p, 1).is_err(), "{p:?}");
     }
     assert!("forest".parse::<SceneKind>().is_err());
-    assert_eq!("Cluttered".parse::<SceneKind>().unwrap(), SceneKind::Cluttered);
+    assert_eq!(
+        "Cluttered".parse::<SceneKind>().unwrap(),
+        SceneKind::Cluttered
+    );
 
     let scene = generate_scene(SceneKind::Normal, 1);
     let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
@@ -363,7 +450,10 @@ fn bad_input_is_an_error() {
         ..SimOptions::default()
     };
     assert!(simulate(&scene, &nodding(), &pose, &opts, 1).is_err());
-    let bad_pose = Isometry3::from_parts(Translation3::new(f64::NAN, 0.0, 0.0), UnitQuaternion::identity());
+    let bad_pose = Isometry3::from_parts(
+        Translation3::new(f64::NAN, 0.0, 0.0),
+        UnitQuaternion::identity(),
+    );
     assert!(simulate(&scene, &nodding(), &bad_pose, &SimOptions::default(), 1).is_err());
 
     // Extreme but valid: an empty forest scans only ground.
@@ -373,6 +463,17 @@ fn bad_input_is_an_error() {
     p.stone_density_per_100m2 = 0.0;
     let empty = generate_scene_with(&p, 3).unwrap();
     assert!(empty.trees.is_empty());
-    let sim = simulate(&empty, &nodding(), &pose_on_ground(&empty, 0.0, 0.0, 0.0, 0.0, 0.0), &SimOptions::default(), 1).unwrap();
-    assert!(sim.truth.hit_ids.iter().all(|&h| h == hit::GROUND || h == hit::MIXED));
+    let sim = simulate(
+        &empty,
+        &nodding(),
+        &pose_on_ground(&empty, 0.0, 0.0, 0.0, 0.0, 0.0),
+        &SimOptions::default(),
+        1,
+    )
+    .unwrap();
+    assert!(sim
+        .truth
+        .hit_ids
+        .iter()
+        .all(|&h| h == hit::GROUND || h == hit::MIXED));
 }

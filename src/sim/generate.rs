@@ -234,9 +234,9 @@ fn add_foliage(scene: &mut Scene, rng: &mut Pcg64) {
         let stem_top = tree
             .pieces
             .iter()
-            .filter(|q| q.role == PieceRole::Trunk)
+            .rev()
+            .find(|q| q.role == PieceRole::Trunk)
             .map(|q| q.top_m)
-            .last()
             .unwrap_or(tree.pieces[0].top_m);
         if has_crown {
             scene.trees[i].has_crown = true;

@@ -208,7 +208,7 @@ impl<'a> SceneIndex<'a> {
                 t1 = t1.min(ta.max(tb));
             }
         }
-        if !(t0 <= t1) {
+        if t0.is_nan() || t1.is_nan() || t0 > t1 {
             return;
         }
         let n = [self.nx, self.ny];

@@ -62,7 +62,7 @@ pub struct GroundPlane {
 #[inline]
 fn quadratic_roots(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
     let disc = b * b - a * c;
-    if !(disc >= 0.0) || a == 0.0 {
+    if disc.is_nan() || disc < 0.0 || a == 0.0 {
         return None;
     }
     let q = -(b + b.signum() * disc.sqrt());
