@@ -477,3 +477,39 @@ fn bad_input_is_an_error() {
         .iter()
         .all(|&h| h == hit::GROUND || h == hit::MIXED));
 }
+
+#[test]
+fn pair_cast_equals_two_single_casts() {
+    use rand::{Rng, SeedableRng};
+    let scene = generate_scene(SceneKind::Cluttered, 4);
+    let half_div = 0.075f64.to_radians();
+    let index = SceneIndex::with_margin(&scene, 30.0 * half_div.tan() + 1e-3);
+    let plain = SceneIndex::new(&scene);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+    let origin = Vec3::new(0.0, 0.0, 1.0);
+    let mut hits = 0;
+    for _ in 0..20_000 {
+        let d = Vec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-0.4..0.3),
+        )
+        .normalize();
+        let b = trunkline::geometry::orthonormal_basis(d).unwrap();
+        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let off = b.u * a.cos() + b.v * a.sin();
+        let ray = Ray {
+            origin_m: origin,
+            direction: d,
+        };
+        let probe = Ray {
+            origin_m: origin,
+            direction: (d * half_div.cos() + off * half_div.sin()).normalize(),
+        };
+        let [h1, h2] = index.cast_pair(&ray, &probe, 30.0);
+        assert_eq!(h1, plain.cast(&ray, 30.0));
+        assert_eq!(h2, plain.cast(&probe, 30.0));
+        hits += h1.is_some_and(|h| h.target != hit::GROUND) as u32;
+    }
+    assert!(hits > 1000, "{hits}");
+}

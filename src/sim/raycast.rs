@@ -3,7 +3,7 @@
 
 use super::hit;
 use super::scene::{Scene, Shape};
-use super::shapes::Ray;
+use super::shapes::{Aabb, Ray};
 use super::truth::build_truth;
 use super::SimulatedScan;
 use crate::geometry::{orthonormal_basis, Vec3};
@@ -44,13 +44,40 @@ pub struct SceneIndex<'a> {
     nx: usize,
     ny: usize,
     cell_start: Vec<u32>,
+    /// Highest point of any entry per cell, metres (skips cells below the ray).
+    cell_z_max: Vec<f32>,
+    /// Per cell, ascending `z_min` (the walk stops at the first entry above the ray).
     entries: Vec<Entry>,
+    /// Highest point of any (grown) primitive box, metres (rays above it end).
+    z_top_m: f64,
 }
 
 impl<'a> SceneIndex<'a> {
     /// Builds the grid (cells of 1 m, coarser if the scene is larger than ~2 km).
     pub fn new(scene: &'a Scene) -> Self {
-        let bounds: Vec<_> = scene.primitives.iter().map(|p| p.shape.bounds()).collect();
+        Self::with_margin(scene, 0.0)
+    }
+
+    /// Builds the grid with every primitive's box grown by `margin_m` (≥ 0), so that
+    /// [`cast_pair`](Self::cast_pair) is exact for probes within `margin_m` of the beam.
+    pub fn with_margin(scene: &'a Scene, margin_m: f64) -> Self {
+        let margin_m = if margin_m.is_finite() {
+            margin_m.max(0.0)
+        } else {
+            0.0
+        };
+        let grow = Vec3::repeat(margin_m);
+        let bounds: Vec<_> = scene
+            .primitives
+            .iter()
+            .map(|p| {
+                let b = p.shape.bounds();
+                Aabb {
+                    min_m: b.min_m - grow,
+                    max_m: b.max_m + grow,
+                }
+            })
+            .collect();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for b in &bounds {
             for k in 0..2 {
@@ -65,7 +92,9 @@ impl<'a> SceneIndex<'a> {
             nx: 0,
             ny: 0,
             cell_start: vec![0],
+            cell_z_max: Vec::new(),
             entries: Vec::new(),
+            z_top_m: f64::NEG_INFINITY,
         };
         if !(lo[0].is_finite() && lo[1].is_finite() && hi[0].is_finite() && hi[1].is_finite()) {
             return index;
@@ -120,6 +149,20 @@ impl<'a> SceneIndex<'a> {
                 }
             }
         }
+        let mut cell_z_max = vec![f32::NEG_INFINITY; nx * ny];
+        for (c, z) in cell_z_max.iter_mut().enumerate() {
+            let slice = &mut entries[counts[c] as usize..counts[c + 1] as usize];
+            slice.sort_unstable_by(|a, b| a.z_min.total_cmp(&b.z_min));
+            *z = slice
+                .iter()
+                .map(|e| e.z_max)
+                .fold(f32::NEG_INFINITY, f32::max);
+        }
+        index.z_top_m = bounds
+            .iter()
+            .map(|b| b.max_m.z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        index.cell_z_max = cell_z_max;
         index.origin_xy_m = lo;
         index.cell_m = cell_m;
         index.nx = nx;
@@ -131,40 +174,82 @@ impl<'a> SceneIndex<'a> {
 
     /// Nearest hit of `ray` (unit direction) within `max_range_m`: ground or primitive.
     pub fn cast(&self, ray: &Ray, max_range_m: f64) -> Option<RayHit> {
-        // Best so far: (range, primitive index or None for the ground).
-        let mut best: Option<(f64, Option<u32>)> = self
-            .scene
-            .ground
-            .intersect(ray, 0.0, max_range_m)
-            .map(|t| (t, None));
-        let mut t_best = best.map_or(max_range_m, |b| b.0);
+        let [hit] = self.cast_n([ray], max_range_m);
+        hit
+    }
+
+    /// Nearest hits of a beam and a probe ray that stays within
+    /// the margin (see [`with_margin`](Self::with_margin)) of it, in one grid walk (mixed pixels).
+    pub fn cast_pair(&self, ray: &Ray, probe: &Ray, max_range_m: f64) -> [Option<RayHit>; 2] {
+        self.cast_n([ray, probe], max_range_m)
+    }
+
+    /// Walks the cells of `rays[0]`; the others must stay within the margin of it.
+    fn cast_n<const N: usize>(&self, rays: [&Ray; N], max_range_m: f64) -> [Option<RayHit>; N] {
+        // Best so far per ray: (range, primitive index or None for the ground).
+        let mut best: [Option<(f64, Option<u32>)>; N] = rays.map(|r| {
+            self.scene
+                .ground
+                .intersect(r, 0.0, max_range_m)
+                .map(|t| (t, None))
+        });
+        let mut t_best: [f64; N] = best.map(|b| b.map_or(max_range_m, |b| b.0));
         if self.nx > 0 {
             let prims = &self.scene.primitives;
-            self.walk(ray, t_best, |entries, t_enter, t_exit| {
-                let (z0, z1) = (
-                    ray.origin_m.z + ray.direction.z * t_enter,
-                    ray.origin_m.z + ray.direction.z * t_exit.min(t_best),
-                );
-                let (zlo, zhi) = (z0.min(z1) as f32, z0.max(z1) as f32);
-                for e in entries {
-                    if e.z_max < zlo || e.z_min > zhi {
-                        continue;
-                    }
-                    let t = match &prims[e.prim as usize].shape {
-                        Shape::Cylinder(c) => c.intersect(ray, 0.0, t_best),
-                        Shape::Sphere(s) => s.intersect(ray, 0.0, t_best),
-                    };
-                    if let Some(t) = t.filter(|t| *t < t_best) {
-                        t_best = t;
-                        best = Some((t, Some(e.prim)));
+            // Walk until the farthest ray ends; rays climbing above everything end there.
+            let mut t_walk = 0.0f64;
+            for (r, t) in rays.iter().zip(&t_best) {
+                let mut t = *t;
+                if r.direction.z > 0.0 {
+                    t = t.min((self.z_top_m - r.origin_m.z) / r.direction.z + 1e-6);
+                }
+                t_walk = t_walk.max(t);
+            }
+            self.walk(rays[0], t_walk, |entries, cell_z_max, t_enter, t_exit| {
+                let (mut zlo, mut zhi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for (r, tb) in rays.iter().zip(&t_best) {
+                    for t in [t_enter, t_exit.min(*tb)] {
+                        let z = r.origin_m.z + r.direction.z * t;
+                        zlo = zlo.min(z);
+                        zhi = zhi.max(z);
                     }
                 }
-                t_best > t_exit
+                let (zlo, zhi) = (zlo as f32, zhi as f32);
+                if cell_z_max < zlo {
+                    return t_best.iter().any(|t| *t > t_exit);
+                }
+                for e in entries {
+                    if e.z_min > zhi {
+                        break;
+                    }
+                    if e.z_max < zlo {
+                        continue;
+                    }
+                    let shape = &prims[e.prim as usize].shape;
+                    for k in 0..N {
+                        let t = match shape {
+                            Shape::Cylinder(c) => c.intersect(rays[k], 0.0, t_best[k]),
+                            Shape::Sphere(s) => s.intersect(rays[k], 0.0, t_best[k]),
+                        };
+                        if let Some(t) = t.filter(|t| *t < t_best[k]) {
+                            t_best[k] = t;
+                            best[k] = Some((t, Some(e.prim)));
+                        }
+                    }
+                }
+                t_best.iter().any(|t| *t > t_exit)
             });
         }
-        let (range_m, prim) = best?;
+        let mut out = [None; N];
+        for k in 0..N {
+            out[k] = best[k].map(|(range_m, prim)| self.hit_record(rays[k], range_m, prim));
+        }
+        out
+    }
+
+    fn hit_record(&self, ray: &Ray, range_m: f64, prim: Option<u32>) -> RayHit {
         let p = ray.origin_m + ray.direction * range_m;
-        Some(match prim {
+        match prim {
             None => RayHit {
                 range_m,
                 target: hit::GROUND,
@@ -184,12 +269,12 @@ impl<'a> SceneIndex<'a> {
                     primitive: Some(i),
                 }
             }
-        })
+        }
     }
 
     /// Visits the cells the ray crosses up to `t_end`, nearest first, calling
-    /// `visit(entries, t_enter, t_exit)` until it returns `false`.
-    fn walk(&self, ray: &Ray, t_end: f64, mut visit: impl FnMut(&[Entry], f64, f64) -> bool) {
+    /// `visit(entries, cell_z_max, t_enter, t_exit)` until it returns `false`.
+    fn walk(&self, ray: &Ray, t_end: f64, mut visit: impl FnMut(&[Entry], f32, f64, f64) -> bool) {
         let (w, h) = (self.nx as f64 * self.cell_m, self.ny as f64 * self.cell_m);
         let o = [
             ray.origin_m.x - self.origin_xy_m[0],
@@ -231,7 +316,7 @@ impl<'a> SceneIndex<'a> {
             let t_exit = t_next[0].min(t_next[1]).min(t1);
             let c = cell[1] * self.nx + cell[0];
             let slice = &self.entries[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
-            if !visit(slice, t_enter, t_exit) || t_exit >= t1 {
+            if !visit(slice, self.cell_z_max[c], t_enter, t_exit) || t_exit >= t1 {
                 return;
             }
             let k = if t_next[0] < t_next[1] { 0 } else { 1 };
@@ -375,7 +460,9 @@ pub fn simulate(
     {
         return Err(Error::Input("world_from_sensor is not finite".into()));
     }
-    let index = SceneIndex::new(scene);
+    // The mixed-pixel probe deviates by at most max_range·tan(divergence/2) from its beam.
+    let probe_offset_m = sensor.max_range_m() * (0.5 * opts.beam_divergence_rad).tan();
+    let index = SceneIndex::with_margin(scene, probe_offset_m + 1e-3);
     let sigma = opts.range_noise_m.unwrap_or_else(|| sensor.range_noise_m());
     let rows: Vec<(Row, Vec<u32>)> = (0..sensor.rows())
         .into_par_iter()
@@ -425,31 +512,39 @@ fn simulate_row(
             origin_m,
             direction: pose.rotation * d_l,
         };
-        let Some(h) = index.cast(&ray, max_r) else {
+        // The probe: a ray at the footprint edge, half the divergence off the beam.
+        let probe = mixed.then(|| {
+            let b = orthonormal_basis(ray.direction).expect("unit beam direction");
+            let psi = rng.random_range(0.0..std::f64::consts::TAU);
+            let off = b.u * psi.cos() + b.v * psi.sin();
+            Ray {
+                origin_m,
+                direction: (ray.direction * half_div.cos() + off * half_div.sin()).normalize(),
+            }
+        });
+        let (h, h2) = match &probe {
+            Some(p) => {
+                let [a, b] = index.cast_pair(&ray, p, max_r);
+                (a, b)
+            }
+            None => (index.cast(&ray, max_r), None),
+        };
+        let Some(h) = h else {
             continue;
         };
         let (mut range_m, mut target) = (h.range_m, h.target);
         let mut intensity = albedo(h.target) * h.normal.dot(&ray.direction).abs();
-        if mixed {
-            let b = orthonormal_basis(ray.direction).expect("unit beam direction");
-            let psi = rng.random_range(0.0..std::f64::consts::TAU);
-            let off = b.u * psi.cos() + b.v * psi.sin();
-            let probe = Ray {
-                origin_m,
-                direction: (ray.direction * half_div.cos() + off * half_div.sin()).normalize(),
-            };
-            if let Some(h2) = index.cast(&probe, max_r) {
-                // A depth step between two surfaces, not the spread of one surface.
-                if h2.primitive != h.primitive
-                    && (h2.range_m - range_m).abs() > opts.mixed_pixel_min_gap_m
-                    && rng.random_bool(opts.mixed_pixel_probability)
-                {
-                    let u = rng.random_range(0.1..0.9);
-                    range_m += u * (h2.range_m - range_m);
-                    target = hit::MIXED;
-                    intensity = 0.5
-                        * (intensity + albedo(h2.target) * h2.normal.dot(&probe.direction).abs());
-                }
+        if let (Some(h2), Some(p)) = (h2, &probe) {
+            // A depth step between two surfaces, not the spread of one surface.
+            if h2.primitive != h.primitive
+                && (h2.range_m - range_m).abs() > opts.mixed_pixel_min_gap_m
+                && rng.random_bool(opts.mixed_pixel_probability)
+            {
+                let u = rng.random_range(0.1..0.9);
+                range_m += u * (h2.range_m - range_m);
+                target = hit::MIXED;
+                intensity =
+                    0.5 * (intensity + albedo(h2.target) * h2.normal.dot(&p.direction).abs());
             }
         }
         if opts.noise && sigma > 0.0 {
