@@ -4,8 +4,9 @@
 //! changing, say, the shrub density leaves the trees where they were.
 
 use super::hit;
-use super::scene::{PieceRole, Scene, SceneKind, SceneParams, TreeForm, TreePiece};
-use super::shapes::{point_segment_distance, segment_segment_distance, GroundPlane};
+use super::params::{SceneKind, SceneParams};
+use super::scene::{PieceRole, Scene, Shape, TreeForm, TreePiece};
+use super::shapes::{point_segment_distance, segment_segment_distance, Cylinder, GroundPlane};
 use crate::geometry::{orthonormal_basis, Vec3};
 use crate::{Error, Result};
 use rand::{Rng, SeedableRng};
@@ -293,9 +294,8 @@ fn add_understorey(scene: &mut Scene, rng: &mut Pcg64) {
         let (x, y) = annulus(rng, r0 + 0.3, r1);
         let base = Vec3::new(x, y, scene.ground.height_at(x, y) - 0.2);
         let top = base + lean(rng, 0.0, 10f64.to_radians()) * uniform(rng, 1.2, 3.7);
-        if let Some(c) = super::shapes::Cylinder::from_segment(base, top, uniform(rng, 0.01, 0.03))
-        {
-            scene.add_primitive(super::scene::Shape::Cylinder(c), hit::SHRUB);
+        if let Some(c) = Cylinder::from_segment(base, top, uniform(rng, 0.01, 0.03)) {
+            scene.add_primitive(Shape::Cylinder(c), hit::SHRUB);
         }
         for _ in 0..rng.random_range(5..=15) {
             let leaf = top + in_ball(rng, false) * 0.3;

@@ -22,16 +22,18 @@
 //! ```
 
 pub mod generate;
+pub mod index;
+pub mod params;
 pub mod raycast;
 pub mod scene;
 pub mod shapes;
 pub mod truth;
 
 pub use generate::{generate_scene, generate_scene_with};
-pub use raycast::{simulate, RayHit, SceneIndex, SimOptions};
-pub use scene::{
-    PieceRole, Primitive, Scene, SceneKind, SceneParams, Shape, Tree, TreeForm, TreePiece,
-};
+pub use index::{RayHit, SceneIndex};
+pub use params::{SceneKind, SceneParams};
+pub use raycast::{simulate, SimOptions};
+pub use scene::{PieceRole, Primitive, Scene, Shape, Tree, TreeForm, TreePiece};
 pub use shapes::{Cylinder, GroundPlane, Ray, Sphere};
 pub use truth::{HitCounts, PieceTruth, PoseRecord, TreeTruth, Truth};
 

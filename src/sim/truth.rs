@@ -2,7 +2,8 @@
 //! the trees in the sensor frame and a hit id per point.
 
 use super::hit;
-use super::scene::{pieces_surface_distance, PieceRole, Scene, SceneKind, SceneParams, TreeForm};
+use super::params::{SceneKind, SceneParams};
+use super::scene::{pieces_surface_distance, PieceRole, Scene, TreeForm};
 use super::shapes::GroundPlane;
 use crate::geometry::Vec3;
 use crate::scan::{Scan, Sensor};
