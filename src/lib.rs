@@ -8,6 +8,7 @@
 //! [`sim`] forest scenes and a ray caster; [`io`] file formats. The core does no I/O.
 
 pub mod error;
+pub mod eval;
 pub mod geometry;
 pub mod imaging;
 pub mod io;

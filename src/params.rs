@@ -50,6 +50,11 @@ pub struct SectionParams {
 pub struct CircleParams {
     /// Minimum points of a segment for a valid circle (a circle needs 3). Default 3.
     pub min_segment_points: u32,
+    /// A segment end is occluded when the return of the beam just outside it is nearer
+    /// the sensor than the end point by more than this, metres. The angular-span bounds
+    /// (eqs. 3–5) assume both ends are silhouette edges, so a circle with an occluded end
+    /// is invalid. Our addition (the paper is silent); default 0.05 (5σ of the UTM-30LX).
+    pub occlusion_margin_m: f64,
 }
 
 /// Stage 4 (§IV-B): axis fit and the circle/axis iteration.
@@ -110,6 +115,7 @@ impl Default for CircleParams {
     fn default() -> Self {
         CircleParams {
             min_segment_points: 3,
+            occlusion_margin_m: 0.05,
         }
     }
 }
@@ -176,6 +182,7 @@ impl Params {
                 "must be at least 3 (a circle needs 3 points)",
             ));
         }
+        non_negative("circle.occlusion_margin_m", self.circle.occlusion_margin_m)?;
         positive("axis.convergence_rad", self.axis.convergence_rad)?;
         if self.axis.max_iterations == 0 {
             return Err(Error::param("axis.max_iterations", "must be at least 1"));

@@ -3,6 +3,7 @@
 mod common;
 mod extract;
 mod info;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -20,6 +21,8 @@ enum Command {
     Extract(extract::ExtractArgs),
     /// Show what a scan file holds: format, points, rows, columns, bounds.
     Info(info::InfoArgs),
+    /// Simulate a forest scan with ground truth (scenes of the paper's Fig. 13).
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Runs the command line; returns the process exit code (0 ok, 2 error).
@@ -28,6 +31,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Extract(a) => extract::run(a),
         Command::Info(a) => info::run(a),
+        Command::Simulate(a) => simulate::run(a),
     };
     match result {
         Ok(()) => 0,

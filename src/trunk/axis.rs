@@ -71,9 +71,12 @@ fn circles_for(section: &Section, direction: Vec3, params: &Params) -> Vec<Segme
                 basis: &basis,
                 prev_m: s.prev_m,
                 next_m: s.next_m,
+                prev_beyond_m: s.prev_beyond_m,
+                next_beyond_m: s.next_beyond_m,
                 column_span: s.last_column.saturating_sub(s.first_column),
                 max_radius_m: params.max_trunk_radius_m,
                 min_points: params.circle.min_segment_points as usize,
+                occlusion_margin_m: params.circle.occlusion_margin_m,
             };
             fit_segment_circle(section.segment_points(k), &ctx)
         })
@@ -190,6 +193,8 @@ mod tests {
                 last_column: last,
                 prev_m: None,
                 next_m: None,
+                prev_beyond_m: None,
+                next_beyond_m: None,
             });
         }
         s

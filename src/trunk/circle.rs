@@ -5,8 +5,10 @@
 //! beams are tangent, R_sup (eq. 5, + root, both ends) when the outside neighbour beams
 //! are, R = (R_sub + R_sup)/2 (eq. 6). The centre is the least-squares fit with R fixed
 //! (eq. 7). A circle is valid when the centre and O lie on opposite sides of the segment
-//! (a convex contour), the segment has enough points and R ≤ R_max.
+//! (a convex contour), the segment has enough points, R ≤ R_max, and neither end is
+//! hidden behind a nearer return (our addition: the bounds need silhouette ends).
 
+use super::segment::same_surface;
 use crate::geometry::{fit_circle_fixed_radius, Basis, Vec2, Vec3};
 
 /// Circle of one segment.
@@ -58,12 +60,18 @@ pub struct SegmentContext<'a> {
     pub prev_m: Option<[f32; 3]>,
     /// Return of the beam after the segment, if any.
     pub next_m: Option<[f32; 3]>,
+    /// When the beam before has no return, the return two beams before, if any.
+    pub prev_beyond_m: Option<[f32; 3]>,
+    /// When the beam after has no return, the return two beams after, if any.
+    pub next_beyond_m: Option<[f32; 3]>,
     /// Column of the last point minus column of the first.
     pub column_span: u32,
     /// R_max, metres.
     pub max_radius_m: f64,
     /// Minimum points for a valid circle.
     pub min_points: usize,
+    /// Occlusion margin, metres (see `CircleParams::occlusion_margin_m`).
+    pub occlusion_margin_m: f64,
 }
 
 /// Fits the circle of one segment. Never panics; degenerate input gives an invalid
@@ -106,6 +114,23 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
             _ => nominal,
         }
     };
+    // An end whose outside neighbour returned nearer than it is hidden by an occluder,
+    // not a silhouette edge: the span no longer bounds the radius.
+    let occluded = |nb: Option<[f32; 3]>, end: Vec2| {
+        nb.is_some_and(|p| proj(&p).norm() < end.norm() - ctx.occlusion_margin_m)
+    };
+    // An end next to a beam without return, with the surface going on right after it
+    // (the stage-1 test passes across the gap), is a dropout inside the trunk, not an edge.
+    let interrupted = |beyond: Option<[f32; 3]>, end: Vec2| {
+        beyond.is_some_and(|p| {
+            let q = proj(&p);
+            same_surface([end.x, end.y], [q.x, q.y], ctx.max_radius_m)
+        })
+    };
+    let ends_visible = !occluded(ctx.prev_m, first)
+        && !occluded(ctx.next_m, last)
+        && !interrupted(ctx.prev_beyond_m, first)
+        && !interrupted(ctx.next_beyond_m, last);
     let d_first = outside(ctx.prev_m, first, true);
     let d_last = outside(ctx.next_m, last, false);
     let alpha_sub = 0.5 * span;
@@ -165,6 +190,7 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
     };
     let center_m = base + b.n * t;
     let valid = convex
+        && ends_visible
         && points.len() >= ctx.min_points
         && radius.is_finite()
         && radius > 0.0
@@ -252,9 +278,12 @@ mod tests {
             basis: &basis,
             prev_m: None,
             next_m: None,
+            prev_beyond_m: None,
+            next_beyond_m: None,
             column_span: span,
             max_radius_m: 0.5,
             min_points: 3,
+            occlusion_margin_m: 0.05,
         };
         fit_segment_circle(&pts, &ctx)
     }
@@ -319,9 +348,12 @@ mod tests {
             basis: &basis,
             prev_m: None,
             next_m: None,
+            prev_beyond_m: None,
+            next_beyond_m: None,
             column_span: 2,
             max_radius_m: 0.5,
             min_points: 3,
+            occlusion_margin_m: 0.05,
         };
         // The far side of a circle centred at (4.7, 0): concave as seen from O.
         let pts: Vec<[f32; 3]> = [-0.4f64, -0.2, 0.0, 0.2, 0.4]

@@ -33,6 +33,8 @@ pub struct Trunk {
     pub circles: u32,
     /// Points of the merged sections.
     pub points: u32,
+    /// Identifiers of the merged sections (see [`super::Extraction::sections`]).
+    pub section_ids: Vec<u32>,
 }
 
 impl Trunk {
@@ -138,6 +140,7 @@ pub fn integrate_cluster(
         sections: merged.len() as u32,
         circles,
         points: merged.iter().map(|&k| fits[k].points.len() as u32).sum(),
+        section_ids: merged.iter().map(|&k| fits[k].id).collect(),
     })
 }
 

@@ -30,6 +30,10 @@ pub struct SectionSegment {
     pub prev_m: Option<[f32; 3]>,
     /// The return of the beam just after the segment, if that beam returned.
     pub next_m: Option<[f32; 3]>,
+    /// When the beam before the segment has no return: the return two beams before.
+    pub prev_beyond_m: Option<[f32; 3]>,
+    /// When the beam after the segment has no return: the return two beams after.
+    pub next_beyond_m: Option<[f32; 3]>,
 }
 
 /// A tree section: consecutive-row segments of one trunk piece.
@@ -246,17 +250,28 @@ fn append_segment(section: &mut Section, row: &Row, s: &Segment) {
         (Some(p), Some(c)) if p.column == c => Some([p.x, p.y, p.z]),
         _ => None,
     };
+    let before = s.start.checked_sub(1).map(|i| &pts[i]);
+    let after = pts.get(s.end);
+    let prev_m = neighbour(before, first.column.checked_sub(1));
+    let next_m = neighbour(after, last.column.checked_add(1));
     section.segments.push(SectionSegment {
         row: row.index,
         start,
         end: section.points.len() as u32,
         first_column: first.column,
         last_column: last.column,
-        prev_m: neighbour(
-            s.start.checked_sub(1).map(|i| &pts[i]),
-            first.column.checked_sub(1),
-        ),
-        next_m: neighbour(pts.get(s.end), last.column.checked_add(1)),
+        prev_m,
+        next_m,
+        prev_beyond_m: if prev_m.is_none() {
+            neighbour(before, first.column.checked_sub(2))
+        } else {
+            None
+        },
+        next_beyond_m: if next_m.is_none() {
+            neighbour(after, last.column.checked_add(2))
+        } else {
+            None
+        },
     });
 }
 

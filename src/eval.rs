@@ -1,0 +1,135 @@
+//! Accuracy against simulated ground truth: matching extracted trunks to true trees.
+//!
+//! A trunk matches a tree when the midpoint of its axis lies within
+//! max(0.3 m, 1.5 R_true) of one of the tree's trunk pieces (axis segments); matching is
+//! one-to-one, nearest pairs first. A tree is *detectable* when the scan hit it on at
+//! least `min_rows` rows (12 by default, issue 3). Recall counts matched detectable
+//! trees; precision counts trunks matched to any tree.
+
+use crate::geometry::Vec3;
+use crate::sim::shapes::point_segment_distance;
+use crate::sim::{PieceRole, Truth};
+use crate::trunk::Trunk;
+
+/// Rows a tree must be hit on to count as detectable.
+pub const DETECTABLE_MIN_ROWS: u32 = 12;
+
+/// One trunk matched to one tree.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrunkMatch {
+    /// Index into the trunk list.
+    pub trunk: usize,
+    /// Tree id.
+    pub tree: u32,
+    /// Extracted minus true radius, metres.
+    pub radius_error_m: f64,
+    /// Distance of the trunk's axis midpoint to the tree's axis, metres.
+    pub position_error_m: f64,
+    /// Angle between the trunk's direction and the nearest true trunk piece, radians.
+    pub axis_error_rad: f64,
+}
+
+/// Accuracy of one extraction against its truth.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Evaluation {
+    /// Trees hit on ≥ `min_rows` rows.
+    pub detectable: usize,
+    /// Detectable trees matched by a trunk.
+    pub detected: usize,
+    /// Trunks extracted.
+    pub trunks: usize,
+    /// Trunks matched to some tree (detectable or not).
+    pub matched_trunks: usize,
+    /// The matches.
+    pub matches: Vec<TrunkMatch>,
+}
+
+impl Evaluation {
+    /// detected / detectable (1 when nothing is detectable).
+    pub fn recall(&self) -> f64 {
+        if self.detectable == 0 {
+            1.0
+        } else {
+            self.detected as f64 / self.detectable as f64
+        }
+    }
+
+    /// matched trunks / trunks (1 when no trunk).
+    pub fn precision(&self) -> f64 {
+        if self.trunks == 0 {
+            1.0
+        } else {
+            self.matched_trunks as f64 / self.trunks as f64
+        }
+    }
+
+    /// Adds another evaluation's counts and matches (for totals over scans).
+    pub fn absorb(&mut self, other: &Evaluation) {
+        self.detectable += other.detectable;
+        self.detected += other.detected;
+        self.trunks += other.trunks;
+        self.matched_trunks += other.matched_trunks;
+        self.matches.extend_from_slice(&other.matches);
+    }
+}
+
+fn v(a: [f64; 3]) -> Vec3 {
+    Vec3::new(a[0], a[1], a[2])
+}
+
+/// Matches `trunks` (sensor frame) against `truth`.
+pub fn evaluate(trunks: &[Trunk], truth: &Truth, min_rows: u32) -> Evaluation {
+    let mut pairs = Vec::new();
+    for (ti, t) in trunks.iter().enumerate() {
+        let mid = (t.bottom_m + t.top_m) * 0.5;
+        for tree in &truth.trees {
+            let (mut best, mut dir) = (f64::INFINITY, Vec3::z());
+            for p in tree.pieces.iter().filter(|p| p.role == PieceRole::Trunk) {
+                let d = point_segment_distance(&mid, &v(p.bottom_m), &v(p.top_m));
+                if d < best {
+                    best = d;
+                    dir = (v(p.top_m) - v(p.bottom_m)).normalize();
+                }
+            }
+            if best <= (1.5 * tree.radius_m).max(0.3) {
+                pairs.push((best, ti, tree.id, dir));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut used_trunk = vec![false; trunks.len()];
+    let mut used_tree = std::collections::HashSet::new();
+    let mut matches = Vec::new();
+    for (d, ti, id, dir) in pairs {
+        if used_trunk[ti] || used_tree.contains(&id) {
+            continue;
+        }
+        used_trunk[ti] = true;
+        used_tree.insert(id);
+        let t = &trunks[ti];
+        let tree = &truth.trees[id as usize];
+        matches.push(TrunkMatch {
+            trunk: ti,
+            tree: id,
+            radius_error_m: t.radius_m - tree.radius_m,
+            position_error_m: d,
+            axis_error_rad: t.direction.dot(&dir).abs().clamp(0.0, 1.0).acos(),
+        });
+    }
+    let detectable: Vec<u32> = truth
+        .trees
+        .iter()
+        .filter(|t| t.rows_hit >= min_rows)
+        .map(|t| t.id)
+        .collect();
+    Evaluation {
+        detectable: detectable.len(),
+        detected: detectable
+            .iter()
+            .filter(|id| used_tree.contains(*id))
+            .count(),
+        trunks: trunks.len(),
+        matched_trunks: matches.len(),
+        matches,
+    }
+}
