@@ -5,8 +5,10 @@
 //! Environments* (paper 003), with the fitting error of each trunk (eq. 13).
 //!
 //! Layout (DESIGN.md §4): [`geometry`] shared math; [`scan`] points, rows, sensors;
-//! [`sim`] forest scenes and a ray caster; [`io`] file formats. The core does no I/O.
+//! [`sim`] forest scenes and a ray caster; [`io`] file formats; [`crown`] tree crowns from
+//! two UAV images; [`imaging`] image primitives. The core does no I/O.
 
+pub mod crown;
 pub mod error;
 pub mod geometry;
 pub mod imaging;

@@ -5,11 +5,13 @@
 
 pub mod circle;
 pub mod frame;
+pub mod homography;
 pub mod line3;
 pub mod mesh;
 
 pub use circle::{fit_circle_fixed_radius, CircleFit};
 pub use frame::{orthonormal_basis, rotation_y_to, Basis};
+pub use homography::{fit_homography_dlt, mean_registration_error, Homography};
 pub use line3::{fit_line3, Line3, LineFit};
 pub use mesh::{frustum, TriMesh};
 

@@ -1,0 +1,437 @@
+//! Stage 3 — region matching by the local area correlation coefficient (paper 000
+//! §3.1.2–3.1.3 and eqs. 5–7; paper 001 §2 eq. 4).
+//!
+//! For each feature region of image 1 the window is the region's bounding box (its size,
+//! centred on the rounded centroid). The window slides in image 2 only along the flight
+//! direction `ê = (fu·Tx, fv·Ty)/‖·‖`, over the disparities `d ∈ [d_min, d_max]` (and
+//! `±slack` pixels across it). The score of a position is
+//!
+//! ```text
+//! c = Rc + Gc + Bc                                     (eq. 5)
+//! Rc = Σ (R₁ − R̄₁)(R₂ − R̄₂) / (n √(δ²(R₁) δ²(R₂)))     (eq. 6, δ² of eq. 7)
+//! ```
+//!
+//! so `c ∈ [−3, 3]`; a channel that is flat in either window contributes 0. The best
+//! position is the match; `K = c₂ / c₁` compares the second-best *peak* (the best local
+//! maximum of the score profile other than the winning one — the raw second-best value is
+//! just the winner's neighbour) with the best, and the match is rejected when
+//! `K > ratio_max`. With no other peak `K = 0`; a negative second peak counts as 0.
+//! Regions whose best score is ≤ 0 get no match at all.
+
+use super::params::MatchParams;
+use super::regions::FeatureRegion;
+use crate::{Error, Result};
+use image::RgbImage;
+use rayon::prelude::*;
+
+/// A region of image 1 and its best position in image 2.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RegionMatch {
+    /// Id of the region of image 1.
+    pub region_id: u32,
+    /// Feature point in image 1 (the region centroid), column, pixels.
+    pub u1: f64,
+    /// Feature point in image 1, row, pixels.
+    pub v1: f64,
+    /// Matched point in image 2, column, pixels.
+    pub u2: f64,
+    /// Matched point in image 2, row, pixels.
+    pub v2: f64,
+    /// Displacement along the flight direction, `(p₂ − p₁) · ê`, pixels (> 0).
+    pub disparity_px: f64,
+    /// Best correlation `c` of eq. 5, in [−3, 3].
+    pub score: f64,
+    /// `K` = second-best peak / best (0 ..= 1).
+    pub ratio: f64,
+}
+
+/// Every region's best match, accepted or not: [`MatchSet::accepted`] applies the ratio
+/// test, so one search serves any threshold.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MatchSet {
+    /// One entry per region that found a positive best score, in region order.
+    pub candidates: Vec<RegionMatch>,
+}
+
+impl MatchSet {
+    /// The candidates that pass the ratio test `K ≤ ratio_max`.
+    pub fn accepted(&self, ratio_max: f64) -> Vec<RegionMatch> {
+        self.candidates
+            .iter()
+            .filter(|m| m.ratio <= ratio_max)
+            .copied()
+            .collect()
+    }
+}
+
+/// An image as three planes of `value − 128` (f32), row-major.
+struct Planes {
+    w: usize,
+    h: usize,
+    c: [Vec<f32>; 3],
+}
+
+impl Planes {
+    fn new(img: &RgbImage) -> Self {
+        let n = img.width() as usize * img.height() as usize;
+        let mut c = [
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        ];
+        for p in img.pixels() {
+            for k in 0..3 {
+                c[k].push(f32::from(p.0[k]) - 128.0);
+            }
+        }
+        Planes {
+            w: img.width() as usize,
+            h: img.height() as usize,
+            c,
+        }
+    }
+}
+
+/// Per-thread scratch space.
+#[derive(Default)]
+struct Scratch {
+    template: Vec<f32>,
+    scores: Vec<f32>,
+}
+
+/// The flight direction `ê` and the cross-track direction `n̂` (unit vectors, pixels).
+fn directions(flight: [f64; 2]) -> Result<([f64; 2], [f64; 2])> {
+    let len = flight[0].hypot(flight[1]);
+    if !(len.is_finite() && len > 0.0) {
+        return Err(Error::Input(format!(
+            "flight direction {flight:?} is zero or not finite"
+        )));
+    }
+    let e = [flight[0] / len, flight[1] / len];
+    Ok((e, [-e[1], e[0]]))
+}
+
+/// Matches every region of image 1 in image 2 (in parallel over regions).
+///
+/// Parameters: `image1`, `image2` — the pair (same size); `regions` — image 1's feature
+/// regions; `flight` — image displacement direction, `(fu·Tx, fv·Ty)` of the rig
+/// (only its direction matters); `params` — search range, window limits.
+///
+/// Returns the best match of each region with its ratio `K`; errors on images of
+/// different sizes or a zero flight direction.
+pub fn match_regions(
+    image1: &RgbImage,
+    image2: &RgbImage,
+    regions: &[FeatureRegion],
+    flight: [f64; 2],
+    params: &MatchParams,
+) -> Result<MatchSet> {
+    if image1.dimensions() != image2.dimensions() {
+        return Err(Error::Input("the two images differ in size".into()));
+    }
+    let (e, n) = directions(flight)?;
+    let (p1, p2) = (Planes::new(image1), Planes::new(image2));
+    let candidates = regions
+        .par_iter()
+        .map_init(Scratch::default, |s, r| {
+            match_one(&p1, &p2, r, e, n, params, s)
+        })
+        .filter_map(|m| m)
+        .collect();
+    Ok(MatchSet { candidates })
+}
+
+/// Sum over the window at `(cx, cy)` of image 2 of the three channel NCCs with the
+/// zero-mean template `t` (norms `tn`).
+#[inline]
+fn score_at(
+    p2: &Planes,
+    t: &[f32],
+    tn: &[f32; 3],
+    cx: usize,
+    cy: usize,
+    hw: usize,
+    hh: usize,
+) -> f32 {
+    let ww = 2 * hw + 1;
+    let n = (ww * (2 * hh + 1)) as f64;
+    let mut total = 0.0f32;
+    for k in 0..3 {
+        if tn[k] <= 0.0 {
+            continue;
+        }
+        let plane = &p2.c[k];
+        let tk = &t[k * ww * (2 * hh + 1)..][..ww * (2 * hh + 1)];
+        let (mut s, mut s2, mut st) = (0.0f64, 0.0f64, 0.0f64);
+        for (row, trow) in tk.chunks_exact(ww).enumerate() {
+            let y = cy + row - hh;
+            let src = &plane[y * p2.w + cx - hw..][..ww];
+            let (mut a, mut b, mut c) = (0.0f32, 0.0f32, 0.0f32);
+            for (&v, &tv) in src.iter().zip(trow) {
+                a += v;
+                b += v * v;
+                c += v * tv;
+            }
+            s += f64::from(a);
+            s2 += f64::from(b);
+            st += f64::from(c);
+        }
+        let var2 = s2 - s * s / n; // n · δ²(channel of image 2)
+        if var2 > 1e-6 * n {
+            total += (st / (f64::from(tn[k]) * var2.sqrt())) as f32;
+        }
+    }
+    total
+}
+
+fn match_one(
+    p1: &Planes,
+    p2: &Planes,
+    r: &FeatureRegion,
+    e: [f64; 2],
+    nrm: [f64; 2],
+    m: &MatchParams,
+    s: &mut Scratch,
+) -> Option<RegionMatch> {
+    let (w, h) = (p1.w as i64, p1.h as i64);
+    let cx = (r.centroid_px[0].round() as i64).clamp(0, w - 1);
+    let cy = (r.centroid_px[1].round() as i64).clamp(0, h - 1);
+    let clamp_half =
+        |size: u32| i64::from((size / 2).clamp(m.window_half_min_px, m.window_half_max_px));
+    let hw = clamp_half(r.bbox.width()).min(cx).min(w - 1 - cx);
+    let hh = clamp_half(r.bbox.height()).min(cy).min(h - 1 - cy);
+    if hw < 1 || hh < 1 {
+        return None;
+    }
+    let (hwu, hhu) = (hw as usize, hh as usize);
+    let ww = 2 * hwu + 1;
+    let area = ww * (2 * hhu + 1);
+    // Zero-mean template per channel.
+    s.template.clear();
+    let mut tn = [0f32; 3];
+    for k in 0..3 {
+        let start = s.template.len();
+        for y in (cy - hh) as usize..=(cy + hh) as usize {
+            let row = &p1.c[k][y * p1.w + (cx - hw) as usize..][..ww];
+            s.template.extend_from_slice(row);
+        }
+        let t = &mut s.template[start..];
+        let mean = t.iter().map(|&v| f64::from(v)).sum::<f64>() / area as f64;
+        let mut ss = 0.0f64;
+        for v in t.iter_mut() {
+            *v -= mean as f32;
+            ss += f64::from(*v) * f64::from(*v);
+        }
+        tn[k] = if ss > 1e-6 * area as f64 {
+            ss.sqrt() as f32
+        } else {
+            0.0
+        };
+    }
+    if tn.iter().all(|&v| v == 0.0) {
+        return None; // untextured window: no correlation is defined
+    }
+    let (d0, nd) = (
+        i64::from(m.disparity_min_px),
+        (m.disparity_max_px - m.disparity_min_px + 1) as usize,
+    );
+    let slack = i64::from(m.cross_track_slack_px);
+    let ne = (2 * slack + 1) as usize;
+    s.scores.clear();
+    s.scores.resize(nd * ne, f32::NEG_INFINITY);
+    for di in 0..nd {
+        let d = (d0 + di as i64) as f64;
+        for ei in 0..ne {
+            let q = (ei as i64 - slack) as f64;
+            let x = cx + (d * e[0] + q * nrm[0]).round() as i64;
+            let y = cy + (d * e[1] + q * nrm[1]).round() as i64;
+            if x - hw < 0 || y - hh < 0 || x + hw >= w || y + hh >= h {
+                continue;
+            }
+            s.scores[di * ne + ei] =
+                score_at(p2, &s.template, &tn, x as usize, y as usize, hwu, hhu);
+        }
+    }
+    let at = |di: i64, ei: i64| -> f32 {
+        if di < 0 || ei < 0 || di >= nd as i64 || ei >= ne as i64 {
+            f32::NEG_INFINITY
+        } else {
+            s.scores[di as usize * ne + ei as usize]
+        }
+    };
+    let (mut best, mut bi) = (f32::NEG_INFINITY, 0usize);
+    for (i, &v) in s.scores.iter().enumerate() {
+        if v > best {
+            best = v;
+            bi = i;
+        }
+    }
+    if !(best > 0.0) {
+        return None;
+    }
+    let (bd, be) = ((bi / ne) as i64, (bi % ne) as i64);
+    // Second-best peak: best local maximum (8-neighbourhood, ties allowed) other than bi.
+    let mut second = 0.0f32;
+    for di in 0..nd as i64 {
+        for ei in 0..ne as i64 {
+            let v = at(di, ei);
+            if (di, ei) == (bd, be) || v <= second || v == f32::NEG_INFINITY {
+                continue;
+            }
+            let mut peak = true;
+            'n: for dd in -1..=1 {
+                for de in -1..=1 {
+                    if (dd, de) != (0, 0) && at(di + dd, ei + de) > v {
+                        peak = false;
+                        break 'n;
+                    }
+                }
+            }
+            if peak {
+                second = v;
+            }
+        }
+    }
+    let ratio = f64::from(second.max(0.0) / best);
+    // Sub-pixel refinement by a parabola through the neighbours.
+    let refine = |a: f32, b: f32, c: f32| -> f64 {
+        if !m.subpixel || !a.is_finite() || !c.is_finite() {
+            return 0.0;
+        }
+        let den = f64::from(a) - 2.0 * f64::from(b) + f64::from(c);
+        if den >= 0.0 {
+            return 0.0;
+        }
+        (0.5 * (f64::from(a) - f64::from(c)) / den).clamp(-0.5, 0.5)
+    };
+    let dd = refine(at(bd - 1, be), best, at(bd + 1, be));
+    let de = refine(at(bd, be - 1), best, at(bd, be + 1));
+    let d = (d0 + bd) as f64;
+    let q = (be - slack) as f64;
+    // Integer displacement actually used, plus the sub-pixel corrections.
+    let ix = (d * e[0] + q * nrm[0]).round() + dd * e[0] + de * nrm[0];
+    let iy = (d * e[1] + q * nrm[1]).round() + dd * e[1] + de * nrm[1];
+    let (u1, v1) = (r.centroid_px[0], r.centroid_px[1]);
+    Some(RegionMatch {
+        region_id: r.id,
+        u1,
+        v1,
+        u2: u1 + ix,
+        v2: v1 + iy,
+        disparity_px: ix * e[0] + iy * e[1],
+        score: f64::from(best),
+        ratio,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::crown::regions::PixelBox;
+
+    fn texture(w: u32, h: u32, shift: i64) -> RgbImage {
+        RgbImage::from_fn(w, h, |x, y| {
+            let xs = x as i64 + shift;
+            let v = |a: i64, b: i64| {
+                (((xs * a + y as i64 * b) ^ (xs * 7 + y as i64 * 13)).rem_euclid(251)) as u8
+            };
+            image::Rgb([v(31, 17), v(11, 29), v(23, 5)])
+        })
+    }
+
+    fn region(u: f64, v: f64) -> FeatureRegion {
+        FeatureRegion {
+            id: 7,
+            centroid_px: [u, v],
+            pixel_count: 50,
+            bbox: PixelBox {
+                u_min: 0,
+                v_min: 0,
+                u_max: 8,
+                v_max: 8,
+            },
+        }
+    }
+
+    #[test]
+    fn finds_a_pure_shift_along_the_flight_direction() {
+        // Image 2 is image 1 moved 9 px to the left (x₂ = x₁ − 9): flight direction −u.
+        let (a, b) = (texture(80, 40, 0), texture(80, 40, 9));
+        let m = MatchParams {
+            disparity_max_px: 20,
+            ..MatchParams::default()
+        };
+        let set = match_regions(&a, &b, &[region(40.0, 20.0)], [-1.0, 0.0], &m).unwrap();
+        let r = set.candidates[0];
+        assert_eq!(r.region_id, 7);
+        assert!(
+            (r.u2 - 31.0).abs() < 0.05 && (r.v2 - 20.0).abs() < 1e-9,
+            "{r:?}"
+        );
+        assert!((r.disparity_px - 9.0).abs() < 0.05);
+        assert!(
+            (r.score - 3.0).abs() < 1e-3,
+            "identical windows score 3: {}",
+            r.score
+        );
+        assert!(
+            r.ratio < 0.9,
+            "a random texture has no second peak near 3: {}",
+            r.ratio
+        );
+        assert_eq!(set.accepted(0.91).len(), 1);
+        assert!(set.accepted(r.ratio * 0.5).is_empty());
+    }
+
+    #[test]
+    fn periodic_texture_is_ambiguous_and_flat_windows_are_skipped() {
+        // Period 6 along u: peaks every 6 px → K ≈ 1.
+        let a = RgbImage::from_fn(80, 30, |x, y| {
+            let v =
+                (128.0 + 100.0 * (x as f64 * std::f64::consts::TAU / 6.0).sin() + y as f64) as u8;
+            image::Rgb([v, v, v])
+        });
+        let m = MatchParams {
+            disparity_max_px: 20,
+            ..MatchParams::default()
+        };
+        let set = match_regions(&a, &a.clone(), &[region(40.0, 15.0)], [-1.0, 0.0], &m).unwrap();
+        assert!(set.candidates[0].ratio > 0.95, "{:?}", set.candidates[0]);
+        let flat = RgbImage::from_pixel(60, 30, image::Rgb([9, 9, 9]));
+        let none = match_regions(&flat, &flat, &[region(30.0, 15.0)], [-1.0, 0.0], &m).unwrap();
+        assert!(none.candidates.is_empty());
+        assert!(match_regions(&a, &flat, &[], [-1.0, 0.0], &m).is_err());
+        assert!(match_regions(&a, &a, &[], [0.0, 0.0], &m).is_err());
+    }
+
+    #[test]
+    fn score_is_the_sum_of_channel_ncc_against_brute_force() {
+        let (a, b) = (texture(40, 30, 0), texture(40, 30, 3));
+        let (p1, p2) = (Planes::new(&a), Planes::new(&b));
+        let (cx, cy, hw, hh, x2) = (20usize, 15usize, 4usize, 3usize, 14usize);
+        let mut t = Vec::new();
+        let mut tn = [0f32; 3];
+        let mut brute = 0.0;
+        for k in 0..3 {
+            let w1: Vec<f64> = (cy - hh..=cy + hh)
+                .flat_map(|y| (cx - hw..=cx + hw).map(move |x| (y, x)))
+                .map(|(y, x)| f64::from(a.get_pixel(x as u32, y as u32).0[k]))
+                .collect();
+            let w2: Vec<f64> = (cy - hh..=cy + hh)
+                .flat_map(|y| (x2 - hw..=x2 + hw).map(move |x| (y, x)))
+                .map(|(y, x)| f64::from(b.get_pixel(x as u32, y as u32).0[k]))
+                .collect();
+            let n = w1.len() as f64;
+            let (m1, m2) = (w1.iter().sum::<f64>() / n, w2.iter().sum::<f64>() / n);
+            let d1 = (w1.iter().map(|v| v * v - m1 * m1).sum::<f64>() / n).sqrt(); // eq. 7
+            let d2 = (w2.iter().map(|v| v * v - m2 * m2).sum::<f64>() / n).sqrt();
+            let cov: f64 = w1.iter().zip(&w2).map(|(x, y)| (x - m1) * (y - m2)).sum();
+            brute += cov / (n * d1 * d2); // eq. 6
+            t.extend(w1.iter().map(|v| (v - 128.0 - (m1 - 128.0)) as f32));
+            tn[k] = (w1.iter().map(|v| (v - m1).powi(2)).sum::<f64>()).sqrt() as f32;
+        }
+        let fast = score_at(&p2, &t, &tn, x2, cy, hw, hh);
+        assert!((f64::from(fast) - brute).abs() < 1e-4, "{fast} vs {brute}");
+        let _ = p1;
+    }
+}
