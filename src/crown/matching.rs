@@ -184,6 +184,181 @@ fn score_at(
     total
 }
 
+/// Half window sizes for region `r` centred at `(cx, cy)`, shrunk to fit the image.
+fn window(
+    r: &FeatureRegion,
+    cx: i64,
+    cy: i64,
+    w: i64,
+    h: i64,
+    m: &MatchParams,
+) -> Option<(i64, i64)> {
+    let clamp_half =
+        |size: u32| i64::from((size / 2).clamp(m.window_half_min_px, m.window_half_max_px));
+    let hw = clamp_half(r.bbox.width()).min(cx).min(w - 1 - cx);
+    let hh = clamp_half(r.bbox.height()).min(cy).min(h - 1 - cy);
+    (hw >= 1 && hh >= 1).then_some((hw, hh))
+}
+
+/// Copies the window at `(cx, cy)` of `p` into `t`, zero-mean per channel; returns the
+/// channel norms `√Σ(t²)` (0 for a flat channel), or `None` when all three are flat.
+fn template(
+    p: &Planes,
+    cx: usize,
+    cy: usize,
+    hw: usize,
+    hh: usize,
+    t: &mut Vec<f32>,
+) -> Option<[f32; 3]> {
+    let ww = 2 * hw + 1;
+    let area = ww * (2 * hh + 1);
+    t.clear();
+    let mut tn = [0f32; 3];
+    for (k, norm) in tn.iter_mut().enumerate() {
+        let start = t.len();
+        for y in cy - hh..=cy + hh {
+            t.extend_from_slice(&p.c[k][y * p.w + cx - hw..][..ww]);
+        }
+        let tk = &mut t[start..];
+        let mean = tk.iter().map(|&v| f64::from(v)).sum::<f64>() / area as f64;
+        let mut ss = 0.0f64;
+        for v in tk.iter_mut() {
+            *v -= mean as f32;
+            ss += f64::from(*v) * f64::from(*v);
+        }
+        *norm = if ss > 1e-6 * area as f64 {
+            ss.sqrt() as f32
+        } else {
+            0.0
+        };
+    }
+    tn.iter().any(|&v| v > 0.0).then_some(tn)
+}
+
+/// The search grid: disparities `d_min..=d_max` along `e`, offsets `−slack..=slack` along
+/// `n`; returns the integer displacement of cell `(di, ei)`.
+#[derive(Clone, Copy)]
+struct Grid {
+    d0: i64,
+    nd: usize,
+    slack: i64,
+    ne: usize,
+    e: [f64; 2],
+    n: [f64; 2],
+}
+
+impl Grid {
+    fn new(m: &MatchParams, e: [f64; 2], n: [f64; 2]) -> Self {
+        let slack = i64::from(m.cross_track_slack_px);
+        Grid {
+            d0: i64::from(m.disparity_min_px),
+            nd: (m.disparity_max_px - m.disparity_min_px + 1) as usize,
+            slack,
+            ne: (2 * slack + 1) as usize,
+            e,
+            n,
+        }
+    }
+    fn reversed(self) -> Self {
+        Grid {
+            e: [-self.e[0], -self.e[1]],
+            n: [-self.n[0], -self.n[1]],
+            ..self
+        }
+    }
+    fn offset(&self, di: usize, ei: usize) -> (i64, i64) {
+        let d = (self.d0 + di as i64) as f64;
+        let q = (ei as i64 - self.slack) as f64;
+        (
+            (d * self.e[0] + q * self.n[0]).round() as i64,
+            (d * self.e[1] + q * self.n[1]).round() as i64,
+        )
+    }
+}
+
+/// Scores of every grid cell around `(cx, cy)` in `target` into `scores`
+/// (`−∞` where the window leaves the image).
+#[allow(clippy::too_many_arguments)]
+fn search(
+    target: &Planes,
+    t: &[f32],
+    tn: &[f32; 3],
+    cx: i64,
+    cy: i64,
+    hw: i64,
+    hh: i64,
+    g: &Grid,
+    scores: &mut Vec<f32>,
+) {
+    let (w, h) = (target.w as i64, target.h as i64);
+    scores.clear();
+    scores.resize(g.nd * g.ne, f32::NEG_INFINITY);
+    for di in 0..g.nd {
+        for ei in 0..g.ne {
+            let (ox, oy) = g.offset(di, ei);
+            let (x, y) = (cx + ox, cy + oy);
+            if x - hw < 0 || y - hh < 0 || x + hw >= w || y + hh >= h {
+                continue;
+            }
+            scores[di * g.ne + ei] = score_at(
+                target,
+                t,
+                tn,
+                x as usize,
+                y as usize,
+                hw as usize,
+                hh as usize,
+            );
+        }
+    }
+}
+
+/// Best cell, its score and the second-best peak (local maximum, ≥ 0) of a score grid.
+struct Peaks {
+    best: usize,
+    best_score: f32,
+    second_score: f32,
+}
+
+fn peaks(scores: &[f32], nd: usize, ne: usize) -> Option<Peaks> {
+    let at = |di: i64, ei: i64| -> f32 {
+        if di < 0 || ei < 0 || di >= nd as i64 || ei >= ne as i64 {
+            f32::NEG_INFINITY
+        } else {
+            scores[di as usize * ne + ei as usize]
+        }
+    };
+    let (mut best_score, mut best) = (f32::NEG_INFINITY, 0usize);
+    for (i, &v) in scores.iter().enumerate() {
+        if v > best_score {
+            best_score = v;
+            best = i;
+        }
+    }
+    if best_score <= 0.0 {
+        return None;
+    }
+    let mut second_score = 0.0f32;
+    for di in 0..nd as i64 {
+        for ei in 0..ne as i64 {
+            let v = at(di, ei);
+            if di as usize * ne + ei as usize == best || v <= second_score {
+                continue;
+            }
+            let peak = (-1..=1)
+                .all(|dd| (-1..=1).all(|de| (dd, de) == (0, 0) || at(di + dd, ei + de) <= v));
+            if peak {
+                second_score = v;
+            }
+        }
+    }
+    Some(Peaks {
+        best,
+        best_score,
+        second_score,
+    })
+}
+
 fn match_one(
     p1: &Planes,
     p2: &Planes,
@@ -196,103 +371,30 @@ fn match_one(
     let (w, h) = (p1.w as i64, p1.h as i64);
     let cx = (r.centroid_px[0].round() as i64).clamp(0, w - 1);
     let cy = (r.centroid_px[1].round() as i64).clamp(0, h - 1);
-    let clamp_half =
-        |size: u32| i64::from((size / 2).clamp(m.window_half_min_px, m.window_half_max_px));
-    let hw = clamp_half(r.bbox.width()).min(cx).min(w - 1 - cx);
-    let hh = clamp_half(r.bbox.height()).min(cy).min(h - 1 - cy);
-    if hw < 1 || hh < 1 {
+    let (hw, hh) = window(r, cx, cy, w, h, m)?;
+    let tn = template(
+        p1,
+        cx as usize,
+        cy as usize,
+        hw as usize,
+        hh as usize,
+        &mut s.template,
+    )?;
+    let g = Grid::new(m, e, nrm);
+    search(p2, &s.template, &tn, cx, cy, hw, hh, &g, &mut s.scores);
+    let pk = peaks(&s.scores, g.nd, g.ne)?;
+    if f64::from(pk.best_score) < m.score_min {
         return None;
     }
-    let (hwu, hhu) = (hw as usize, hh as usize);
-    let ww = 2 * hwu + 1;
-    let area = ww * (2 * hhu + 1);
-    // Zero-mean template per channel.
-    s.template.clear();
-    let mut tn = [0f32; 3];
-    for k in 0..3 {
-        let start = s.template.len();
-        for y in (cy - hh) as usize..=(cy + hh) as usize {
-            let row = &p1.c[k][y * p1.w + (cx - hw) as usize..][..ww];
-            s.template.extend_from_slice(row);
-        }
-        let t = &mut s.template[start..];
-        let mean = t.iter().map(|&v| f64::from(v)).sum::<f64>() / area as f64;
-        let mut ss = 0.0f64;
-        for v in t.iter_mut() {
-            *v -= mean as f32;
-            ss += f64::from(*v) * f64::from(*v);
-        }
-        tn[k] = if ss > 1e-6 * area as f64 {
-            ss.sqrt() as f32
-        } else {
-            0.0
-        };
-    }
-    if tn.iter().all(|&v| v == 0.0) {
-        return None; // untextured window: no correlation is defined
-    }
-    let (d0, nd) = (
-        i64::from(m.disparity_min_px),
-        (m.disparity_max_px - m.disparity_min_px + 1) as usize,
-    );
-    let slack = i64::from(m.cross_track_slack_px);
-    let ne = (2 * slack + 1) as usize;
-    s.scores.clear();
-    s.scores.resize(nd * ne, f32::NEG_INFINITY);
-    for di in 0..nd {
-        let d = (d0 + di as i64) as f64;
-        for ei in 0..ne {
-            let q = (ei as i64 - slack) as f64;
-            let x = cx + (d * e[0] + q * nrm[0]).round() as i64;
-            let y = cy + (d * e[1] + q * nrm[1]).round() as i64;
-            if x - hw < 0 || y - hh < 0 || x + hw >= w || y + hh >= h {
-                continue;
-            }
-            s.scores[di * ne + ei] =
-                score_at(p2, &s.template, &tn, x as usize, y as usize, hwu, hhu);
-        }
-    }
+    let (bd, be) = (pk.best / g.ne, pk.best % g.ne);
+    let (ox, oy) = g.offset(bd, be);
     let at = |di: i64, ei: i64| -> f32 {
-        if di < 0 || ei < 0 || di >= nd as i64 || ei >= ne as i64 {
+        if di < 0 || ei < 0 || di >= g.nd as i64 || ei >= g.ne as i64 {
             f32::NEG_INFINITY
         } else {
-            s.scores[di as usize * ne + ei as usize]
+            s.scores[di as usize * g.ne + ei as usize]
         }
     };
-    let (mut best, mut bi) = (f32::NEG_INFINITY, 0usize);
-    for (i, &v) in s.scores.iter().enumerate() {
-        if v > best {
-            best = v;
-            bi = i;
-        }
-    }
-    if !(best > 0.0) {
-        return None;
-    }
-    let (bd, be) = ((bi / ne) as i64, (bi % ne) as i64);
-    // Second-best peak: best local maximum (8-neighbourhood, ties allowed) other than bi.
-    let mut second = 0.0f32;
-    for di in 0..nd as i64 {
-        for ei in 0..ne as i64 {
-            let v = at(di, ei);
-            if (di, ei) == (bd, be) || v <= second || v == f32::NEG_INFINITY {
-                continue;
-            }
-            let mut peak = true;
-            'n: for dd in -1..=1 {
-                for de in -1..=1 {
-                    if (dd, de) != (0, 0) && at(di + dd, ei + de) > v {
-                        peak = false;
-                        break 'n;
-                    }
-                }
-            }
-            if peak {
-                second = v;
-            }
-        }
-    }
-    let ratio = f64::from(second.max(0.0) / best);
     // Sub-pixel refinement by a parabola through the neighbours.
     let refine = |a: f32, b: f32, c: f32| -> f64 {
         if !m.subpixel || !a.is_finite() || !c.is_finite() {
@@ -304,13 +406,33 @@ fn match_one(
         }
         (0.5 * (f64::from(a) - f64::from(c)) / den).clamp(-0.5, 0.5)
     };
-    let dd = refine(at(bd - 1, be), best, at(bd + 1, be));
-    let de = refine(at(bd, be - 1), best, at(bd, be + 1));
-    let d = (d0 + bd) as f64;
-    let q = (be - slack) as f64;
-    // Integer displacement actually used, plus the sub-pixel corrections.
-    let ix = (d * e[0] + q * nrm[0]).round() + dd * e[0] + de * nrm[0];
-    let iy = (d * e[1] + q * nrm[1]).round() + dd * e[1] + de * nrm[1];
+    let (bdi, bei) = (bd as i64, be as i64);
+    let dd = refine(at(bdi - 1, bei), pk.best_score, at(bdi + 1, bei));
+    let de = refine(at(bdi, bei - 1), pk.best_score, at(bdi, bei + 1));
+    let ratio = f64::from(pk.second_score.max(0.0) / pk.best_score);
+    if let Some(tol) = m.cross_check_px {
+        // Left–right consistency: the window at the match, searched back in image 1, must
+        // land within `tol` of the region's centre.
+        let (x2, y2) = (cx + ox, cy + oy);
+        let tn2 = template(
+            p2,
+            x2 as usize,
+            y2 as usize,
+            hw as usize,
+            hh as usize,
+            &mut s.template,
+        )?;
+        let back = g.reversed();
+        search(p1, &s.template, &tn2, x2, y2, hw, hh, &back, &mut s.scores);
+        let bp = peaks(&s.scores, g.nd, g.ne)?;
+        let (bx, by) = back.offset(bp.best / g.ne, bp.best % g.ne);
+        let miss = ((x2 + bx - cx) as f64).hypot((y2 + by - cy) as f64);
+        if miss > tol {
+            return None;
+        }
+    }
+    let ix = ox as f64 + dd * e[0] + de * nrm[0];
+    let iy = oy as f64 + dd * e[1] + de * nrm[1];
     let (u1, v1) = (r.centroid_px[0], r.centroid_px[1]);
     Some(RegionMatch {
         region_id: r.id,
@@ -319,7 +441,7 @@ fn match_one(
         u2: u1 + ix,
         v2: v1 + iy,
         disparity_px: ix * e[0] + iy * e[1],
-        score: f64::from(best),
+        score: f64::from(pk.best_score),
         ratio,
     })
 }

@@ -47,6 +47,7 @@ pub mod params;
 pub mod regions;
 pub mod registration;
 pub mod skeleton;
+pub mod synthetic;
 pub mod watershed;
 
 pub use depth::CrownPoint;

@@ -72,14 +72,26 @@ pub struct MatchParams {
     pub cross_track_slack_px: u32,
     /// Smallest half size of the correlation window, pixels: the window is the region's
     /// bounding box (paper 000 after eq. 6), but a 1-pixel region needs some support.
-    /// Papers: not given. Default 3 (a 7 × 7 window at least).
+    /// Papers: not given. Default 2 (a 5 × 5 window at least).
     pub window_half_min_px: u32,
-    /// Largest half size of the correlation window, pixels (caps huge regions).
-    /// Papers: not given. Default 15.
+    /// Largest half size of the correlation window, pixels. Papers: not given (their
+    /// 128 × 128 crowns have regions of 40–150 pixels, boxes up to ~15 px). Default 7
+    /// (15 × 15): larger windows straddle depth edges (on Middlebury Aloe, a cap of 15
+    /// lowers the share of matches within 1 px from 0.94 to 0.89).
     pub window_half_max_px: u32,
     /// Ratio test: reject a match when `K = second-best / best` correlation exceeds this
     /// (paper 000 §4 and 001 §4: 0.91). Must lie in (0, 1]. Default 0.91.
     pub ratio_max: f64,
+    /// Smallest accepted best score `c` (eq. 5, range −3..3). Papers: "if the current
+    /// areas … are matched, the value correlation coefficient is close to 1" (per channel),
+    /// no threshold. Default 0 (any positive score).
+    pub score_min: f64,
+    /// Left–right consistency: search the matched window back in image 1 (same window,
+    /// same range, opposite direction) and reject the match when the best back position
+    /// lies farther than this from the region's centre, pixels; `None` switches it off.
+    /// Not in the papers: it removes occlusion mismatches the ratio test keeps (Middlebury
+    /// Aloe, K ≤ 0.91: 0.83 → 0.94 of matches within 1 px). Default `Some(0.0)`.
+    pub cross_check_px: Option<f64>,
     /// Refine the best disparity to sub-pixel by a parabola through the scores at
     /// `d − 1, d, d + 1`. Papers: integer search. Default `true`.
     pub subpixel: bool,
@@ -91,9 +103,11 @@ impl Default for MatchParams {
             disparity_min_px: 1,
             disparity_max_px: 64,
             cross_track_slack_px: 0,
-            window_half_min_px: 3,
-            window_half_max_px: 15,
+            window_half_min_px: 2,
+            window_half_max_px: 7,
             ratio_max: 0.91,
+            score_min: 0.0,
+            cross_check_px: Some(0.0),
             subpixel: true,
         }
     }
@@ -224,6 +238,18 @@ impl CrownParams {
             "matching.ratio_max",
             format!("K = {} is outside (0, 1]", m.ratio_max),
         )?;
+        check(
+            m.score_min.is_finite() && m.score_min < 3.0,
+            "matching.score_min",
+            "must be a number below 3",
+        )?;
+        if let Some(t) = m.cross_check_px {
+            check(
+                t.is_finite() && t >= 0.0,
+                "matching.cross_check_px",
+                "must be ≥ 0",
+            )?;
+        }
         let s = &self.skeleton;
         check(
             s.branch_angle_rad > 0.0 && s.branch_angle_rad < std::f64::consts::FRAC_PI_2,

@@ -1,0 +1,197 @@
+//! `trunkline crown LEFT RIGHT …`: crown model from two UAV images (papers 000 / 001).
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use trunkline::crown::{self, CrownParams, CrownReconstruction, PixelRect, StereoRig};
+use trunkline::imaging::morphology::StructuringElement;
+use trunkline::io::{image as img_io, mesh, write_atomic};
+
+/// Structuring-element shape for the gradient smoothing.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SeShape {
+    /// (2r + 1) × (2r + 1) square.
+    Square,
+    /// Digital disk of radius r.
+    Disk,
+}
+
+/// Reconstruct a tree crown from two UAV images (feature regions by watershed, RGB region
+/// correlation, triangulation, L-system model).
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+pub struct CrownArgs {
+    /// Image 1 (PNG/JPEG).
+    pub left: PathBuf,
+    /// Image 2, same size.
+    pub right: PathBuf,
+    /// Crown mask of image 1 (grey > 127 = crown).
+    #[arg(long)]
+    pub mask: Option<PathBuf>,
+    /// Colour-threshold background removal when no mask is given: keep 2G − R − B ≥ T.
+    #[arg(long, value_name = "T")]
+    pub exg: Option<i32>,
+    /// Crop both images to X,Y,W,H pixels before processing.
+    #[arg(long, value_name = "X,Y,W,H", value_delimiter = ',', num_args = 4)]
+    pub crop: Option<Vec<u32>>,
+    /// Focal length along u, pixels.
+    #[arg(long)]
+    pub fu: f64,
+    /// Focal length along v, pixels.
+    #[arg(long)]
+    pub fv: f64,
+    /// Principal point column, pixels.
+    #[arg(long)]
+    pub u0: f64,
+    /// Principal point row, pixels.
+    #[arg(long)]
+    pub v0: f64,
+    /// Tx of the translation t₂ of P₂ = K(I|t₂) (a left → right pair has Tx = −baseline).
+    #[arg(long)]
+    pub tx: f64,
+    /// Ty of the translation t₂.
+    #[arg(long)]
+    pub ty: f64,
+    /// Ratio-test threshold K in (0, 1]: reject matches with second/best > K.
+    #[arg(long, default_value_t = 0.91)]
+    pub ratio: f64,
+    /// Smallest disparity searched along the flight direction, pixels.
+    #[arg(long, default_value_t = 1)]
+    pub dmin: u32,
+    /// Largest disparity searched along the flight direction, pixels.
+    #[arg(long, default_value_t = 64)]
+    pub dmax: u32,
+    /// Structuring-element radius of the opening/closing, pixels.
+    #[arg(long, default_value_t = 1)]
+    pub se_radius: u32,
+    /// Structuring-element shape.
+    #[arg(long, value_enum, default_value_t = SeShape::Square)]
+    pub se_shape: SeShape,
+    /// Deepest trunk level of the skeleton.
+    #[arg(long, default_value_t = 4)]
+    pub max_depth: u32,
+    /// Output mesh (.ply or .obj).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Also write the regions, matches, En, 3D points and skeleton as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+impl CrownArgs {
+    /// Raw flags → resolved parameters.
+    fn params(&self) -> anyhow::Result<(CrownParams, StereoRig)> {
+        let mut p = CrownParams::default();
+        if let Some(c) = &self.crop {
+            anyhow::ensure!(c.len() == 4, "--crop takes X,Y,W,H");
+            p.input.crop = Some(PixelRect {
+                x: c[0],
+                y: c[1],
+                width: c[2],
+                height: c[3],
+            });
+        }
+        p.input.excess_green_min = self.exg;
+        let r = self.se_radius;
+        p.regions.structuring_element = match self.se_shape {
+            SeShape::Square => StructuringElement::Square { radius: r },
+            SeShape::Disk => StructuringElement::Disk { radius: r },
+        };
+        p.matching.ratio_max = self.ratio;
+        p.matching.disparity_min_px = self.dmin;
+        p.matching.disparity_max_px = self.dmax;
+        p.skeleton.max_depth = self.max_depth;
+        let rig = StereoRig {
+            fu_px: self.fu,
+            fv_px: self.fv,
+            u0_px: self.u0,
+            v0_px: self.v0,
+            tx_m: self.tx,
+            ty_m: self.ty,
+        };
+        p.validate()?;
+        rig.validate()?;
+        Ok((p, rig))
+    }
+}
+
+fn v3(v: &trunkline::geometry::Vec3) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+/// The JSON document of a reconstruction.
+pub fn to_json(r: &CrownReconstruction) -> Value {
+    let regions: Vec<Value> = r
+        .regions
+        .regions
+        .iter()
+        .map(|g| json!({"id": g.id, "centroid": g.centroid_px, "pixels": g.pixel_count}))
+        .collect();
+    let s = &r.regions.stats;
+    let bins: Vec<Value> = s
+        .bins
+        .iter()
+        .map(|b| json!({"min": b.min_px, "max": (b.max_px != u32::MAX).then_some(b.max_px), "count": b.count, "ratio": b.ratio}))
+        .collect();
+    let matches: Vec<Value> = r
+        .accepted
+        .iter()
+        .map(|m| json!({"u1": m.u1, "v1": m.v1, "u2": m.u2, "v2": m.v2, "score": m.score, "ratio": m.ratio}))
+        .collect();
+    let points: Vec<Value> = r
+        .points
+        .iter()
+        .zip(&r.points_tree_m)
+        .map(|(p, t)| json!({"region": p.region_id, "camera": v3(&p.camera_m), "tree": v3(t)}))
+        .collect();
+    let trunks: Vec<Value> = r
+        .skeleton
+        .trunks
+        .iter()
+        .map(|t| json!({"id": t.id, "parent": t.parent, "depth": t.depth, "start": v3(&t.start_m), "end": v3(&t.end_m)}))
+        .collect();
+    json!({
+        "regions": regions,
+        "region_stats": {"count": s.region_count, "min_pixels": s.min_px, "max_pixels": s.max_px, "mean_pixels": s.mean_px, "bins": bins},
+        "matches": matches,
+        "candidates": r.candidates.candidates.len(),
+        "En": r.registration_error_px,
+        "points": points,
+        "tree_frame": {"ground_depth": r.frame.ground_depth_m, "x": "X", "y": "-Y", "z": "ground_depth - Z"},
+        "skeleton": {"height": r.skeleton.height_m, "max_depth": r.skeleton.max_depth, "trunks": trunks},
+        "lsystem": r.model.lsystem,
+    })
+}
+
+/// Runs the subcommand.
+pub fn run(args: CrownArgs) -> anyhow::Result<()> {
+    let (params, rig) = args.params()?;
+    let left = img_io::load_rgb(&args.left)?;
+    let right = img_io::load_rgb(&args.right)?;
+    let mask = args.mask.as_deref().map(img_io::load_mask).transpose()?;
+    let r = crown::reconstruct(&left, &right, mask.as_ref(), &rig, &params)?;
+    mesh::save_mesh(&args.output, &r.model.mesh, Some(&r.model.colors))?;
+    if let Some(path) = &args.json {
+        let doc = to_json(&r);
+        write_atomic(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &doc)
+                .map_err(|e| trunkline::Error::io(path, e.into()))?;
+            writeln!(w).map_err(|e| trunkline::Error::io(path, e))
+        })
+        .with_context(|| format!("writing {}", path.display()))?;
+    }
+    println!(
+        "crown: {} regions, {} candidates, {} accepted (K ≤ {}), En = {}, {} trunks (depth ≤ {}), {} vertices → {}",
+        r.regions.regions.len(),
+        r.candidates.candidates.len(),
+        r.accepted.len(),
+        params.matching.ratio_max,
+        r.registration_error_px.map_or("n/a".to_string(), |e| format!("{e:.3} px")),
+        r.skeleton.trunks.len(),
+        r.skeleton.max_depth,
+        r.model.mesh.vertices.len(),
+        args.output.display()
+    );
+    Ok(())
+}
