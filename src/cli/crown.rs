@@ -62,6 +62,15 @@ pub struct CrownArgs {
     /// Largest disparity searched along the flight direction, pixels.
     #[arg(long, default_value_t = 64)]
     pub dmax: u32,
+    /// Largest half size of the correlation window (the region's box is capped), pixels.
+    #[arg(long, default_value_t = 7)]
+    pub window_max: u32,
+    /// Smallest half size of the correlation window, pixels.
+    #[arg(long, default_value_t = 2)]
+    pub window_min: u32,
+    /// Switch off the left–right consistency check (not in the papers).
+    #[arg(long)]
+    pub no_cross_check: bool,
     /// Structuring-element radius of the opening/closing, pixels.
     #[arg(long, default_value_t = 1)]
     pub se_radius: u32,
@@ -101,6 +110,11 @@ impl CrownArgs {
         p.matching.ratio_max = self.ratio;
         p.matching.disparity_min_px = self.dmin;
         p.matching.disparity_max_px = self.dmax;
+        p.matching.window_half_max_px = self.window_max;
+        p.matching.window_half_min_px = self.window_min;
+        if self.no_cross_check {
+            p.matching.cross_check_px = None;
+        }
         p.skeleton.max_depth = self.max_depth;
         let rig = StereoRig {
             fu_px: self.fu,

@@ -80,8 +80,8 @@ impl Planes {
             Vec::with_capacity(n),
         ];
         for p in img.pixels() {
-            for k in 0..3 {
-                c[k].push(f32::from(p.0[k]) - 128.0);
+            for (plane, &v) in c.iter_mut().zip(&p.0) {
+                plane.push(f32::from(v) - 128.0);
             }
         }
         Planes {
@@ -534,7 +534,7 @@ mod tests {
         let mut t = Vec::new();
         let mut tn = [0f32; 3];
         let mut brute = 0.0;
-        for k in 0..3 {
+        for (k, norm) in tn.iter_mut().enumerate() {
             let w1: Vec<f64> = (cy - hh..=cy + hh)
                 .flat_map(|y| (cx - hw..=cx + hw).map(move |x| (y, x)))
                 .map(|(y, x)| f64::from(a.get_pixel(x as u32, y as u32).0[k]))
@@ -550,7 +550,7 @@ mod tests {
             let cov: f64 = w1.iter().zip(&w2).map(|(x, y)| (x - m1) * (y - m2)).sum();
             brute += cov / (n * d1 * d2); // eq. 6
             t.extend(w1.iter().map(|v| (v - 128.0 - (m1 - 128.0)) as f32));
-            tn[k] = (w1.iter().map(|v| (v - m1).powi(2)).sum::<f64>()).sqrt() as f32;
+            *norm = (w1.iter().map(|v| (v - m1).powi(2)).sum::<f64>()).sqrt() as f32;
         }
         let fast = score_at(&p2, &t, &tn, x2, cy, hw, hh);
         assert!((f64::from(fast) - brute).abs() < 1e-4, "{fast} vs {brute}");

@@ -21,7 +21,6 @@
 use crate::imaging::gradient::Gray16Image;
 use crate::{Error, Result};
 use image::GrayImage;
-use std::collections::VecDeque;
 
 /// Label of a watershed (dam) pixel in [`Watershed::labels`].
 pub const WATERSHED_LINE: u32 = 0;
@@ -62,48 +61,15 @@ impl Watershed {
 const INIT: i32 = -1;
 const MASK: i32 = -2;
 const WSHED: i32 = 0;
-const FICTITIOUS: u32 = u32::MAX;
-
-/// Neighbour indices of pixel `p` in a `w × h` grid.
-struct Neighbours {
-    w: usize,
-    h: usize,
-    eight: bool,
+/// Label and distance of one pixel, side by side for cache locality.
+#[derive(Clone, Copy)]
+struct Cell {
+    lab: i32,
+    dist: u32,
 }
 
-impl Neighbours {
-    #[inline]
-    fn each(&self, p: usize, mut f: impl FnMut(usize)) {
-        let (x, y) = (p % self.w, p / self.w);
-        let (left, right, up, down) = (x > 0, x + 1 < self.w, y > 0, y + 1 < self.h);
-        if up {
-            f(p - self.w);
-        }
-        if left {
-            f(p - 1);
-        }
-        if right {
-            f(p + 1);
-        }
-        if down {
-            f(p + self.w);
-        }
-        if self.eight {
-            if up && left {
-                f(p - self.w - 1);
-            }
-            if up && right {
-                f(p - self.w + 1);
-            }
-            if down && left {
-                f(p + self.w - 1);
-            }
-            if down && right {
-                f(p + self.w + 1);
-            }
-        }
-    }
-}
+/// Padding and out-of-mask pixels: never labelled, never queued.
+const BORDER: i32 = i32::MIN;
 
 /// Watershed of the relief `levels`, restricted to the pixels where `mask` is non-zero
 /// (all pixels when `mask` is `None`).
@@ -138,14 +104,26 @@ pub fn watershed(
             )));
         }
     }
-    let n = w as usize * h as usize;
+    let (wu, hu) = (w as usize, h as usize);
+    // Work on a copy padded by one pixel of BORDER, so that neighbours are plain offsets.
+    let pw = wu + 2;
+    let np = pw * (hu + 2);
+    let pad = |i: usize| (i / wu + 1) * pw + i % wu + 1;
     let im = levels.as_raw();
-    let inside = |p: usize| mask.is_none_or(|m| m.as_raw()[p] != 0);
+    let inside = |i: usize| mask.is_none_or(|m| m.as_raw()[i] != 0);
+    let offsets: Vec<isize> = {
+        let p = pw as isize;
+        let mut o = vec![-p, -1, 1, p];
+        if connectivity == Connectivity::Eight {
+            o.extend([-p - 1, -p + 1, p - 1, p + 1]);
+        }
+        o
+    };
 
     // Step 1: counting sort of the in-mask pixels by level.
     let mut hist = vec![0u32; usize::from(u16::MAX) + 2];
-    for (p, &v) in im.iter().enumerate() {
-        if inside(p) {
+    for (i, &v) in im.iter().enumerate() {
+        if inside(i) {
             hist[usize::from(v) + 1] += 1;
         }
     }
@@ -154,107 +132,104 @@ pub fn watershed(
     }
     let total = hist[hist.len() - 1] as usize;
     let mut sorted = vec![0u32; total];
-    {
-        let mut next = hist.clone();
-        for (p, &v) in im.iter().enumerate() {
-            if inside(p) {
-                let slot = &mut next[usize::from(v)];
-                sorted[*slot as usize] = p as u32;
-                *slot += 1;
-            }
+    let bounds = hist.clone(); // level v occupies sorted[bounds[v]..bounds[v + 1]]
+    let mut cells = vec![
+        Cell {
+            lab: BORDER,
+            dist: 0
+        };
+        np
+    ];
+    for (i, &v) in im.iter().enumerate() {
+        if inside(i) {
+            let slot = &mut hist[usize::from(v)];
+            let p = pad(i);
+            sorted[*slot as usize] = p as u32;
+            *slot += 1;
+            cells[p].lab = INIT;
         }
     }
+    drop(hist);
 
-    // Step 2: flooding.
-    let nb = Neighbours {
-        w: w as usize,
-        h: h as usize,
-        eight: connectivity == Connectivity::Eight,
-    };
-    let mut lab = vec![INIT; n];
-    let mut dist = vec![0u32; n];
-    let mut fifo: VecDeque<u32> = VecDeque::with_capacity(1024);
+    // Step 2: flooding. The FIFO of the paper, with its fictitious pixel separating
+    // distance layers, is kept as two vectors: the current layer and the next one.
+    let mut layer: Vec<u32> = Vec::with_capacity(1024);
+    let mut next: Vec<u32> = Vec::with_capacity(1024);
     let mut curlab: i32 = 0;
-    let mut start = 0usize;
-    while start < total {
-        let level = im[sorted[start] as usize];
-        let mut end = start;
-        while end < total && im[sorted[end] as usize] == level {
-            end += 1;
+    let nbr = |p: usize, o: isize| (p as isize + o) as usize;
+    for level in 0..=usize::from(u16::MAX) {
+        let (start, end) = (bounds[level] as usize, bounds[level + 1] as usize);
+        if start == end {
+            continue;
         }
         let this_level = &sorted[start..end];
 
+        layer.clear();
         for &p in this_level {
             let p = p as usize;
-            lab[p] = MASK;
-            let mut touches = false;
-            nb.each(p, |q| touches |= lab[q] >= WSHED);
-            if touches {
-                dist[p] = 1;
-                fifo.push_back(p as u32);
+            cells[p].lab = MASK;
+            if offsets.iter().any(|&o| cells[nbr(p, o)].lab >= WSHED) {
+                cells[p].dist = 1;
+                layer.push(p as u32);
             }
         }
         let mut curdist = 1u32;
-        fifo.push_back(FICTITIOUS);
-        while let Some(mut p) = fifo.pop_front() {
-            if p == FICTITIOUS {
-                if fifo.is_empty() {
-                    break;
-                }
-                fifo.push_back(FICTITIOUS);
-                curdist += 1;
-                p = fifo
-                    .pop_front()
-                    .expect("queue holds a pixel after the fictitious one");
-            }
-            let p = p as usize;
-            let mut flag = false;
-            nb.each(p, |q| {
-                if dist[q] < curdist && lab[q] >= WSHED {
-                    // q belongs to a basin or is a watershed pixel.
-                    if lab[q] > 0 {
-                        if lab[p] == MASK || (lab[p] == WSHED && flag) {
-                            lab[p] = lab[q];
-                        } else if lab[p] > 0 && lab[p] != lab[q] {
-                            lab[p] = WSHED;
-                            flag = false;
+        while !layer.is_empty() {
+            next.clear();
+            for &p in &layer {
+                let p = p as usize;
+                let mut flag = false;
+                for &o in &offsets {
+                    let q = nbr(p, o);
+                    let lq = cells[q].lab;
+                    if cells[q].dist < curdist && lq >= WSHED {
+                        // q belongs to a basin or is a watershed pixel.
+                        if lq > 0 {
+                            if cells[p].lab == MASK || (cells[p].lab == WSHED && flag) {
+                                cells[p].lab = lq;
+                            } else if cells[p].lab > 0 && cells[p].lab != lq {
+                                cells[p].lab = WSHED;
+                                flag = false;
+                            }
+                        } else if cells[p].lab == MASK {
+                            cells[p].lab = WSHED;
+                            flag = true;
                         }
-                    } else if lab[p] == MASK {
-                        lab[p] = WSHED;
-                        flag = true;
+                    } else if lq == MASK && cells[q].dist == 0 {
+                        cells[q].dist = curdist + 1;
+                        next.push(q as u32);
                     }
-                } else if lab[q] == MASK && dist[q] == 0 {
-                    dist[q] = curdist + 1;
-                    fifo.push_back(q as u32);
                 }
-            });
+            }
+            std::mem::swap(&mut layer, &mut next);
+            curdist += 1;
         }
 
         // New minima at this level.
         for &p in this_level {
             let p = p as usize;
-            dist[p] = 0;
-            if lab[p] == MASK {
+            cells[p].dist = 0;
+            if cells[p].lab == MASK {
                 curlab += 1;
-                lab[p] = curlab;
-                fifo.push_back(p as u32);
-                while let Some(q) = fifo.pop_front() {
-                    nb.each(q as usize, |r| {
-                        if lab[r] == MASK {
-                            lab[r] = curlab;
-                            fifo.push_back(r as u32);
+                cells[p].lab = curlab;
+                next.clear();
+                next.push(p as u32);
+                while let Some(q) = next.pop() {
+                    for &o in &offsets {
+                        let r = nbr(q as usize, o);
+                        if cells[r].lab == MASK {
+                            cells[r].lab = curlab;
+                            next.push(r as u32);
                         }
-                    });
+                    }
                 }
             }
         }
-        start = end;
     }
 
-    let labels = lab
-        .iter()
-        .map(|&l| match l {
-            INIT => OUTSIDE_MASK,
+    let labels = (0..wu * hu)
+        .map(|i| match cells[pad(i)].lab {
+            BORDER | INIT => OUTSIDE_MASK,
             l if l > 0 => l as u32,
             _ => WATERSHED_LINE,
         })
@@ -270,6 +245,47 @@ pub fn watershed(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Neighbour indices of pixel `p` in a `w × h` grid.
+    struct Neighbours {
+        w: usize,
+        h: usize,
+        eight: bool,
+    }
+
+    impl Neighbours {
+        #[inline]
+        fn each(&self, p: usize, mut f: impl FnMut(usize)) {
+            let (x, y) = (p % self.w, p / self.w);
+            let (left, right, up, down) = (x > 0, x + 1 < self.w, y > 0, y + 1 < self.h);
+            if up {
+                f(p - self.w);
+            }
+            if left {
+                f(p - 1);
+            }
+            if right {
+                f(p + 1);
+            }
+            if down {
+                f(p + self.w);
+            }
+            if self.eight {
+                if up && left {
+                    f(p - self.w - 1);
+                }
+                if up && right {
+                    f(p - self.w + 1);
+                }
+                if down && left {
+                    f(p + self.w - 1);
+                }
+                if down && right {
+                    f(p + self.w + 1);
+                }
+            }
+        }
+    }
 
     fn relief(rows: &[&[u16]]) -> Gray16Image {
         let (w, h) = (rows[0].len() as u32, rows.len() as u32);

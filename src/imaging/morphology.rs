@@ -84,14 +84,10 @@ impl Op {
 /// 1D running extremum of `src` over `[x − w, x + w]` (clipped to the row) into `dst`.
 fn run_1d<T: Copy + Ord>(src: &[T], dst: &mut [T], w: usize, op: Op) {
     let n = src.len();
-    for x in 0..n {
+    for (x, d) in dst.iter_mut().enumerate().take(n) {
         let lo = x.saturating_sub(w);
         let hi = (x + w).min(n - 1);
-        let mut v = src[lo];
-        for &s in &src[lo + 1..=hi] {
-            v = op.pick(v, s);
-        }
-        dst[x] = v;
+        *d = src[lo + 1..=hi].iter().fold(src[lo], |v, &s| op.pick(v, s));
     }
 }
 
