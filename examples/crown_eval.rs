@@ -7,7 +7,9 @@
 //!   boxes holding a region centroid.
 //!
 //! Usage: `cargo run --release --example crown_eval -- DATA_DIR [--se R] [--disk]
-//! [--eight] [--floor G] [--wmin N] [--wmax N]`, DATA_DIR = the `camera/` folder.
+//! [--eight] [--floor G] [--wmin N] [--wmax N] [--cross PX | --no-cross] [--smin S×10]`,
+//! DATA_DIR = the `camera/` folder; flags override the defaults. `CROWN_EVAL_DUMP=1`
+//! also lists the accepted Middlebury matches more than 1 px off (K ≤ 0.9).
 
 use std::path::Path;
 use std::time::Instant;

@@ -102,6 +102,32 @@ fn synthetic_canopy_matches_depths_and_model() {
     assert!(r.registration_error_px.is_some());
 }
 
+/// The papers' matching alone (no cross-check, boxes up to 31 × 31): measured 0.895 of
+/// the matches within 1 px (the misses sit at crown edges, occluded in image 2), against
+/// 1.000 with the defaults. Guarded at 0.85 so that a regression shows.
+#[test]
+fn synthetic_canopy_with_the_papers_matching_only() {
+    let (s, pair) = scene();
+    let rig = rig();
+    let mut p = params();
+    p.matching.cross_check_px = None;
+    p.matching.window_half_max_px = 15;
+    let r = reconstruct(&pair.image1, &pair.image2, None, &rig, &p).unwrap();
+    let ok = r
+        .accepted
+        .iter()
+        .filter(|m| {
+            (m.disparity_px - rig.fv_px * rig.ty_m / s.depth1_at(&rig, m.u1, m.v1)).abs() <= 1.0
+        })
+        .count();
+    let share = ok as f64 / r.accepted.len() as f64;
+    eprintln!(
+        "synthetic, papers' matching only: {} accepted, {share:.3} within 1 px",
+        r.accepted.len()
+    );
+    assert!(r.accepted.len() > 40 && share >= 0.85, "{share}");
+}
+
 #[test]
 fn bad_input_gives_clear_errors() {
     let (_, pair) = scene();

@@ -63,7 +63,7 @@ pub struct CrownArgs {
     #[arg(long, default_value_t = 64)]
     pub dmax: u32,
     /// Largest half size of the correlation window (the region's box is capped), pixels.
-    #[arg(long, default_value_t = 7)]
+    #[arg(long, default_value_t = 3)]
     pub window_max: u32,
     /// Smallest half size of the correlation window, pixels.
     #[arg(long, default_value_t = 2)]

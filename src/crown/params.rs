@@ -75,9 +75,10 @@ pub struct MatchParams {
     /// Papers: not given. Default 2 (a 5 × 5 window at least).
     pub window_half_min_px: u32,
     /// Largest half size of the correlation window, pixels. Papers: not given (their
-    /// 128 × 128 crowns have regions of 40–150 pixels, boxes up to ~15 px). Default 7
-    /// (15 × 15): larger windows straddle depth edges (on Middlebury Aloe, a cap of 15
-    /// lowers the share of matches within 1 px from 0.94 to 0.89).
+    /// 128 × 128 crowns have regions of 40–150 pixels, boxes of ~7–14 px). Default 3
+    /// (7 × 7): larger windows straddle depth edges. On Middlebury (K ≤ 0.91, with the
+    /// cross-check) the share of matches within 1 px is 0.967 / 0.965 (Aloe / Flowerpots)
+    /// with 3, 0.937 / 0.892 with 7; without cross-check and a cap of 15, 0.807 / 0.749.
     pub window_half_max_px: u32,
     /// Ratio test: reject a match when `K = second-best / best` correlation exceeds this
     /// (paper 000 §4 and 001 §4: 0.91). Must lie in (0, 1]. Default 0.91.
@@ -90,7 +91,8 @@ pub struct MatchParams {
     /// same range, opposite direction) and reject the match when the best back position
     /// lies farther than this from the region's centre, pixels; `None` switches it off.
     /// Not in the papers: it removes occlusion mismatches the ratio test keeps (Middlebury
-    /// Aloe, K ≤ 0.91: 0.83 → 0.94 of matches within 1 px). Default `Some(0.0)`.
+    /// Aloe, K ≤ 0.91, window cap 7: 0.83 → 0.94 of matches within 1 px). Default
+    /// `Some(0.0)`.
     pub cross_check_px: Option<f64>,
     /// Refine the best disparity to sub-pixel by a parabola through the scores at
     /// `d − 1, d, d + 1`. Papers: integer search. Default `true`.
@@ -104,7 +106,7 @@ impl Default for MatchParams {
             disparity_max_px: 64,
             cross_track_slack_px: 0,
             window_half_min_px: 2,
-            window_half_max_px: 7,
+            window_half_max_px: 3,
             ratio_max: 0.91,
             score_min: 0.0,
             cross_check_px: Some(0.0),
