@@ -1,6 +1,5 @@
 //! `trunkline crown LEFT RIGHT …`: crown model from two UAV images (papers 000 / 001).
 
-use anyhow::Context;
 use clap::{Args, ValueEnum};
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -33,7 +32,7 @@ pub struct CrownArgs {
     #[arg(long, value_name = "T")]
     pub exg: Option<i32>,
     /// Crop both images to X,Y,W,H pixels before processing.
-    #[arg(long, value_name = "X,Y,W,H", value_delimiter = ',', num_args = 4)]
+    #[arg(long, value_name = "X,Y,W,H", value_delimiter = ',')]
     pub crop: Option<Vec<u32>>,
     /// Focal length along u, pixels.
     #[arg(long)]
@@ -178,14 +177,25 @@ pub fn to_json(r: &CrownReconstruction) -> Value {
     })
 }
 
+/// A library error as one message: its `Display` already names the file and the cause,
+/// so the source chain is not repeated.
+fn one_line(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
 /// Runs the subcommand.
 pub fn run(args: CrownArgs) -> anyhow::Result<()> {
-    let (params, rig) = args.params()?;
-    let left = img_io::load_rgb(&args.left)?;
-    let right = img_io::load_rgb(&args.right)?;
-    let mask = args.mask.as_deref().map(img_io::load_mask).transpose()?;
-    let r = crown::reconstruct(&left, &right, mask.as_ref(), &rig, &params)?;
-    mesh::save_mesh(&args.output, &r.model.mesh, Some(&r.model.colors))?;
+    let (params, rig) = args.params().map_err(one_line)?;
+    let left = img_io::load_rgb(&args.left).map_err(one_line)?;
+    let right = img_io::load_rgb(&args.right).map_err(one_line)?;
+    let mask = args
+        .mask
+        .as_deref()
+        .map(img_io::load_mask)
+        .transpose()
+        .map_err(one_line)?;
+    let r = crown::reconstruct(&left, &right, mask.as_ref(), &rig, &params).map_err(one_line)?;
+    mesh::save_mesh(&args.output, &r.model.mesh, Some(&r.model.colors)).map_err(one_line)?;
     if let Some(path) = &args.json {
         let doc = to_json(&r);
         write_atomic(path, |w| {
@@ -193,7 +203,7 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
                 .map_err(|e| trunkline::Error::io(path, e.into()))?;
             writeln!(w).map_err(|e| trunkline::Error::io(path, e))
         })
-        .with_context(|| format!("writing {}", path.display()))?;
+        .map_err(one_line)?;
     }
     println!(
         "crown: {} regions, {} candidates, {} accepted (K ≤ {}), En = {}, {} trunks (depth ≤ {}), {} vertices → {}",
