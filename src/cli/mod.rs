@@ -1,6 +1,7 @@
 //! Flag parsing and dispatch; one file per subcommand.
 
 mod common;
+mod crown;
 mod extract;
 mod info;
 mod simulate;
@@ -17,6 +18,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Tree-crown model from two UAV images (papers 000 / 001).
+    Crown(crown::CrownArgs),
     /// Extract tree-trunk landmarks from scans.
     Extract(extract::ExtractArgs),
     /// Show what a scan file holds: format, points, rows, columns, bounds.
@@ -29,6 +32,7 @@ enum Command {
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Crown(args) => crown::run(args),
         Command::Extract(a) => extract::run(a),
         Command::Info(a) => info::run(a),
         Command::Simulate(a) => simulate::run(a),
