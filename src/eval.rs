@@ -7,6 +7,7 @@
 //! trees; precision counts trunks matched to any tree.
 
 use crate::geometry::Vec3;
+use crate::scan::Scan;
 use crate::sim::shapes::point_segment_distance;
 use crate::sim::{PieceRole, Truth};
 use crate::trunk::Trunk;
@@ -77,8 +78,41 @@ fn v(a: [f64; 3]) -> Vec3 {
     Vec3::new(a[0], a[1], a[2])
 }
 
-/// Matches `trunks` (sensor frame) against `truth`.
+/// Per tree, the number of rows that hit it with at least `min_points` points (a row
+/// "sees" a trunk for the paper's method when its segment can carry a circle, i.e. has
+/// ≥ 3 points). `hit_ids` are aligned with `scan.points()`.
+pub fn rows_with_points(scan: &Scan, truth: &Truth, min_points: usize) -> Vec<u32> {
+    let mut rows = vec![0u32; truth.trees.len()];
+    let mut counts = vec![0usize; truth.trees.len()];
+    let mut k = 0usize;
+    for row in &scan.rows {
+        counts.iter_mut().for_each(|c| *c = 0);
+        for _ in &row.points {
+            if let Some(&id) = truth.hit_ids.get(k) {
+                if let Some(c) = counts.get_mut(id as usize) {
+                    *c += 1;
+                }
+            }
+            k += 1;
+        }
+        for (r, c) in rows.iter_mut().zip(&counts) {
+            if *c >= min_points {
+                *r += 1;
+            }
+        }
+    }
+    rows
+}
+
+/// Matches `trunks` (sensor frame) against `truth`; trees hit on ≥ `min_rows` rows are
+/// detectable.
 pub fn evaluate(trunks: &[Trunk], truth: &Truth, min_rows: u32) -> Evaluation {
+    let detectable: Vec<bool> = truth.trees.iter().map(|t| t.rows_hit >= min_rows).collect();
+    evaluate_detectable(trunks, truth, &detectable)
+}
+
+/// [`evaluate`] with an explicit detectable flag per tree id.
+pub fn evaluate_detectable(trunks: &[Trunk], truth: &Truth, detectable: &[bool]) -> Evaluation {
     let mut pairs = Vec::new();
     for (ti, t) in trunks.iter().enumerate() {
         let mid = (t.bottom_m + t.top_m) * 0.5;
@@ -119,7 +153,7 @@ pub fn evaluate(trunks: &[Trunk], truth: &Truth, min_rows: u32) -> Evaluation {
     let detectable: Vec<u32> = truth
         .trees
         .iter()
-        .filter(|t| t.rows_hit >= min_rows)
+        .filter(|t| detectable.get(t.id as usize).copied().unwrap_or(false))
         .map(|t| t.id)
         .collect();
     Evaluation {

@@ -25,6 +25,18 @@ where
         body(&mut w)?;
         w.flush().map_err(|e| Error::io(path, e))?;
     }
+    publish(tmp, path)
+}
+
+/// Gives a finished temporary file the usual permissions (0644; tempfile creates 0600)
+/// and renames it onto `path`.
+pub fn publish(tmp: tempfile::NamedTempFile, path: &Path) -> Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644))
+            .map_err(|e| Error::io(path, e))?;
+    }
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())
 }

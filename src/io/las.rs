@@ -404,6 +404,5 @@ pub fn write_las(path: &Path, scan: &Scan) -> Result<()> {
         w.into_inner()
             .map_err(|e| Error::io(path, e.into_error()))?;
     }
-    tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
-    Ok(())
+    super::atomic::publish(tmp, path)
 }

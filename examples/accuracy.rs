@@ -1,0 +1,76 @@
+//! Accuracy table on simulated scans: `cargo run --release --example accuracy -- [SEEDS] [SENSOR]`.
+//!
+//! For each scene type, SEEDS scans (default 10): recall over trees hit on >= 12 rows
+//! (any point) and over trees hit on >= 12 rows with >= 3 points (a circle needs 3),
+//! precision, radius RMSE, median axis error, mean |e_k| and the share of |e_k| < 5 mm.
+use rayon::prelude::*;
+use trunkline::eval::{evaluate_detectable, rows_with_points, Evaluation, DETECTABLE_MIN_ROWS};
+use trunkline::scan::{NoddingSensor, Sensor, SpinningSensor};
+use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let seeds: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let sensor = match args.get(2).map(String::as_str).unwrap_or("nodding") {
+        "vlp16" => Sensor::Spinning(SpinningSensor::vlp16()),
+        "os64" => Sensor::Spinning(SpinningSensor::os1_64()),
+        _ => Sensor::Nodding(NoddingSensor::hokuyo_utm30lx()),
+    };
+    let params = trunkline::params::Params::default();
+    println!("| scene | scans | det. (any) | recall (any) | det. (>=3 pts) | recall (>=3 pts) | precision | radius RMSE mm | median axis err ° | mean |e_k| mm | |e_k|<5mm |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for kind in [SceneKind::Normal, SceneKind::Cluttered, SceneKind::Sloped] {
+        let per: Vec<(Evaluation, Evaluation, Vec<f64>)> = (1..=seeds)
+            .into_par_iter()
+            .map(|seed| {
+                let scene = generate_scene(kind, seed);
+                let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
+                let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), seed).unwrap();
+                let ex = trunkline::trunk::extract(&sim.scan, &params).unwrap();
+                let any: Vec<bool> = sim
+                    .truth
+                    .trees
+                    .iter()
+                    .map(|t| t.rows_hit >= DETECTABLE_MIN_ROWS)
+                    .collect();
+                let usable: Vec<bool> = rows_with_points(&sim.scan, &sim.truth, 3)
+                    .iter()
+                    .map(|&r| r >= DETECTABLE_MIN_ROWS)
+                    .collect();
+                let ek = ex.trunks.iter().map(|t| t.fitting_error_m).collect();
+                (
+                    evaluate_detectable(&ex.trunks, &sim.truth, &any),
+                    evaluate_detectable(&ex.trunks, &sim.truth, &usable),
+                    ek,
+                )
+            })
+            .collect();
+        let (mut a, mut u, mut ek) = (Evaluation::default(), Evaluation::default(), Vec::new());
+        for (x, y, e) in &per {
+            a.absorb(x);
+            u.absorb(y);
+            ek.extend_from_slice(e);
+        }
+        let rmse = (a
+            .matches
+            .iter()
+            .map(|m| m.radius_error_m.powi(2))
+            .sum::<f64>()
+            / a.matches.len().max(1) as f64)
+            .sqrt();
+        let mut ax: Vec<f64> = a
+            .matches
+            .iter()
+            .map(|m| m.axis_error_rad.to_degrees())
+            .collect();
+        ax.sort_by(f64::total_cmp);
+        let med = ax.get(ax.len() / 2).copied().unwrap_or(f64::NAN);
+        let mean_abs = ek.iter().map(|e| e.abs()).sum::<f64>() / ek.len().max(1) as f64;
+        let below = ek.iter().filter(|e| e.abs() < 0.005).count() as f64 / ek.len().max(1) as f64;
+        println!(
+            "| {kind} | {seeds} | {} | {:.3} | {} | {:.3} | {:.3} | {:.1} | {:.2} | {:.2} | {:.1} % |",
+            a.detectable, a.recall(), u.detectable, u.recall(), a.precision(), rmse * 1e3, med, mean_abs * 1e3, below * 100.0
+        );
+    }
+    Ok(())
+}
