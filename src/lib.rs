@@ -7,6 +7,7 @@
 //! Layout (DESIGN.md §4): [`geometry`] shared math; [`scan`] points, rows, sensors;
 //! [`sim`] forest scenes and a ray caster; [`io`] file formats. The core does no I/O.
 
+pub mod branch;
 pub mod error;
 pub mod geometry;
 pub mod imaging;

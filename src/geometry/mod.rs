@@ -7,6 +7,7 @@ pub mod circle;
 pub mod frame;
 pub mod line3;
 pub mod mesh;
+pub mod polyline;
 
 pub use circle::{fit_circle_fixed_radius, CircleFit};
 pub use frame::{orthonormal_basis, rotation_y_to, Basis};

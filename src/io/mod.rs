@@ -6,5 +6,6 @@
 pub mod atomic;
 pub mod image;
 pub mod mesh;
+pub mod pfm;
 
 pub use atomic::write_atomic;
