@@ -251,9 +251,9 @@ impl Selector {
         for k in 0..count {
             let kk = k as u32;
             for ((b, bk), &s) in self.best.iter_mut().zip(self.best_k.iter_mut()).zip(row(k)) {
-                let gt = s > *b;
-                *b = if gt { s } else { *b };
-                *bk = if gt { kk } else { *bk };
+                // f32::max keeps LLVM from turning the select into predicated stores.
+                *bk = if s > *b { kk } else { *bk };
+                *b = b.max(s);
             }
         }
         // Second-best peak: the best local maximum more than 1 px from the winner (a
@@ -262,8 +262,9 @@ impl Selector {
             let (prev, next) = (row(k.saturating_sub(1)), row((k + 1).min(count - 1)));
             let kk = k as u32;
             for ((((s2, &bk), &s), &a), &c) in self.second.iter_mut().zip(&self.best_k).zip(row(k)).zip(prev).zip(next) {
-                let take = (s >= a) & (s >= c) & (kk.abs_diff(bk) > 1) & (s > *s2);
-                *s2 = if take { s } else { *s2 };
+                let peak = (s >= a) & (s >= c) & (kk.abs_diff(bk) > 1);
+                let cand = if peak { s } else { f32::NEG_INFINITY };
+                *s2 = s2.max(cand);
             }
         }
         if p.left_right_max_diff.is_some() {
@@ -277,9 +278,9 @@ impl Selector {
                 let kk = k as u32;
                 let shifted = &row(k)[d..];
                 for ((b, bk), &s) in self.right_best.iter_mut().zip(self.right_k.iter_mut()).zip(shifted) {
-                    let gt = s > *b;
-                    *b = if gt { s } else { *b };
-                    *bk = if gt { kk } else { *bk };
+                    // f32::max keeps LLVM from turning the select into predicated stores.
+                    *bk = if s > *b { kk } else { *bk };
+                    *b = b.max(s);
                 }
             }
         }
@@ -307,6 +308,12 @@ impl Selector {
             }
             let k = self.best_k[x] as usize;
             let d = m.d_min + k;
+            // Near the left border the range is cut at x − n; a best at the cut may stand
+            // for a true disparity beyond it.
+            if k + 1 < count && d + 1 + m.half > x {
+                st.border += 1;
+                continue;
+            }
             if let Some(max_diff) = p.left_right_max_diff {
                 let kr = self.right_k[x - d] as i64;
                 if self.right_best[x - d] == f32::NEG_INFINITY || (kr - k as i64).unsigned_abs() > max_diff as u64 {
@@ -325,5 +332,167 @@ impl Selector {
             out[x] = disp;
             st.valid += 1;
         }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// Value noise on a 3-px lattice, bilinear, in `0..=255`: smooth texture that an
+    /// integer shift moves exactly.
+    pub(crate) fn texture(seed: u32, x: i64, y: i64) -> f64 {
+        let hash = |i: i64, j: i64| {
+            let mut h = (i as u32).wrapping_mul(73856093) ^ (j as u32).wrapping_mul(19349663) ^ seed.wrapping_mul(83492791);
+            h ^= h >> 13;
+            h = h.wrapping_mul(0x5bd1e995);
+            h ^= h >> 15;
+            (h & 0xff) as f64
+        };
+        let (cx, cy) = (x.div_euclid(3), y.div_euclid(3));
+        let (fx, fy) = (x.rem_euclid(3) as f64 / 3.0, y.rem_euclid(3) as f64 / 3.0);
+        let a = hash(cx, cy) * (1.0 - fx) + hash(cx + 1, cy) * fx;
+        let b = hash(cx, cy + 1) * (1.0 - fx) + hash(cx + 1, cy + 1) * fx;
+        a * (1.0 - fy) + b * fy
+    }
+
+    /// A synthetic rectified pair: a textured, shaded cylinder branch (axis from
+    /// `(x0, y0)` to `(x1, y1)` in the left image, radius `r` px) at disparity `d_fg` in
+    /// front of a textured wall at `d_bg`. Returns left, right, true disparity, mask.
+    pub(crate) fn cylinder_pair(
+        w: u32,
+        h: u32,
+        axis: [(f64, f64); 2],
+        r: f64,
+        d_fg: i64,
+        d_bg: i64,
+    ) -> (GrayImage, GrayImage, Vec<f32>, GrayImage) {
+        let [(x0, y0), (x1, y1)] = axis;
+        // Signed distance across the axis of left pixel (x, y), or None outside.
+        let across = |x: i64, y: i64| -> Option<f64> {
+            let (dx, dy) = (x1 - x0, y1 - y0);
+            let len2 = dx * dx + dy * dy;
+            let t = ((x as f64 - x0) * dx + (y as f64 - y0) * dy) / len2;
+            let (px, py) = (x0 + t * dx, y0 + t * dy);
+            let d = ((x as f64 - px).powi(2) + (y as f64 - py).powi(2)).sqrt();
+            ((0.0..=1.0).contains(&t) && d <= r).then_some(d)
+        };
+        let fg = |x: i64, y: i64, a: f64| {
+            let shade = (1.0 - (a / r).powi(2)).max(0.0).sqrt();
+            (40.0 + 0.7 * texture(1, x, y) * (0.4 + 0.6 * shade)).min(255.0)
+        };
+        let bg = |x: i64, y: i64| 20.0 + 0.8 * texture(2, x, y);
+        let left = GrayImage::from_fn(w, h, |x, y| {
+            let (x, y) = (x as i64, y as i64);
+            image::Luma([match across(x, y) {
+                Some(a) => fg(x, y, a),
+                None => bg(x, y),
+            } as u8])
+        });
+        let right = GrayImage::from_fn(w, h, |x, y| {
+            let (x, y) = (x as i64, y as i64);
+            // The branch occludes the wall.
+            image::Luma([match across(x + d_fg, y) {
+                Some(a) => fg(x + d_fg, y, a),
+                None => bg(x + d_bg, y),
+            } as u8])
+        });
+        let mut truth = vec![0f32; (w * h) as usize];
+        let mask = GrayImage::from_fn(w, h, |x, y| {
+            let on = across(x as i64, y as i64).is_some();
+            truth[(y * w + x) as usize] = if on { d_fg } else { d_bg } as f32;
+            image::Luma([if on { 255 } else { 0 }])
+        });
+        (left, right, truth, mask)
+    }
+
+    #[test]
+    fn cylinder_disparity_is_within_half_a_pixel_on_valid_pixels() {
+        let (l, r, truth, mask) = cylinder_pair(200, 120, [(60.0, 10.0), (190.0, 110.0)], 9.0, 70, 52);
+        // Wall pixels hidden from the right camera by the branch.
+        let occluded = |x: usize, y: usize| {
+            let xs = x as i64 - 52 + 70;
+            truth[y * 200 + x] == 52.0 && (0..200).contains(&xs) && mask.get_pixel(xs as u32, y as u32).0[0] > 0
+        };
+        for measure in [MatchMeasure::Ncc, MatchMeasure::Sad, MatchMeasure::Ssd] {
+            let p = DisparityParams { measure, ..Default::default() };
+            let map = compute_disparity(&l, &r, &p).unwrap();
+            let s = map.stats;
+            assert_eq!(
+                s.valid + s.border + s.low_texture + s.low_similarity + s.ambiguous + s.inconsistent + s.speckle,
+                200 * 120
+            );
+            // Windows that straddle the silhouette or hold occluded wall can lock onto the
+            // other surface (the paper's method has no remedy for that); everywhere else
+            // every valid pixel is within 0.5 px.
+            let (w, h, half) = (200usize, 120usize, p.half_window());
+            let straddles = |x: usize, y: usize| {
+                let t = truth[y * w + x];
+                (y.saturating_sub(half)..(y + half + 1).min(h))
+                    .any(|yy| (x.saturating_sub(half)..(x + half + 1).min(w)).any(|xx| truth[yy * w + xx] != t || occluded(xx, yy)))
+            };
+            let (mut valid, mut off, mut off_inside) = (0, 0, 0);
+            for (i, (d, t)) in map.disparity_px.iter().zip(&truth).enumerate() {
+                if d.is_finite() {
+                    valid += 1;
+                    let bad = (d - t).abs() > 0.5;
+                    off += bad as usize;
+                    off_inside += (bad && !straddles(i % w, i / w)) as usize;
+                }
+            }
+            assert!(valid > w * h / 2, "{measure:?}: only {valid} valid");
+            assert_eq!(off_inside, 0, "{measure:?}: {off_inside} valid pixels off by > 0.5 px");
+            assert!(off * 100 < valid * 4, "{measure:?}: {off} of {valid} off near the silhouette");
+        }
+    }
+
+    #[test]
+    fn subpixel_recovers_a_fractional_shift() {
+        // Right image = left shifted by 60.4 px (linear interpolation of smooth texture).
+        let (w, h) = (160u32, 40u32);
+        let l = GrayImage::from_fn(w, h, |x, y| image::Luma([texture(5, x as i64, y as i64) as u8]));
+        let r = GrayImage::from_fn(w, h, |x, y| {
+            let xs = x as f64 + 60.4;
+            let (x0, f) = (xs.floor() as i64, xs.fract());
+            let v = texture(5, x0, y as i64) * (1.0 - f) + texture(5, x0 + 1, y as i64) * f;
+            image::Luma([v.round() as u8])
+        });
+        let p = DisparityParams { d_min: 48, d_max: 72, prefilter_cap: None, ..Default::default() };
+        let map = compute_disparity(&l, &r, &p).unwrap();
+        let valid: Vec<f32> = map.disparity_px.iter().copied().filter(|d| d.is_finite()).collect();
+        assert!(valid.len() > 1000);
+        let mean = valid.iter().sum::<f32>() / valid.len() as f32;
+        assert!((mean - 60.4).abs() < 0.15, "{mean}");
+    }
+
+    #[test]
+    fn bad_input_is_an_error_not_a_panic() {
+        let a = GrayImage::new(100, 50);
+        let b = GrayImage::new(101, 50);
+        let p = DisparityParams::default();
+        let err = |l: &GrayImage, r: &GrayImage, p: &DisparityParams| compute_disparity(l, r, p).map(|_| ()).unwrap_err().to_string();
+        let e = err(&a, &b, &p);
+        assert!(e.contains("100×50") && e.contains("101×50"), "{e}");
+        for (d_min, d_max) in [(96, 96), (97, 96)] {
+            let e = err(&a, &a, &DisparityParams { d_min, d_max, ..p.clone() });
+            assert!(e.contains("d_min"), "{e}");
+        }
+        for window in [0, 1, 14] {
+            let e = err(&a, &a, &DisparityParams { window, ..p.clone() });
+            assert!(e.contains("window"), "{e}");
+        }
+        let small = GrayImage::new(120, 11);
+        let e = err(&small, &small, &p);
+        assert!(e.contains("larger than"), "{e}");
+        // Range beyond the image width, and a 1×1 image.
+        let narrow = GrayImage::new(60, 50);
+        let e = err(&narrow, &narrow, &p);
+        assert!(e.contains("no pixel to match"), "{e}");
+        let tiny = GrayImage::new(1, 1);
+        assert!(compute_disparity(&tiny, &tiny, &p).is_err());
+        // A flat pair is valid input: every pixel is rejected, none matched.
+        let flat = GrayImage::from_pixel(200, 40, image::Luma([90]));
+        let m = compute_disparity(&flat, &flat, &p).unwrap();
+        assert_eq!(m.stats.valid, 0);
     }
 }

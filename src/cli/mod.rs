@@ -1,5 +1,7 @@
 //! Flag parsing and dispatch; one file per subcommand.
 
+mod branch;
+
 use clap::{Parser, Subcommand};
 
 /// Tree-trunk landmarks from forest LiDAR scans.
@@ -12,12 +14,16 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Branch model (12-sided frustums) from a rectified stereo pair (paper 002).
+    Branch(branch::BranchArgs),
 }
 
 /// Runs the command line; returns the process exit code (0 ok, 2 error).
 pub fn main() -> i32 {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result: anyhow::Result<()> = match cli.command {
+        Command::Branch(args) => branch::run(args),
+    };
     match result {
         Ok(()) => 0,
         Err(e) => {

@@ -1,0 +1,174 @@
+//! `trunkline branch`: branch model from a rectified stereo pair (paper 002).
+
+use anyhow::Context;
+use clap::Args;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use trunkline::branch::{self, BranchParams, Channel, Foreground, MatchMeasure, StereoCamera};
+use trunkline::io::{atomic::write_err, image as img, mesh::save_mesh, pfm::save_pfm, write_atomic};
+
+/// Flags of `trunkline branch`.
+#[derive(Args, Debug)]
+pub struct BranchArgs {
+    /// Left image (reference), rectified.
+    pub left: PathBuf,
+    /// Right image, rectified.
+    pub right: PathBuf,
+    /// Branch mask of the left image (non-zero = branch); default: Otsu's threshold.
+    #[arg(long)]
+    pub mask: Option<PathBuf>,
+    /// Focal length, pixels.
+    #[arg(long)]
+    pub focal: f64,
+    /// Baseline, metres.
+    #[arg(long)]
+    pub baseline: f64,
+    /// Principal point column, pixels (default: image centre).
+    #[arg(long)]
+    pub cx: Option<f64>,
+    /// Principal point row, pixels (default: image centre).
+    #[arg(long)]
+    pub cy: Option<f64>,
+    /// Smallest disparity searched, pixels.
+    #[arg(long, default_value_t = 48)]
+    pub dmin: u32,
+    /// Largest disparity searched, pixels.
+    #[arg(long, default_value_t = 96)]
+    pub dmax: u32,
+    /// Matching window side, pixels (odd).
+    #[arg(long, default_value_t = 15)]
+    pub window: usize,
+    /// Similarity measure.
+    #[arg(long, value_enum, default_value = "ncc")]
+    pub measure: MeasureArg,
+    /// Channel thresholded for the mask when no --mask is given.
+    #[arg(long, value_enum, default_value = "gray")]
+    pub channel: ChannelArg,
+    /// Branches are brighter than the background (for Otsu; default darker).
+    #[arg(long)]
+    pub bright: bool,
+    /// Output mesh (.ply or .obj).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Write the disparity map (PFM, Middlebury layout, invalid = +inf).
+    #[arg(long)]
+    pub disparity: Option<PathBuf>,
+    /// Write the skeleton branches as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// `--measure`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum MeasureArg {
+    /// Zero-mean normalised cross-correlation (eq. 3).
+    Ncc,
+    /// Sum of absolute differences (eq. 1).
+    Sad,
+    /// Sum of squared differences (eq. 2).
+    Ssd,
+}
+
+/// `--channel`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ChannelArg {
+    /// Red.
+    Red,
+    /// Green.
+    Green,
+    /// Blue.
+    Blue,
+    /// Luma.
+    Gray,
+}
+
+/// Runs the command.
+pub fn run(a: BranchArgs) -> anyhow::Result<()> {
+    let left = img::load_rgb(&a.left)?;
+    let right = img::load_rgb(&a.right)?;
+    let mask = a.mask.as_deref().map(img::load_mask).transpose()?;
+    let mut params = BranchParams::default();
+    params.disparity.d_min = a.dmin;
+    params.disparity.d_max = a.dmax;
+    params.disparity.window = a.window;
+    params.disparity.measure = match a.measure {
+        MeasureArg::Ncc => MatchMeasure::Ncc,
+        MeasureArg::Sad => MatchMeasure::Sad,
+        MeasureArg::Ssd => MatchMeasure::Ssd,
+    };
+    params.mask.channel = match a.channel {
+        ChannelArg::Red => Channel::Red,
+        ChannelArg::Green => Channel::Green,
+        ChannelArg::Blue => Channel::Blue,
+        ChannelArg::Gray => Channel::Gray,
+    };
+    params.mask.foreground = if a.bright { Foreground::Bright } else { Foreground::Dark };
+    let mut camera = StereoCamera::centered(a.focal, a.baseline, left.width(), left.height());
+    camera.cx_px = a.cx.unwrap_or(camera.cx_px);
+    camera.cy_px = a.cy.unwrap_or(camera.cy_px);
+    let rec = branch::reconstruct(&left, &right, mask.as_ref(), &camera, &params)
+        .with_context(|| format!("{} / {}", a.left.display(), a.right.display()))?;
+    save_mesh(&a.output, &rec.model.mesh, None)?;
+    if let Some(p) = &a.disparity {
+        let d = &rec.disparity;
+        save_pfm(p, d.width, d.height, &d.disparity_px)?;
+    }
+    if let Some(p) = &a.json {
+        let text = serde_json::to_string_pretty(&report(&rec, &camera, &params))?;
+        write_atomic(p, |w| w.write_all(text.as_bytes()).map_err(write_err(p)))?;
+    }
+    Ok(())
+}
+
+fn point(p: Option<trunkline::geometry::Vec3>) -> Value {
+    p.map_or(Value::Null, |p| json!([p.x, p.y, p.z]))
+}
+
+/// The JSON document: skeleton branches with polyline vertices (pixels), radii and 3D
+/// points, the pieces, and the counts of each stage.
+fn report(rec: &branch::BranchReconstruction, camera: &StereoCamera, params: &BranchParams) -> Value {
+    let branches: Vec<Value> = rec
+        .model
+        .branches
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let vertices: Vec<Value> = b
+                .vertices
+                .iter()
+                .map(|v| {
+                    json!({
+                        "u_px": v.u_px, "v_px": v.v_px, "radius_px": v.radius_px,
+                        "disparity_px": v.disparity_px, "point_m": point(v.point_m), "radius_m": v.radius_m,
+                    })
+                })
+                .collect();
+            let ends = [b.vertices.first(), b.vertices.last()].map(|v| point(v.and_then(|v| v.point_m)));
+            json!({ "id": i, "skeleton_px": b.skeleton_px, "vertices": vertices, "end_points_m": ends })
+        })
+        .collect();
+    let pieces: Vec<Value> = rec
+        .model
+        .pieces
+        .iter()
+        .map(|p| {
+            json!({
+                "branch": p.branch, "vertex": p.vertex,
+                "bottom_m": point(Some(p.bottom_m)), "r_bottom_m": p.r_bottom_m,
+                "top_m": point(Some(p.top_m)), "r_top_m": p.r_top_m,
+            })
+        })
+        .collect();
+    json!({
+        "image": { "width": rec.disparity.width, "height": rec.disparity.height },
+        "camera": camera,
+        "params": params,
+        "disparity": { "density": rec.disparity.density(), "stats": rec.disparity.stats },
+        "mask_px": rec.mask.count(),
+        "skeleton_px": rec.skeleton.count(),
+        "pruning": rec.pruning,
+        "branches": branches,
+        "pieces": pieces,
+        "mesh": { "vertices": rec.model.mesh.vertices.len(), "faces": rec.model.mesh.faces.len() },
+    })
+}
