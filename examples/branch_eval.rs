@@ -26,7 +26,16 @@ fn main() -> anyhow::Result<()> {
     for measure in [MatchMeasure::Sad, MatchMeasure::Ssd] {
         run("aloe_half", &l, &r, &gt, &DisparityParams { measure, ..base.clone() })?;
     }
-    run("aloe_half (no LR)", &l, &r, &gt, &DisparityParams { left_right_max_diff: None, ..base.clone() })?;
+    run("aloe_half no LR", &l, &r, &gt, &DisparityParams { left_right_max_diff: None, ..base.clone() })?;
+    run("aloe_half no speckle", &l, &r, &gt, &DisparityParams { speckle_min_region_px: 0, ..base.clone() })?;
+    run("aloe_half grey (paper)", &l, &r, &gt, &DisparityParams { prefilter_cap: None, ..base.clone() })?;
+    let paper = DisparityParams {
+        prefilter_cap: None,
+        speckle_min_region_px: 0,
+        left_right_max_diff: None,
+        ..base.clone()
+    };
+    run("aloe_half paper only", &l, &r, &gt, &paper)?;
     // Jadeplant, quarter size: PFM GT (rows bottom-up, inf = unknown); calib vmin 5,
     // vmax 149 at this size, so search [5, 149].
     let jade = data.join("mb2014_Q/Jadeplant");
@@ -34,6 +43,7 @@ fn main() -> anyhow::Result<()> {
     let gt = load_pfm(&jade.join("disp0GT.pfm"))?.data;
     let p = DisparityParams { d_min: 5, d_max: 149, ..base.clone() };
     run("Jadeplant_Q", &l, &r, &gt, &p)?;
+    run("Jadeplant_Q", &l, &r, &gt, &DisparityParams { measure: MatchMeasure::Sad, ..p.clone() })?;
     Ok(())
 }
 
