@@ -6,7 +6,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use image::GrayImage;
 use std::path::{Path, PathBuf};
-use trunkline::branch::{compute_disparity, yokoi_thin, BinaryImage, DisparityParams, MatchMeasure};
+use trunkline::branch::{
+    compute_disparity, yokoi_thin, BinaryImage, DisparityParams, MatchMeasure,
+};
 
 fn data() -> PathBuf {
     std::env::var_os("TRUNKLINE_CAMERA_DATA")
@@ -24,7 +26,10 @@ fn noise(w: u32, h: u32, shift: i64) -> GrayImage {
 
 fn aloe() -> (GrayImage, GrayImage) {
     let d = data().join("aloe_half");
-    match (trunkline::io::image::load_gray(&d.join("left.png")), trunkline::io::image::load_gray(&d.join("right.png"))) {
+    match (
+        trunkline::io::image::load_gray(&d.join("left.png")),
+        trunkline::io::image::load_gray(&d.join("right.png")),
+    ) {
         (Ok(l), Ok(r)) => (l, r),
         _ => {
             eprintln!("aloe_half not found: synthetic 641 × 555 pair");
@@ -43,7 +48,8 @@ fn vessels() -> BinaryImage {
                 for x in 0..706usize {
                     let (dx, dy) = (x as f64 - 353.0, y as f64 - 353.0);
                     let a = dy.atan2(dx);
-                    let spoke = ((a * 12.0).sin().abs() < 0.05) || ((dx * dx + dy * dy).sqrt() % 60.0 < 4.0);
+                    let spoke = ((a * 12.0).sin().abs() < 0.05)
+                        || ((dx * dx + dy * dy).sqrt() % 60.0 < 4.0);
                     m.pixels[y * 706 + x] = spoke && dx.hypot(dy) < 340.0;
                 }
             }
@@ -56,11 +62,21 @@ fn bench(c: &mut Criterion) {
     let (l, r) = aloe();
     let mut g = c.benchmark_group("disparity_aloe_half");
     g.sample_size(20);
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     for (name, measure) in [("ncc", MatchMeasure::Ncc), ("sad", MatchMeasure::Sad)] {
-        let p = DisparityParams { measure, ..Default::default() };
-        g.bench_function(format!("{name}_1_thread"), |b| b.iter(|| one.install(|| compute_disparity(&l, &r, &p).unwrap())));
-        g.bench_function(format!("{name}_all_threads"), |b| b.iter(|| compute_disparity(&l, &r, &p).unwrap()));
+        let p = DisparityParams {
+            measure,
+            ..Default::default()
+        };
+        g.bench_function(format!("{name}_1_thread"), |b| {
+            b.iter(|| one.install(|| compute_disparity(&l, &r, &p).unwrap()))
+        });
+        g.bench_function(format!("{name}_all_threads"), |b| {
+            b.iter(|| compute_disparity(&l, &r, &p).unwrap())
+        });
     }
     g.finish();
     let m = vessels();

@@ -9,7 +9,9 @@ use trunkline::io::{image::load_gray, pfm::load_pfm};
 
 fn texture(seed: u32, x: i64, y: i64) -> f64 {
     let hash = |i: i64, j: i64| {
-        let mut h = (i as u32).wrapping_mul(73856093) ^ (j as u32).wrapping_mul(19349663) ^ seed.wrapping_mul(83492791);
+        let mut h = (i as u32).wrapping_mul(73856093)
+            ^ (j as u32).wrapping_mul(19349663)
+            ^ seed.wrapping_mul(83492791);
         h ^= h >> 13;
         h = h.wrapping_mul(0x5bd1e995);
         h ^= h >> 15;
@@ -35,8 +37,15 @@ fn write_pair(dir: &Path) -> [PathBuf; 3] {
         }
     };
     let left = image::GrayImage::from_fn(w, h, |x, y| image::Luma([px(x as i64, y as i64, 0, 0)]));
-    let right = image::GrayImage::from_fn(w, h, |x, y| image::Luma([px(x as i64, y as i64, 64, 50)]));
-    let mask = image::GrayImage::from_fn(w, h, |x, y| image::Luma([if on(x as i64) && (10..130).contains(&y) { 255 } else { 0 }]));
+    let right =
+        image::GrayImage::from_fn(w, h, |x, y| image::Luma([px(x as i64, y as i64, 64, 50)]));
+    let mask = image::GrayImage::from_fn(w, h, |x, y| {
+        image::Luma([if on(x as i64) && (10..130).contains(&y) {
+            255
+        } else {
+            0
+        }])
+    });
     let paths = ["left.png", "right.png", "mask.png"].map(|n| dir.join(n));
     left.save(&paths[0]).unwrap();
     right.save(&paths[1]).unwrap();
@@ -48,13 +57,28 @@ fn write_pair(dir: &Path) -> [PathBuf; 3] {
 fn cli_writes_mesh_disparity_and_json() {
     let dir = tempfile::tempdir().unwrap();
     let [l, r, m] = write_pair(dir.path());
-    let (ply, pfm, json) = (dir.path().join("b.ply"), dir.path().join("d.pfm"), dir.path().join("b.json"));
+    let (ply, pfm, json) = (
+        dir.path().join("b.ply"),
+        dir.path().join("d.pfm"),
+        dir.path().join("b.json"),
+    );
     let out = Command::new(env!("CARGO_BIN_EXE_trunkline"))
         .arg("branch")
         .args([&l, &r])
         .arg("--mask")
         .arg(&m)
-        .args(["--focal", "640", "--baseline", "0.1", "--dmin", "48", "--dmax", "96", "--window", "15"])
+        .args([
+            "--focal",
+            "640",
+            "--baseline",
+            "0.1",
+            "--dmin",
+            "48",
+            "--dmax",
+            "96",
+            "--window",
+            "15",
+        ])
         .arg("-o")
         .arg(&ply)
         .arg("--disparity")
@@ -63,13 +87,21 @@ fn cli_writes_mesh_disparity_and_json() {
         .arg(&json)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let bytes = std::fs::read(&ply).unwrap();
     assert!(bytes.starts_with(b"ply\nformat binary_little_endian"));
     let d = load_pfm(&pfm).unwrap();
     assert_eq!((d.width, d.height), (220, 140));
     // The branch centre row 70, column 120: disparity 64 (PFM rows are read back top-down).
-    assert!((d.data[70 * 220 + 120] - 64.0).abs() < 0.5, "{}", d.data[70 * 220 + 120]);
+    assert!(
+        (d.data[70 * 220 + 120] - 64.0).abs() < 0.5,
+        "{}",
+        d.data[70 * 220 + 120]
+    );
     assert!(d.data.iter().any(|v| v.is_infinite()));
     let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let branches = j["branches"].as_array().unwrap();
@@ -81,7 +113,10 @@ fn cli_writes_mesh_disparity_and_json() {
     assert!((z - 1.0).abs() < 0.01, "{z}");
     let radius = v[v.len() / 2]["radius_px"].as_f64().unwrap();
     assert!((radius - 8.5).abs() <= 1.0, "{radius}");
-    assert_eq!(j["mesh"]["vertices"].as_u64().unwrap(), 24 * j["pieces"].as_array().unwrap().len() as u64);
+    assert_eq!(
+        j["mesh"]["vertices"].as_u64().unwrap(),
+        24 * j["pieces"].as_array().unwrap().len() as u64
+    );
     // OBJ by extension.
     let obj = dir.path().join("b.obj");
     let st = Command::new(env!("CARGO_BIN_EXE_trunkline"))
@@ -94,7 +129,10 @@ fn cli_writes_mesh_disparity_and_json() {
         .status()
         .unwrap();
     assert!(st.success());
-    assert!(std::fs::read_to_string(&obj).unwrap().lines().any(|l| l.starts_with("f ")));
+    assert!(std::fs::read_to_string(&obj)
+        .unwrap()
+        .lines()
+        .any(|l| l.starts_with("f ")));
 }
 
 #[test]
@@ -120,7 +158,11 @@ fn cli_bad_input_is_one_line_and_exit_2() {
         (&[][..], small.as_path(), "220×140"),
         (&["--dmin", "96", "--dmax", "48"][..], l.as_path(), "d_min"),
         (&["--window", "14"][..], l.as_path(), "window"),
-        (&["--window", "181", "--dmin", "0", "--dmax", "8"][..], l.as_path(), "larger than"),
+        (
+            &["--window", "181", "--dmin", "0", "--dmax", "8"][..],
+            l.as_path(),
+            "larger than",
+        ),
     ] {
         let out = run(extra, right);
         assert_eq!(out.status.code(), Some(2), "{extra:?}");
@@ -161,23 +203,46 @@ fn middlebury_accuracy_meets_the_stereobm_goal() {
         return;
     };
     let aloe = data.join("aloe_half");
-    let (l, r) = (load_gray(&aloe.join("left.png")).unwrap(), load_gray(&aloe.join("right.png")).unwrap());
-    let gt: Vec<f32> = load_gray(&aloe.join("disp1.png")).unwrap().as_raw().iter().map(|&v| v as f32 / 2.0).collect();
-    let score = |p: &DisparityParams| score_disparity(&compute_disparity(&l, &r, p).unwrap(), &gt, 48.0, 96.0).unwrap();
+    let (l, r) = (
+        load_gray(&aloe.join("left.png")).unwrap(),
+        load_gray(&aloe.join("right.png")).unwrap(),
+    );
+    let gt: Vec<f32> = load_gray(&aloe.join("disp1.png"))
+        .unwrap()
+        .as_raw()
+        .iter()
+        .map(|&v| v as f32 / 2.0)
+        .collect();
+    let score = |p: &DisparityParams| {
+        score_disparity(&compute_disparity(&l, &r, p).unwrap(), &gt, 48.0, 96.0).unwrap()
+    };
     // SAD on the x-Sobel prefiltered pair (the defaults otherwise) beats StereoBM.
-    let sad = score(&DisparityParams { measure: MatchMeasure::Sad, ..Default::default() });
+    let sad = score(&DisparityParams {
+        measure: MatchMeasure::Sad,
+        ..Default::default()
+    });
     assert!(sad.bad2_pct <= 4.36 && sad.density >= 0.715, "SAD {sad:?}");
     // NCC (the paper's measure, the default) ties it: within 0.1 point of bad2 and 0.005 of density.
     let ncc = score(&DisparityParams::default());
     assert!(ncc.bad2_pct <= 4.46 && ncc.density >= 0.71, "NCC {ncc:?}");
     // The paper's NCC on grey values, for the record: far more edge-fattening errors.
-    let raw = score(&DisparityParams { prefilter_cap: None, ..Default::default() });
+    let raw = score(&DisparityParams {
+        prefilter_cap: None,
+        ..Default::default()
+    });
     assert!(raw.bad2_pct > ncc.bad2_pct, "raw {raw:?}");
     // Jadeplant quarter size, range [5, 149] from its calib.txt (vmin 5, vmax 149).
     let jade = data.join("mb2014_Q/Jadeplant");
-    let (l, r) = (load_gray(&jade.join("im0.png")).unwrap(), load_gray(&jade.join("im1.png")).unwrap());
+    let (l, r) = (
+        load_gray(&jade.join("im0.png")).unwrap(),
+        load_gray(&jade.join("im1.png")).unwrap(),
+    );
     let gt = load_pfm(&jade.join("disp0GT.pfm")).unwrap().data;
-    let p = DisparityParams { d_min: 5, d_max: 149, ..Default::default() };
+    let p = DisparityParams {
+        d_min: 5,
+        d_max: 149,
+        ..Default::default()
+    };
     let s = score_disparity(&compute_disparity(&l, &r, &p).unwrap(), &gt, 5.0, 149.0).unwrap();
     assert!(s.density > 0.3 && s.bad2_pct < 12.0, "Jadeplant {s:?}");
 }

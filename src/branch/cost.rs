@@ -13,29 +13,43 @@ use crate::imaging::IntegralImage;
 /// Per-pixel statistics of the `(2n+1)²` window centred on each pixel (zero where the window
 /// leaves the image).
 pub(crate) struct WindowStats {
-    /// Σ I over the window.
-    pub sum: Vec<f64>,
+    /// Σ (I − offset) over the window.
+    pub sum: Vec<f32>,
     /// `1 / sqrt(N·ΣI² − (ΣI)²)`, 0 for a flat window (N = window pixels).
-    pub inv_norm: Vec<f64>,
+    pub inv_norm: Vec<f32>,
     /// Grey-level standard deviation of the window.
     pub std: Vec<f32>,
 }
 
 impl WindowStats {
-    pub fn new(pixels: &[u8], width: usize, height: usize, half: usize) -> Self {
+    /// Statistics of `pixels` (`width × height`), sums taken of `I − offset`.
+    pub fn new(pixels: &[u8], width: usize, height: usize, half: usize, offset: u8) -> Self {
         let n = width * height;
-        let (mut sum, mut inv_norm, mut std) = (vec![0f64; n], vec![0f64; n], vec![0f32; n]);
-        if let Some(ii) = IntegralImage::new(pixels, width, height) {
-            let count = ((2 * half + 1) * (2 * half + 1)) as i128;
-            for y in half..height.saturating_sub(half) {
-                for x in half..width.saturating_sub(half) {
-                    let Some(s) = ii.centered(x, y, half) else { continue };
-                    let i = y * width + x;
-                    sum[i] = s.sum as f64;
-                    let nvar = (count * s.sum_sq as i128 - (s.sum as i128).pow(2)).max(0) as f64;
-                    inv_norm[i] = if nvar > 0.0 { 1.0 / nvar.sqrt() } else { 0.0 };
-                    std[i] = (nvar.sqrt() / count as f64) as f32;
-                }
+        let (mut sum, mut inv_norm, mut std) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
+        let side = 2 * half + 1;
+        let Some(ii) = IntegralImage::new(pixels, width, height) else {
+            return WindowStats { sum, inv_norm, std };
+        };
+        if side > width || side > height {
+            return WindowStats { sum, inv_norm, std };
+        }
+        let count = (side * side) as i64;
+        let (t, tq) = ii.tables();
+        let stride = width + 1;
+        for y in half..height - half {
+            // Rows y − n .. y + n of the tables: corners at (y0, y1) × (x0, x1).
+            let (r0, r1) = ((y - half) * stride, (y + half + 1) * stride);
+            for x in half..width - half {
+                let (c0, c1) = (x - half, x + half + 1);
+                let s = (t[r1 + c1] + t[r0 + c0] - t[r0 + c1] - t[r1 + c0]) as i64;
+                let q = (tq[r1 + c1] + tq[r0 + c0] - tq[r0 + c1] - tq[r1 + c0]) as i64;
+                let i = y * width + x;
+                sum[i] = (s - count * offset as i64) as f32;
+                // N·ΣI² − (ΣI)², exact in i64 for windows up to 181².
+                let nvar = (count * q - s * s).max(0) as f64;
+                let root = nvar.sqrt();
+                inv_norm[i] = if nvar > 0.0 { (1.0 / root) as f32 } else { 0.0 };
+                std[i] = (root / count as f64) as f32;
             }
         }
         WindowStats { sum, inv_norm, std }
@@ -53,6 +67,9 @@ pub(crate) struct Matcher<'a> {
     /// Number of disparities `d_max − d_min + 1`.
     pub count: usize,
     pub measure: MatchMeasure,
+    /// Grey level subtracted from both images in the NCC cross term (zero-mean NCC does
+    /// not change; the sums stay small enough to be exact in `f32`).
+    pub offset: u8,
     /// Left statistics (always: texture validation needs them).
     pub left_stats: &'a WindowStats,
     /// Right statistics (NCC only).
@@ -60,26 +77,28 @@ pub(crate) struct Matcher<'a> {
 }
 
 trait Term {
-    fn term(a: u8, b: u8) -> u32;
+    /// Pixel term of grey values `a`, `b` (`off` = [`Matcher::offset`]); signed results
+    /// are stored two's-complement and summed wrapping.
+    fn term(a: u8, b: u8, off: i32) -> u32;
 }
 struct Product;
 struct AbsDiff;
 struct SqDiff;
 impl Term for Product {
     #[inline(always)]
-    fn term(a: u8, b: u8) -> u32 {
-        a as u32 * b as u32
+    fn term(a: u8, b: u8, off: i32) -> u32 {
+        ((a as i32 - off) * (b as i32 - off)) as u32
     }
 }
 impl Term for AbsDiff {
     #[inline(always)]
-    fn term(a: u8, b: u8) -> u32 {
+    fn term(a: u8, b: u8, _off: i32) -> u32 {
         (a as i32 - b as i32).unsigned_abs()
     }
 }
 impl Term for SqDiff {
     #[inline(always)]
-    fn term(a: u8, b: u8) -> u32 {
+    fn term(a: u8, b: u8, _off: i32) -> u32 {
         let d = a as i32 - b as i32;
         (d * d) as u32
     }
@@ -126,6 +145,7 @@ impl<'m, 'a> RowScorer<'m, 'a> {
         let (w, h) = (m.width, m.half);
         debug_assert!(y >= h && y + h < m.height && scores.len() == m.count * w);
         let row = |img: &'a [u8], y: usize| &img[y * w..(y + 1) * w];
+        let off = m.offset as i32;
         if self.row.is_some_and(|r| r + 1 == y) {
             let (yin, yout) = (y + h, y - h - 1);
             for k in 0..m.count {
@@ -137,7 +157,9 @@ impl<'m, 'a> RowScorer<'m, 'a> {
                 let (la, ra) = (&row(m.left, yin)[d..], &row(m.right, yin)[..w - d]);
                 let (lo, ro) = (&row(m.left, yout)[d..], &row(m.right, yout)[..w - d]);
                 for ((((c, &a), &b), &e), &f) in col.iter_mut().zip(la).zip(ra).zip(lo).zip(ro) {
-                    *c = c.wrapping_add(T::term(a, b)).wrapping_sub(T::term(e, f));
+                    *c = c
+                        .wrapping_add(T::term(a, b, off))
+                        .wrapping_sub(T::term(e, f, off));
                 }
             }
         } else {
@@ -151,13 +173,13 @@ impl<'m, 'a> RowScorer<'m, 'a> {
                     let col = &mut self.colsum[k * w + d..(k + 1) * w];
                     let (la, ra) = (&row(m.left, yy)[d..], &row(m.right, yy)[..w - d]);
                     for ((c, &a), &b) in col.iter_mut().zip(la).zip(ra) {
-                        *c = c.wrapping_add(T::term(a, b));
+                        *c = c.wrapping_add(T::term(a, b, off));
                     }
                 }
             }
         }
         self.row = Some(y);
-        let n_px = ((2 * h + 1) * (2 * h + 1)) as f64;
+        let n_px = ((2 * h + 1) * (2 * h + 1)) as f32;
         for k in 0..m.count {
             let d = m.d_min + k;
             // Left pixels whose window and matching right window both lie inside.
@@ -187,13 +209,22 @@ impl<'m, 'a> RowScorer<'m, 'a> {
                     let (il, ir) = (y * w + x0, y * w + x0 - d);
                     let (sl, nl) = (&ls.sum[il..il + span], &ls.inv_norm[il..il + span]);
                     let (sr, nr) = (&rs.sum[ir..ir + span], &rs.inv_norm[ir..ir + span]);
-                    for (((((o, &s), &a), &b), &ia), &ib) in out.iter_mut().zip(win.iter()).zip(sl).zip(sr).zip(nl).zip(nr) {
-                        let num = n_px * s as i32 as f64 - a * b;
-                        *o = (num * ia * ib) as f32;
+                    for (((((o, &s), &a), &b), &ia), &ib) in out
+                        .iter_mut()
+                        .zip(win.iter())
+                        .zip(sl)
+                        .zip(sr)
+                        .zip(nl)
+                        .zip(nr)
+                    {
+                        // Exact for prefiltered images (|I − offset| ≤ cap): every
+                        // product stays below 2²⁴.
+                        let num = n_px * s as i32 as f32 - a * b;
+                        *o = num * ia * ib;
                     }
                 }
                 _ => {
-                    let scale = -(1.0 / n_px) as f32;
+                    let scale = -1.0 / n_px;
                     for (o, &s) in out.iter_mut().zip(win.iter()) {
                         *o = s as f32 * scale;
                     }
@@ -230,7 +261,11 @@ pub(crate) fn brute_force_score(m: &Matcher, x: usize, y: usize, d: usize) -> Op
             if sl == 0.0 || sr == 0.0 {
                 0.0
             } else {
-                pairs.iter().map(|(a, b)| (a - ml) / sl * (b - mr) / sr).sum::<f64>() / n
+                pairs
+                    .iter()
+                    .map(|(a, b)| (a - ml) / sl * (b - mr) / sr)
+                    .sum::<f64>()
+                    / n
             }
         }
     })
@@ -258,8 +293,8 @@ mod tests {
         }
         for measure in [MatchMeasure::Ncc, MatchMeasure::Sad, MatchMeasure::Ssd] {
             let half = 2;
-            let ls = WindowStats::new(&left, w, h, half);
-            let rs = WindowStats::new(&right, w, h, half);
+            let ls = WindowStats::new(&left, w, h, half, 128);
+            let rs = WindowStats::new(&right, w, h, half, 128);
             let m = Matcher {
                 left: &left,
                 right: &right,
@@ -269,6 +304,7 @@ mod tests {
                 d_min: 3,
                 count: 9,
                 measure,
+                offset: 128,
                 left_stats: &ls,
                 right_stats: Some(&rs),
             };

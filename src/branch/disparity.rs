@@ -78,7 +78,11 @@ impl DisparityStats {
 /// Errors when the images differ in size, the parameters are invalid
 /// ([`DisparityParams::validate`]), or the window or disparity range leave no pixel to
 /// match.
-pub fn compute_disparity(left: &GrayImage, right: &GrayImage, p: &DisparityParams) -> Result<DisparityMap> {
+pub fn compute_disparity(
+    left: &GrayImage,
+    right: &GrayImage,
+    p: &DisparityParams,
+) -> Result<DisparityMap> {
     p.validate()?;
     if left.dimensions() != right.dimensions() {
         return Err(Error::Input(format!(
@@ -110,8 +114,11 @@ pub fn compute_disparity(left: &GrayImage, right: &GrayImage, p: &DisparityParam
         Some((l, r)) => (l, r),
         None => (left, right),
     };
-    let ls = WindowStats::new(left.as_raw(), w, h, half);
-    let rs = (p.measure == MatchMeasure::Ncc).then(|| WindowStats::new(right.as_raw(), w, h, half));
+    // Prefiltered grey levels centre on the cap, raw ones on mid-grey.
+    let offset = p.prefilter_cap.filter(|&c| c > 0).unwrap_or(128);
+    let ls = WindowStats::new(left.as_raw(), w, h, half, offset);
+    let rs = (p.measure == MatchMeasure::Ncc)
+        .then(|| WindowStats::new(right.as_raw(), w, h, half, offset));
     let m = Matcher {
         left: left.as_raw(),
         right: right.as_raw(),
@@ -121,6 +128,7 @@ pub fn compute_disparity(left: &GrayImage, right: &GrayImage, p: &DisparityParam
         d_min: p.d_min as usize,
         count: (p.d_max - p.d_min + 1) as usize,
         measure: p.measure,
+        offset,
         left_stats: &ls,
         right_stats: rs.as_ref(),
     };
@@ -135,7 +143,13 @@ pub fn compute_disparity(left: &GrayImage, right: &GrayImage, p: &DisparityParam
             a.add(&b);
             a
         });
-    let specks = filter_speckles(&mut disparity_px, w, h, p.speckle_min_region_px, p.speckle_max_step_px);
+    let specks = filter_speckles(
+        &mut disparity_px,
+        w,
+        h,
+        p.speckle_min_region_px,
+        p.speckle_max_step_px,
+    );
     stats.valid -= specks;
     stats.speckle = specks;
     Ok(DisparityMap {
@@ -182,9 +196,12 @@ fn match_band(m: &Matcher, p: &DisparityParams, y0: usize, out: &mut [f32]) -> D
             at(y)
         } else {
             agg.copy_from_slice(at(y));
-            for r in [y.checked_sub(s).filter(|&r| r >= half), Some(y + s).filter(|&r| r + half < h)]
-                .into_iter()
-                .flatten()
+            for r in [
+                y.checked_sub(s).filter(|&r| r >= half),
+                Some(y + s).filter(|&r| r + half < h),
+            ]
+            .into_iter()
+            .flatten()
             {
                 for (a, &v) in agg.iter_mut().zip(at(r)) {
                     *a = if v > *a { v } else { *a };
@@ -261,7 +278,14 @@ impl Selector {
         for k in 0..count {
             let (prev, next) = (row(k.saturating_sub(1)), row((k + 1).min(count - 1)));
             let kk = k as u32;
-            for ((((s2, &bk), &s), &a), &c) in self.second.iter_mut().zip(&self.best_k).zip(row(k)).zip(prev).zip(next) {
+            for ((((s2, &bk), &s), &a), &c) in self
+                .second
+                .iter_mut()
+                .zip(&self.best_k)
+                .zip(row(k))
+                .zip(prev)
+                .zip(next)
+            {
                 let peak = (s >= a) & (s >= c) & (kk.abs_diff(bk) > 1);
                 let cand = if peak { s } else { f32::NEG_INFINITY };
                 *s2 = s2.max(cand);
@@ -277,7 +301,12 @@ impl Selector {
                 }
                 let kk = k as u32;
                 let shifted = &row(k)[d..];
-                for ((b, bk), &s) in self.right_best.iter_mut().zip(self.right_k.iter_mut()).zip(shifted) {
+                for ((b, bk), &s) in self
+                    .right_best
+                    .iter_mut()
+                    .zip(self.right_k.iter_mut())
+                    .zip(shifted)
+                {
                     // f32::max keeps LLVM from turning the select into predicated stores.
                     *bk = if s > *b { kk } else { *bk };
                     *b = b.max(s);
@@ -285,6 +314,7 @@ impl Selector {
             }
         }
         let ncc = m.measure == MatchMeasure::Ncc;
+        #[allow(clippy::needless_range_loop)] // x indexes six per-row arrays
         for x in 0..w {
             let best = self.best[x];
             if best == f32::NEG_INFINITY {
@@ -316,7 +346,9 @@ impl Selector {
             }
             if let Some(max_diff) = p.left_right_max_diff {
                 let kr = self.right_k[x - d] as i64;
-                if self.right_best[x - d] == f32::NEG_INFINITY || (kr - k as i64).unsigned_abs() > max_diff as u64 {
+                if self.right_best[x - d] == f32::NEG_INFINITY
+                    || (kr - k as i64).unsigned_abs() > max_diff as u64
+                {
                     st.inconsistent += 1;
                     continue;
                 }
@@ -343,7 +375,9 @@ pub(crate) mod tests {
     /// integer shift moves exactly.
     pub(crate) fn texture(seed: u32, x: i64, y: i64) -> f64 {
         let hash = |i: i64, j: i64| {
-            let mut h = (i as u32).wrapping_mul(73856093) ^ (j as u32).wrapping_mul(19349663) ^ seed.wrapping_mul(83492791);
+            let mut h = (i as u32).wrapping_mul(73856093)
+                ^ (j as u32).wrapping_mul(19349663)
+                ^ seed.wrapping_mul(83492791);
             h ^= h >> 13;
             h = h.wrapping_mul(0x5bd1e995);
             h ^= h >> 15;
@@ -408,18 +442,30 @@ pub(crate) mod tests {
 
     #[test]
     fn cylinder_disparity_is_within_half_a_pixel_on_valid_pixels() {
-        let (l, r, truth, mask) = cylinder_pair(200, 120, [(60.0, 10.0), (190.0, 110.0)], 9.0, 70, 52);
+        let (l, r, truth, mask) =
+            cylinder_pair(200, 120, [(60.0, 10.0), (190.0, 110.0)], 9.0, 70, 52);
         // Wall pixels hidden from the right camera by the branch.
         let occluded = |x: usize, y: usize| {
             let xs = x as i64 - 52 + 70;
-            truth[y * 200 + x] == 52.0 && (0..200).contains(&xs) && mask.get_pixel(xs as u32, y as u32).0[0] > 0
+            truth[y * 200 + x] == 52.0
+                && (0..200).contains(&xs)
+                && mask.get_pixel(xs as u32, y as u32).0[0] > 0
         };
         for measure in [MatchMeasure::Ncc, MatchMeasure::Sad, MatchMeasure::Ssd] {
-            let p = DisparityParams { measure, ..Default::default() };
+            let p = DisparityParams {
+                measure,
+                ..Default::default()
+            };
             let map = compute_disparity(&l, &r, &p).unwrap();
             let s = map.stats;
             assert_eq!(
-                s.valid + s.border + s.low_texture + s.low_similarity + s.ambiguous + s.inconsistent + s.speckle,
+                s.valid
+                    + s.border
+                    + s.low_texture
+                    + s.low_similarity
+                    + s.ambiguous
+                    + s.inconsistent
+                    + s.speckle,
                 200 * 120
             );
             // Windows that straddle the silhouette or hold occluded wall can lock onto the
@@ -428,8 +474,10 @@ pub(crate) mod tests {
             let (w, h, half) = (200usize, 120usize, p.half_window());
             let straddles = |x: usize, y: usize| {
                 let t = truth[y * w + x];
-                (y.saturating_sub(half)..(y + half + 1).min(h))
-                    .any(|yy| (x.saturating_sub(half)..(x + half + 1).min(w)).any(|xx| truth[yy * w + xx] != t || occluded(xx, yy)))
+                (y.saturating_sub(half)..(y + half + 1).min(h)).any(|yy| {
+                    (x.saturating_sub(half)..(x + half + 1).min(w))
+                        .any(|xx| truth[yy * w + xx] != t || occluded(xx, yy))
+                })
             };
             let (mut valid, mut off, mut off_inside) = (0, 0, 0);
             for (i, (d, t)) in map.disparity_px.iter().zip(&truth).enumerate() {
@@ -441,8 +489,14 @@ pub(crate) mod tests {
                 }
             }
             assert!(valid > w * h / 2, "{measure:?}: only {valid} valid");
-            assert_eq!(off_inside, 0, "{measure:?}: {off_inside} valid pixels off by > 0.5 px");
-            assert!(off * 100 < valid * 4, "{measure:?}: {off} of {valid} off near the silhouette");
+            assert_eq!(
+                off_inside, 0,
+                "{measure:?}: {off_inside} valid pixels off by > 0.5 px"
+            );
+            assert!(
+                off * 100 < valid * 4,
+                "{measure:?}: {off} of {valid} off near the silhouette"
+            );
         }
     }
 
@@ -450,16 +504,28 @@ pub(crate) mod tests {
     fn subpixel_recovers_a_fractional_shift() {
         // Right image = left shifted by 60.4 px (linear interpolation of smooth texture).
         let (w, h) = (160u32, 40u32);
-        let l = GrayImage::from_fn(w, h, |x, y| image::Luma([texture(5, x as i64, y as i64) as u8]));
+        let l = GrayImage::from_fn(w, h, |x, y| {
+            image::Luma([texture(5, x as i64, y as i64) as u8])
+        });
         let r = GrayImage::from_fn(w, h, |x, y| {
             let xs = x as f64 + 60.4;
             let (x0, f) = (xs.floor() as i64, xs.fract());
             let v = texture(5, x0, y as i64) * (1.0 - f) + texture(5, x0 + 1, y as i64) * f;
             image::Luma([v.round() as u8])
         });
-        let p = DisparityParams { d_min: 48, d_max: 72, prefilter_cap: None, ..Default::default() };
+        let p = DisparityParams {
+            d_min: 48,
+            d_max: 72,
+            prefilter_cap: None,
+            ..Default::default()
+        };
         let map = compute_disparity(&l, &r, &p).unwrap();
-        let valid: Vec<f32> = map.disparity_px.iter().copied().filter(|d| d.is_finite()).collect();
+        let valid: Vec<f32> = map
+            .disparity_px
+            .iter()
+            .copied()
+            .filter(|d| d.is_finite())
+            .collect();
         assert!(valid.len() > 1000);
         let mean = valid.iter().sum::<f32>() / valid.len() as f32;
         assert!((mean - 60.4).abs() < 0.15, "{mean}");
@@ -470,15 +536,35 @@ pub(crate) mod tests {
         let a = GrayImage::new(100, 50);
         let b = GrayImage::new(101, 50);
         let p = DisparityParams::default();
-        let err = |l: &GrayImage, r: &GrayImage, p: &DisparityParams| compute_disparity(l, r, p).map(|_| ()).unwrap_err().to_string();
+        let err = |l: &GrayImage, r: &GrayImage, p: &DisparityParams| {
+            compute_disparity(l, r, p)
+                .map(|_| ())
+                .unwrap_err()
+                .to_string()
+        };
         let e = err(&a, &b, &p);
         assert!(e.contains("100×50") && e.contains("101×50"), "{e}");
         for (d_min, d_max) in [(96, 96), (97, 96)] {
-            let e = err(&a, &a, &DisparityParams { d_min, d_max, ..p.clone() });
+            let e = err(
+                &a,
+                &a,
+                &DisparityParams {
+                    d_min,
+                    d_max,
+                    ..p.clone()
+                },
+            );
             assert!(e.contains("d_min"), "{e}");
         }
         for window in [0, 1, 14] {
-            let e = err(&a, &a, &DisparityParams { window, ..p.clone() });
+            let e = err(
+                &a,
+                &a,
+                &DisparityParams {
+                    window,
+                    ..p.clone()
+                },
+            );
             assert!(e.contains("window"), "{e}");
         }
         let small = GrayImage::new(120, 11);

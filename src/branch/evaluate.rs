@@ -23,7 +23,12 @@ pub struct DisparityScore {
 
 /// Scores `map` against `truth_px` (row-major, same size; unknown = non-finite or ≤ 0) on
 /// the pixels whose truth lies in `[lo_px, hi_px]`.
-pub fn score_disparity(map: &DisparityMap, truth_px: &[f32], lo_px: f32, hi_px: f32) -> Result<DisparityScore> {
+pub fn score_disparity(
+    map: &DisparityMap,
+    truth_px: &[f32],
+    lo_px: f32,
+    hi_px: f32,
+) -> Result<DisparityScore> {
     if truth_px.len() != map.disparity_px.len() {
         return Err(Error::Input(format!(
             "ground truth has {} pixels, the disparity map {}",
@@ -31,7 +36,8 @@ pub fn score_disparity(map: &DisparityMap, truth_px: &[f32], lo_px: f32, hi_px: 
             map.disparity_px.len()
         )));
     }
-    let (mut scored, mut valid, mut bad1, mut bad2, mut abs) = (0usize, 0usize, 0usize, 0usize, 0f64);
+    let (mut scored, mut valid, mut bad1, mut bad2, mut abs) =
+        (0usize, 0usize, 0usize, 0usize, 0f64);
     for (&d, &t) in map.disparity_px.iter().zip(truth_px) {
         if !(t.is_finite() && t > 0.0 && t >= lo_px && t <= hi_px) {
             continue;

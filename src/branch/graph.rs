@@ -19,13 +19,22 @@ pub fn trace_branches(skeleton: &BinaryImage) -> Vec<SkeletonBranch> {
     let (w, h) = (skeleton.width, skeleton.height);
     const NONE: u32 = u32::MAX;
     let on = |i: usize| skeleton.pixels[i];
-    let n8: Vec<u32> = (0..w * h).map(|i| if on(i) { neighbour_count(skeleton, i % w, i / w) } else { 0 }).collect();
+    let n8: Vec<u32> = (0..w * h)
+        .map(|i| {
+            if on(i) {
+                neighbour_count(skeleton, i % w, i / w)
+            } else {
+                0
+            }
+        })
+        .collect();
     let is_node = |i: usize| on(i) && n8[i] != 2;
     let neighbours = |i: usize| {
         let (x, y) = ((i % w) as i64, (i / w) as i64);
         OFFSETS.into_iter().filter_map(move |(dx, dy)| {
             let (nx, ny) = (x + dx, y + dy);
-            (nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h).then(|| ny as usize * w + nx as usize)
+            (nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h)
+                .then(|| ny as usize * w + nx as usize)
         })
     };
     // Junction clusters: 8-connected components of nodes with N₈ > 2; ends are their own.
@@ -59,7 +68,9 @@ pub fn trace_branches(skeleton: &BinaryImage) -> Vec<SkeletonBranch> {
             continue;
         }
         if n8[start] == 0 {
-            branches.push(SkeletonBranch { pixels: vec![xy(start)] });
+            branches.push(SkeletonBranch {
+                pixels: vec![xy(start)],
+            });
             continue;
         }
         for q in neighbours(start) {
@@ -70,7 +81,9 @@ pub fn trace_branches(skeleton: &BinaryImage) -> Vec<SkeletonBranch> {
                 // Two nodes side by side: a branch without interior pixels.
                 let (a, b) = (cluster[start], cluster[q]);
                 if a != b && seen_pairs.insert((a.min(b), a.max(b), start.min(q), start.max(q))) {
-                    branches.push(SkeletonBranch { pixels: vec![xy(start), xy(q)] });
+                    branches.push(SkeletonBranch {
+                        pixels: vec![xy(start), xy(q)],
+                    });
                 }
                 continue;
             }
@@ -83,7 +96,9 @@ pub fn trace_branches(skeleton: &BinaryImage) -> Vec<SkeletonBranch> {
             loop {
                 let cur = *path.last().expect("path starts with two pixels");
                 // Stop at a node (not the home junction right after leaving it).
-                let node = neighbours(cur).find(|&j| is_node(j) && j != start && !(cluster[j] == home && path.len() <= 2));
+                let node = neighbours(cur).find(|&j| {
+                    is_node(j) && j != start && !(cluster[j] == home && path.len() <= 2)
+                });
                 if let Some(j) = node {
                     path.push(j);
                     break;
@@ -100,7 +115,9 @@ pub fn trace_branches(skeleton: &BinaryImage) -> Vec<SkeletonBranch> {
                     None => break,
                 }
             }
-            branches.push(SkeletonBranch { pixels: path.into_iter().map(xy).collect() });
+            branches.push(SkeletonBranch {
+                pixels: path.into_iter().map(xy).collect(),
+            });
         }
     }
     // Closed loops without nodes.
@@ -121,7 +138,9 @@ pub fn trace_branches(skeleton: &BinaryImage) -> Vec<SkeletonBranch> {
             path.push(j);
         }
         path.push(start);
-        branches.push(SkeletonBranch { pixels: path.into_iter().map(xy).collect() });
+        branches.push(SkeletonBranch {
+            pixels: path.into_iter().map(xy).collect(),
+        });
     }
     branches
 }
@@ -148,7 +167,10 @@ mod tests {
         let img = draw(21, 17, &pts);
         for &(x, y) in &pts {
             if neighbour_count(&img, x, y) == 2 {
-                let n = b.iter().filter(|br| br.pixels.contains(&(x as u32, y as u32))).count();
+                let n = b
+                    .iter()
+                    .filter(|br| br.pixels.contains(&(x as u32, y as u32)))
+                    .count();
                 assert_eq!(n, 1, "pixel {x},{y}");
             }
         }

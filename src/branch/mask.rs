@@ -30,7 +30,11 @@ impl BinaryImage {
     /// Pixel `(x, y)`; `false` outside the image.
     #[inline]
     pub fn get(&self, x: i64, y: i64) -> bool {
-        x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height && self.pixels[y as usize * self.width + x as usize]
+        x >= 0
+            && y >= 0
+            && (x as usize) < self.width
+            && (y as usize) < self.height
+            && self.pixels[y as usize * self.width + x as usize]
     }
 
     /// Number of foreground pixels.
@@ -49,7 +53,11 @@ impl BinaryImage {
 
     /// 0/255 grey image.
     pub fn to_gray(&self) -> GrayImage {
-        let px = self.pixels.iter().map(|&p| if p { 255 } else { 0 }).collect();
+        let px = self
+            .pixels
+            .iter()
+            .map(|&p| if p { 255 } else { 0 })
+            .collect();
         GrayImage::from_raw(self.width as u32, self.height as u32, px).expect("size matches")
     }
 }
@@ -75,12 +83,18 @@ pub fn otsu_mask(image: &RgbImage, p: &MaskParams) -> Result<BinaryImage> {
             Channel::Green => g,
             Channel::Blue => b,
             // Rec. 601 luma, as `image`'s to_luma8.
-            Channel::Gray => ((r as u32 * 299 + g as u32 * 587 + b as u32 * 114 + 500) / 1000) as u8,
+            Channel::Gray => {
+                ((r as u32 * 299 + g as u32 * 587 + b as u32 * 114 + 500) / 1000) as u8
+            }
         }
     };
     let values: Vec<u8> = image.pixels().map(value).collect();
-    let t = otsu_level(&histogram(values.iter().copied()))
-        .ok_or_else(|| Error::Input(format!("{:?} channel is uniform: Otsu's threshold does not exist", p.channel)))?;
+    let t = otsu_level(&histogram(values.iter().copied())).ok_or_else(|| {
+        Error::Input(format!(
+            "{:?} channel is uniform: Otsu's threshold does not exist",
+            p.channel
+        ))
+    })?;
     let pixels = values
         .iter()
         .map(|&v| match p.foreground {
@@ -103,14 +117,30 @@ mod tests {
 
     #[test]
     fn otsu_separates_dark_branch_from_sky() {
-        let img = RgbImage::from_fn(20, 10, |x, _| if (8..12).contains(&x) { image::Rgb([60, 40, 30]) } else { image::Rgb([150, 190, 240]) });
+        let img = RgbImage::from_fn(20, 10, |x, _| {
+            if (8..12).contains(&x) {
+                image::Rgb([60, 40, 30])
+            } else {
+                image::Rgb([150, 190, 240])
+            }
+        });
         let m = otsu_mask(&img, &MaskParams::default()).unwrap();
         assert_eq!(m.count(), 40);
         assert!(m.get(9, 3) && !m.get(2, 3) && !m.get(-1, 0));
-        let bright = otsu_mask(&img, &MaskParams { foreground: Foreground::Bright, ..Default::default() }).unwrap();
+        let bright = otsu_mask(
+            &img,
+            &MaskParams {
+                foreground: Foreground::Bright,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert_eq!(bright.count(), 160);
         let flat = RgbImage::from_pixel(5, 5, image::Rgb([9, 9, 9]));
-        assert!(otsu_mask(&flat, &MaskParams::default()).unwrap_err().to_string().contains("uniform"));
+        assert!(otsu_mask(&flat, &MaskParams::default())
+            .unwrap_err()
+            .to_string()
+            .contains("uniform"));
         assert!(require_foreground(&BinaryImage::new(3, 3)).is_err());
     }
 }

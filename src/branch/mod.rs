@@ -97,9 +97,17 @@ pub fn reconstruct(
     let thin = yokoi_thin(&mask);
     let (skeleton, pruning) = prune_spurs(&thin, params.skeleton.min_branch_px);
     // §2–4: polylines, radii, 3D, frustums.
-    let distance = euclidean_distance(&mask.pixels, mask.width, mask.height).expect("mask size is consistent");
+    let distance =
+        euclidean_distance(&mask.pixels, mask.width, mask.height).expect("mask size is consistent");
     let branches = trace_branches(&skeleton);
-    let model = build_model(&branches, &distance, &disparity, &mask.pixels, camera, &params.model);
+    let model = build_model(
+        &branches,
+        &distance,
+        &disparity,
+        &mask.pixels,
+        camera,
+        &params.model,
+    );
     Ok(BranchReconstruction {
         disparity,
         mask,
@@ -130,7 +138,9 @@ mod tests {
             for x in 0..w {
                 let p = (x as f64, y as f64);
                 let arm = ends.iter().any(|&e| seg_dist(p, j, e) <= r);
-                let bump = bumps.iter().any(|&b| (p.0 - b.0).powi(2) + (p.1 - b.1).powi(2) <= 9.0);
+                let bump = bumps
+                    .iter()
+                    .any(|&b| (p.0 - b.0).powi(2) + (p.1 - b.1).powi(2) <= 9.0);
                 m.pixels[y * w + x] = arm || bump;
             }
         }
@@ -166,7 +176,10 @@ mod tests {
             let cam = StereoCamera::centered(600.0, 0.1, 130, 145);
             // Tolerance 0: a vertex at every bend of the digital line, so radii are sampled
             // all along the arms.
-            let fine = ModelParams { polyline_tolerance_px: 0.0, ..Default::default() };
+            let fine = ModelParams {
+                polyline_tolerance_px: 0.0,
+                ..Default::default()
+            };
             let model = build_model(&trace_branches(&skel), &dist, &disp, &m.pixels, &cam, &fine);
             let mut checked = 0;
             for v in model.branches.iter().flat_map(|b| &b.vertices) {
@@ -176,11 +189,20 @@ mod tests {
                 if near(60.0, 60.0, 2.5 * r) || bumps.iter().any(|b| near(b.0, b.1, r + 4.0)) {
                     continue;
                 }
-                if [(60.0, 130.0), (20.0, 15.0), (105.0, 20.0)].iter().any(|e| near(e.0, e.1, r + 1.5)) {
+                if [(60.0, 130.0), (20.0, 15.0), (105.0, 20.0)]
+                    .iter()
+                    .any(|e| near(e.0, e.1, r + 1.5))
+                {
                     continue;
                 }
                 checked += 1;
-                assert!((v.radius_px - r).abs() <= 1.0, "r {r}: vertex at {},{} has {}", v.u_px, v.v_px, v.radius_px);
+                assert!(
+                    (v.radius_px - r).abs() <= 1.0,
+                    "r {r}: vertex at {},{} has {}",
+                    v.u_px,
+                    v.v_px,
+                    v.radius_px
+                );
                 // Z = f·B/d, R = r·Z/f.
                 let z = 600.0 * 0.1 / 60.0;
                 assert!((v.point_m.unwrap().z - z).abs() < 1e-12);
@@ -202,19 +224,38 @@ mod tests {
                 m.pixels[y * w + x] = true;
             }
         }
-        let disp = DisparityMap { width: w, height: h, disparity_px: vec![50.0; w * h], stats: DisparityStats::default() };
+        let disp = DisparityMap {
+            width: w,
+            height: h,
+            disparity_px: vec![50.0; w * h],
+            stats: DisparityStats::default(),
+        };
         let dist = euclidean_distance(&m.pixels, w, h).unwrap();
         let (skel, _) = prune_spurs(&yokoi_thin(&m), 15);
         let cam = StereoCamera::centered(500.0, 0.12, w as u32, h as u32);
-        let model = build_model(&trace_branches(&skel), &dist, &disp, &m.pixels, &cam, &ModelParams::default());
+        let model = build_model(
+            &trace_branches(&skel),
+            &dist,
+            &disp,
+            &m.pixels,
+            &cam,
+            &ModelParams::default(),
+        );
         assert!(!model.pieces.is_empty());
         for (i, piece) in model.pieces.iter().enumerate() {
             let axis = (piece.top_m - piece.bottom_m).normalize();
             let verts: &[Vec3] = &model.mesh.vertices[24 * i..24 * (i + 1)];
             for (k, v) in verts.iter().enumerate() {
-                let (base, want) = if k < 12 { (piece.bottom_m, piece.r_bottom_m) } else { (piece.top_m, piece.r_top_m) };
+                let (base, want) = if k < 12 {
+                    (piece.bottom_m, piece.r_bottom_m)
+                } else {
+                    (piece.top_m, piece.r_top_m)
+                };
                 let off = v - base;
-                assert!((axis.cross(&off).norm() - want).abs() < 1e-9, "vertex {k} off radius");
+                assert!(
+                    (axis.cross(&off).norm() - want).abs() < 1e-9,
+                    "vertex {k} off radius"
+                );
                 assert!(off.dot(&axis).abs() < 1e-9, "vertex {k} not on its end cap");
             }
             // Z = f·B/d = 1.2 m at both ends.
@@ -225,7 +266,8 @@ mod tests {
     #[test]
     fn reconstruct_runs_the_pipeline_and_rejects_bad_input() {
         // The whole branch lies right of x = d + n, where disparity 70 can be searched.
-        let (l, r, _, mask) = disparity::tests::cylinder_pair(200, 120, [(100.0, 10.0), (190.0, 110.0)], 9.0, 70, 52);
+        let (l, r, _, mask) =
+            disparity::tests::cylinder_pair(200, 120, [(100.0, 10.0), (190.0, 110.0)], 9.0, 70, 52);
         let rgb = |g: &GrayImage| image::DynamicImage::ImageLuma8(g.clone()).to_rgb8();
         let (lc, rc) = (rgb(&l), rgb(&r));
         let cam = StereoCamera::centered(700.0, 0.1, 200, 120);
@@ -239,13 +281,22 @@ mod tests {
         }
         // Bad input: empty mask, mask of another size, images of different sizes.
         let empty = GrayImage::new(200, 120);
-        let e = reconstruct(&lc, &rc, Some(&empty), &cam, &p).map(|_| ()).unwrap_err().to_string();
+        let e = reconstruct(&lc, &rc, Some(&empty), &cam, &p)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no foreground"), "{e}");
-        let e = reconstruct(&lc, &rc, Some(&GrayImage::new(10, 10)), &cam, &p).map(|_| ()).unwrap_err().to_string();
+        let e = reconstruct(&lc, &rc, Some(&GrayImage::new(10, 10)), &cam, &p)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("mask is 10×10"), "{e}");
         let small = image::RgbImage::new(199, 120);
         assert!(reconstruct(&lc, &small, None, &cam, &p).is_err());
-        let bad_cam = StereoCamera { baseline_m: 0.0, ..cam };
+        let bad_cam = StereoCamera {
+            baseline_m: 0.0,
+            ..cam
+        };
         assert!(reconstruct(&lc, &rc, None, &bad_cam, &p).is_err());
     }
 }

@@ -66,7 +66,14 @@ pub struct BranchModel {
 }
 
 /// Median of the valid disparities at branch pixels within `r` (Chebyshev) of `(u, v)`.
-fn local_disparity(map: &DisparityMap, mask: &[bool], u: usize, v: usize, r: usize, buf: &mut Vec<f32>) -> Option<f64> {
+fn local_disparity(
+    map: &DisparityMap,
+    mask: &[bool],
+    u: usize,
+    v: usize,
+    r: usize,
+    buf: &mut Vec<f32>,
+) -> Option<f64> {
     buf.clear();
     let (w, h) = (map.width, map.height);
     for y in v.saturating_sub(r)..(v + r + 1).min(h) {
@@ -101,15 +108,24 @@ pub fn build_model(
     let mut model = BranchModel::default();
     let mut buf = Vec::new();
     for (bi, sb) in branches.iter().enumerate() {
-        let pts: Vec<Vec2> = sb.pixels.iter().map(|&(x, y)| Vec2::new(x as f64, y as f64)).collect();
+        let pts: Vec<Vec2> = sb
+            .pixels
+            .iter()
+            .map(|&(x, y)| Vec2::new(x as f64, y as f64))
+            .collect();
         let keep = polyline::simplify(&pts, p.polyline_tolerance_px);
         let vertices: Vec<BranchVertex> = keep
             .iter()
             .map(|&k| {
                 let (u, v) = (sb.pixels[k].0 as usize, sb.pixels[k].1 as usize);
                 let edt = distance.get(u, v).unwrap_or(0.0) as f64;
-                let radius_px = if edt.is_finite() { (edt - 0.5).max(0.5) } else { 0.5 };
-                let disparity_px = local_disparity(disparity, mask, u, v, p.disparity_radius_px, &mut buf);
+                let radius_px = if edt.is_finite() {
+                    (edt - 0.5).max(0.5)
+                } else {
+                    0.5
+                };
+                let disparity_px =
+                    local_disparity(disparity, mask, u, v, p.disparity_radius_px, &mut buf);
                 let point_m = disparity_px.and_then(|d| camera.triangulate(u as f64, v as f64, d));
                 let radius_m = point_m.map(|pt| radius_px * pt.z / camera.focal_px);
                 BranchVertex {
@@ -124,7 +140,9 @@ pub fn build_model(
             .collect();
         for (k, pair) in vertices.windows(2).enumerate() {
             let (a, b) = (&pair[0], &pair[1]);
-            let (Some(pa), Some(pb), Some(ra), Some(rb)) = (a.point_m, b.point_m, a.radius_m, b.radius_m) else {
+            let (Some(pa), Some(pb), Some(ra), Some(rb)) =
+                (a.point_m, b.point_m, a.radius_m, b.radius_m)
+            else {
                 continue;
             };
             if let Some(m) = frustum(pa, ra, pb, rb) {

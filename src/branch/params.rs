@@ -113,22 +113,38 @@ impl DisparityParams {
             ));
         }
         if self.d_max > 4096 {
-            return Err(Error::param("disparity.d_max", "must be at most 4096 pixels"));
+            return Err(Error::param(
+                "disparity.d_max",
+                "must be at most 4096 pixels",
+            ));
         }
         if self.shift_px > self.window / 2 {
             return Err(Error::param(
                 "disparity.shift_px",
-                format!("{} must be at most half the window ({})", self.shift_px, self.window / 2),
+                format!(
+                    "{} must be at most half the window ({})",
+                    self.shift_px,
+                    self.window / 2
+                ),
             ));
         }
         if !(self.min_texture_std.is_finite() && self.min_texture_std >= 0.0) {
-            return Err(Error::param("disparity.min_texture_std", "must be finite and ≥ 0"));
+            return Err(Error::param(
+                "disparity.min_texture_std",
+                "must be finite and ≥ 0",
+            ));
         }
         if !(self.uniqueness.is_finite() && self.uniqueness >= 0.0) {
-            return Err(Error::param("disparity.uniqueness", "must be finite and ≥ 0"));
+            return Err(Error::param(
+                "disparity.uniqueness",
+                "must be finite and ≥ 0",
+            ));
         }
         if !(self.speckle_max_step_px.is_finite() && self.speckle_max_step_px >= 0.0) {
-            return Err(Error::param("disparity.speckle_max_step_px", "must be finite and ≥ 0"));
+            return Err(Error::param(
+                "disparity.speckle_max_step_px",
+                "must be finite and ≥ 0",
+            ));
         }
         if !(self.min_ncc.is_finite() && (-1.0..=1.0).contains(&self.min_ncc)) {
             return Err(Error::param("disparity.min_ncc", "must lie in [-1, 1]"));
@@ -231,14 +247,23 @@ impl BranchParams {
     pub fn validate(&self) -> Result<()> {
         self.disparity.validate()?;
         if self.skeleton.min_branch_px > 100_000 {
-            return Err(Error::param("skeleton.min_branch_px", "must be at most 100000"));
+            return Err(Error::param(
+                "skeleton.min_branch_px",
+                "must be at most 100000",
+            ));
         }
         let t = self.model.polyline_tolerance_px;
         if !(t.is_finite() && t >= 0.0) {
-            return Err(Error::param("model.polyline_tolerance_px", "must be finite and ≥ 0"));
+            return Err(Error::param(
+                "model.polyline_tolerance_px",
+                "must be finite and ≥ 0",
+            ));
         }
         if self.model.disparity_radius_px > 64 {
-            return Err(Error::param("model.disparity_radius_px", "must be at most 64 pixels"));
+            return Err(Error::param(
+                "model.disparity_radius_px",
+                "must be at most 64 pixels",
+            ));
         }
         Ok(())
     }
@@ -272,13 +297,22 @@ impl StereoCamera {
     /// Checks that `f` and `B` are positive and everything finite.
     pub fn validate(&self) -> Result<()> {
         if !(self.focal_px.is_finite() && self.focal_px > 0.0) {
-            return Err(Error::param("camera.focal_px", "must be a positive number of pixels"));
+            return Err(Error::param(
+                "camera.focal_px",
+                "must be a positive number of pixels",
+            ));
         }
         if !(self.baseline_m.is_finite() && self.baseline_m > 0.0) {
-            return Err(Error::param("camera.baseline_m", "must be a positive number of metres"));
+            return Err(Error::param(
+                "camera.baseline_m",
+                "must be a positive number of metres",
+            ));
         }
         if !(self.cx_px.is_finite() && self.cy_px.is_finite()) {
-            return Err(Error::param("camera.cx_px", "principal point must be finite"));
+            return Err(Error::param(
+                "camera.cx_px",
+                "principal point must be finite",
+            ));
         }
         Ok(())
     }
@@ -320,6 +354,11 @@ mod tests {
         let p3 = c.triangulate(15.0, 4.0, 50.0).unwrap();
         assert!((p3.z - 1.0).abs() < 1e-12 && (p3.x - 0.02).abs() < 1e-12 && p3.y == 0.0);
         assert!(c.triangulate(1.0, 1.0, 0.0).is_none());
-        assert!(StereoCamera { focal_px: -1.0, ..c }.validate().is_err());
+        assert!(StereoCamera {
+            focal_px: -1.0,
+            ..c
+        }
+        .validate()
+        .is_err());
     }
 }

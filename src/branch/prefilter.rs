@@ -15,14 +15,35 @@ pub fn xsobel_clipped(img: &GrayImage, cap: u8) -> GrayImage {
     let src = img.as_raw();
     let mut out = vec![0u8; w * h];
     let cap = cap as i32;
+    let tab: Vec<u8> = (-1020..=1020)
+        .map(|v: i32| (v.clamp(-cap, cap) + cap) as u8)
+        .collect();
+    let sobel = |r0: &[u8], r1: &[u8], r2: &[u8], xl: usize, xr: usize| {
+        let d = |r: &[u8]| r[xr] as i32 - r[xl] as i32;
+        tab[(d(r0) + 2 * d(r1) + d(r2) + 1020) as usize]
+    };
     for y in 0..h {
-        let rows = [y.saturating_sub(1), y, (y + 1).min(h - 1)].map(|r| &src[r * w..(r + 1) * w]);
+        let [r0, r1, r2] =
+            [y.saturating_sub(1), y, (y + 1).min(h - 1)].map(|r| &src[r * w..(r + 1) * w]);
         let o = &mut out[y * w..(y + 1) * w];
-        for x in 0..w {
-            let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            let d = |r: &[u8]| r[xr] as i32 - r[xl] as i32;
-            let v = d(rows[0]) + 2 * d(rows[1]) + d(rows[2]);
-            o[x] = (v.clamp(-cap, cap) + cap) as u8;
+        if w < 3 {
+            for (x, v) in o.iter_mut().enumerate() {
+                *v = sobel(r0, r1, r2, x.saturating_sub(1), (x + 1).min(w - 1));
+            }
+            continue;
+        }
+        o[0] = sobel(r0, r1, r2, 0, 1);
+        o[w - 1] = sobel(r0, r1, r2, w - 2, w - 1);
+        // Interior: right neighbours r·[x + 1] against left neighbours r·[x − 1].
+        for ((((o, a), b), c), (d, (e, f))) in o[1..w - 1]
+            .iter_mut()
+            .zip(&r0[2..])
+            .zip(&r1[2..])
+            .zip(&r2[2..])
+            .zip(r0.iter().zip(r1.iter().zip(r2.iter())))
+        {
+            let v = (*a as i32 - *d as i32) + 2 * (*b as i32 - *e as i32) + (*c as i32 - *f as i32);
+            *o = tab[(v + 1020) as usize];
         }
     }
     GrayImage::from_raw(w as u32, h as u32, out).expect("buffer matches dimensions")

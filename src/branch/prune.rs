@@ -35,10 +35,18 @@ pub fn prune_spurs(skeleton: &BinaryImage, min_branch_px: usize) -> (BinaryImage
     let (w, h) = (skeleton.width, skeleton.height);
     let mut report = PruneReport::default();
     let n8: Vec<u32> = (0..w * h)
-        .map(|i| if skeleton.pixels[i] { neighbour_count(skeleton, i % w, i / w) } else { 0 })
+        .map(|i| {
+            if skeleton.pixels[i] {
+                neighbour_count(skeleton, i % w, i / w)
+            } else {
+                0
+            }
+        })
         .collect();
     let is_end = |i: usize| skeleton.pixels[i] && n8[i] == 1;
-    let branch: Vec<usize> = (0..w * h).filter(|&i| skeleton.pixels[i] && n8[i] > 2).collect();
+    let branch: Vec<usize> = (0..w * h)
+        .filter(|&i| skeleton.pixels[i] && n8[i] > 2)
+        .collect();
     report.branch_points = branch.len();
     report.end_points_before = (0..w * h).filter(|&i| is_end(i)).count();
     // Step 2: cut the 3×3 neighbourhood of every branch point.
@@ -99,7 +107,9 @@ pub fn prune_spurs(skeleton: &BinaryImage, min_branch_px: usize) -> (BinaryImage
             let dangling: Vec<usize> = cut_px
                 .iter()
                 .copied()
-                .filter(|&i| out.pixels[i] && !is_end(i) && neighbour_count(&out, i % w, i / w) <= 1)
+                .filter(|&i| {
+                    out.pixels[i] && !is_end(i) && neighbour_count(&out, i % w, i / w) <= 1
+                })
                 .collect();
             if dangling.is_empty() {
                 break;

@@ -35,7 +35,10 @@ pub fn filter_speckles(
             region.push(i as u32);
             let (x, y, d) = (i % width, i / width, disparity_px[i]);
             let mut visit = |j: usize| {
-                if label[j] == UNSEEN && disparity_px[j].is_finite() && (disparity_px[j] - d).abs() <= max_step_px {
+                if label[j] == UNSEEN
+                    && disparity_px[j].is_finite()
+                    && (disparity_px[j] - d).abs() <= max_step_px
+                {
                     label[j] = start as u32;
                     stack.push(j as u32);
                 }

@@ -8,13 +8,25 @@ use super::mask::BinaryImage;
 
 /// Neighbour bits of a pixel: bit k is neighbour `x_{k+1}` in Yokoi's order
 /// E, NE, N, NW, W, SW, S, SE.
-pub(crate) const OFFSETS: [(i64, i64); 8] = [(1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1)];
+pub(crate) const OFFSETS: [(i64, i64); 8] = [
+    (1, 0),
+    (1, -1),
+    (0, -1),
+    (-1, -1),
+    (-1, 0),
+    (-1, 1),
+    (0, 1),
+    (1, 1),
+];
 
 /// Yokoi's 8-connectivity number of a neighbourhood code:
 /// `Σ_{k∈{1,3,5,7}} x̄_k − x̄_k·x̄_{k+1}·x̄_{k+2}` with `x̄ = 1 − x` and `x₉ = x₁`.
 pub fn connectivity_number_8(code: u8) -> u8 {
     let xb = |k: usize| 1 - ((code >> ((k - 1) % 8)) & 1);
-    [1, 3, 5, 7].iter().map(|&k| xb(k) - xb(k) * xb(k + 1) * xb(k + 2)).sum()
+    [1, 3, 5, 7]
+        .iter()
+        .map(|&k| xb(k) - xb(k) * xb(k + 1) * xb(k + 2))
+        .sum()
 }
 
 /// `DELETABLE[code]`: simple (connectivity number 1) and not an end point (≥ 2 neighbours).
@@ -74,9 +86,15 @@ pub fn yokoi_thin(mask: &BinaryImage) -> BinaryImage {
         // Forward scan: upper/lower surface pixels (N or S is background); then reverse
         // scan: left/right surface pixels (W or E is background).
         for (vertical, forward) in [(true, true), (false, false)] {
-            let (a, b) = if vertical { (p.off[2], p.off[6]) } else { (p.off[4], p.off[0]) };
+            let (a, b) = if vertical {
+                (p.off[2], p.off[6])
+            } else {
+                (p.off[4], p.off[0])
+            };
             candidates.clear();
-            let surface = |i: usize| p.px[(i as isize + a) as usize] == 0 || p.px[(i as isize + b) as usize] == 0;
+            let surface = |i: usize| {
+                p.px[(i as isize + a) as usize] == 0 || p.px[(i as isize + b) as usize] == 0
+            };
             if forward {
                 candidates.extend(live.iter().copied().filter(|&i| surface(i)));
             } else {
@@ -168,7 +186,9 @@ mod tests {
         // No 2×2 block survives, nothing is deletable any more.
         for y in 0..h - 1 {
             for x in 0..w - 1 {
-                let block = [(0, 0), (1, 0), (0, 1), (1, 1)].iter().all(|(a, b)| s.pixels[(y + b) * w + x + a]);
+                let block = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                    .iter()
+                    .all(|(a, b)| s.pixels[(y + b) * w + x + a]);
                 assert!(!block, "2×2 block at {x},{y}");
             }
         }
@@ -180,7 +200,10 @@ mod tests {
         // The bar thins to a horizontal line at its middle row, ends kept near the bar ends.
         let bar: Vec<usize> = (0..w * h).filter(|&i| s.pixels[i] && i % w >= 34).collect();
         let xs: Vec<usize> = bar.iter().map(|i| i % w).collect();
-        assert!(*xs.iter().min().unwrap() <= 39 && *xs.iter().max().unwrap() >= 52, "{xs:?}");
+        assert!(
+            *xs.iter().min().unwrap() <= 39 && *xs.iter().max().unwrap() >= 52,
+            "{xs:?}"
+        );
         assert!(bar.iter().all(|i| (16..=20).contains(&(i / w))));
     }
 }

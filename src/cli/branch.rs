@@ -5,7 +5,9 @@ use clap::Args;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use trunkline::branch::{self, BranchParams, Channel, Foreground, MatchMeasure, StereoCamera};
-use trunkline::io::{atomic::write_err, image as img, mesh::save_mesh, pfm::save_pfm, write_atomic};
+use trunkline::io::{
+    atomic::write_err, image as img, mesh::save_mesh, pfm::save_pfm, write_atomic,
+};
 
 /// Flags of `trunkline branch`.
 #[derive(Args, Debug)]
@@ -102,7 +104,11 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
         ChannelArg::Blue => Channel::Blue,
         ChannelArg::Gray => Channel::Gray,
     };
-    params.mask.foreground = if a.bright { Foreground::Bright } else { Foreground::Dark };
+    params.mask.foreground = if a.bright {
+        Foreground::Bright
+    } else {
+        Foreground::Dark
+    };
     let mut camera = StereoCamera::centered(a.focal, a.baseline, left.width(), left.height());
     camera.cx_px = a.cx.unwrap_or(camera.cx_px);
     camera.cy_px = a.cy.unwrap_or(camera.cy_px);
@@ -126,7 +132,11 @@ fn point(p: Option<trunkline::geometry::Vec3>) -> Value {
 
 /// The JSON document: skeleton branches with polyline vertices (pixels), radii and 3D
 /// points, the pieces, and the counts of each stage.
-fn report(rec: &branch::BranchReconstruction, camera: &StereoCamera, params: &BranchParams) -> Value {
+fn report(
+    rec: &branch::BranchReconstruction,
+    camera: &StereoCamera,
+    params: &BranchParams,
+) -> Value {
     let branches: Vec<Value> = rec
         .model
         .branches

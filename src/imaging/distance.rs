@@ -42,7 +42,10 @@ pub fn euclidean_distance(foreground: &[bool], width: usize, height: usize) -> O
         return None;
     }
     const INF: f64 = 1e20;
-    let mut sq: Vec<f64> = foreground.iter().map(|&f| if f { INF } else { 0.0 }).collect();
+    let mut sq: Vec<f64> = foreground
+        .iter()
+        .map(|&f| if f { INF } else { 0.0 })
+        .collect();
     let n = width.max(height);
     let mut scratch = Scratch {
         f: vec![0.0; n],
@@ -68,7 +71,13 @@ pub fn euclidean_distance(foreground: &[bool], width: usize, height: usize) -> O
     }
     let distance_px = sq
         .iter()
-        .map(|&s| if s >= INF * 0.5 { f32::INFINITY } else { s.sqrt() as f32 })
+        .map(|&s| {
+            if s >= INF * 0.5 {
+                f32::INFINITY
+            } else {
+                s.sqrt() as f32
+            }
+        })
         .collect();
     Some(DistanceMap {
         width,
@@ -98,7 +107,8 @@ impl Scratch {
         for q in 1..n {
             let s = loop {
                 let p = v[k];
-                let s = ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
+                let s =
+                    ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
                 // z[0] = −∞, so this stops at k = 0 for any finite s.
                 if s <= z[k] {
                     k -= 1;
@@ -128,7 +138,10 @@ mod tests {
     use super::*;
 
     fn brute(fg: &[bool], w: usize, h: usize) -> Vec<f32> {
-        let bg: Vec<(i64, i64)> = (0..w * h).filter(|&i| !fg[i]).map(|i| ((i % w) as i64, (i / w) as i64)).collect();
+        let bg: Vec<(i64, i64)> = (0..w * h)
+            .filter(|&i| !fg[i])
+            .map(|i| ((i % w) as i64, (i / w) as i64))
+            .collect();
         (0..w * h)
             .map(|i| {
                 let (x, y) = ((i % w) as i64, (i / w) as i64);
@@ -142,17 +155,28 @@ mod tests {
     #[test]
     fn matches_brute_force_on_random_masks() {
         let mut state = 12345u64;
-        for (w, h, density) in [(17, 11, 70), (1, 9, 50), (23, 1, 80), (31, 29, 95), (8, 8, 100)] {
+        for (w, h, density) in [
+            (17, 11, 70),
+            (1, 9, 50),
+            (23, 1, 80),
+            (31, 29, 95),
+            (8, 8, 100),
+        ] {
             let fg: Vec<bool> = (0..w * h)
                 .map(|_| {
-                    state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    state = state
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
                     ((state >> 33) % 100) < density
                 })
                 .collect();
             let got = euclidean_distance(&fg, w, h).unwrap();
             let want = brute(&fg, w, h);
             for (i, (a, b)) in got.distance_px.iter().zip(&want).enumerate() {
-                assert!(a == b || (a - b).abs() < 1e-5, "{w}x{h} pixel {i}: {a} vs {b}");
+                assert!(
+                    a == b || (a - b).abs() < 1e-5,
+                    "{w}x{h} pixel {i}: {a} vs {b}"
+                );
             }
         }
         assert!(euclidean_distance(&[true; 3], 2, 2).is_none());

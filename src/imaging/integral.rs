@@ -79,6 +79,12 @@ impl IntegralImage {
         self.height
     }
 
+    /// The raw tables `(Σ I, Σ I²)`, row-major with stride `width + 1` and a zero first
+    /// row and column, for callers that walk windows themselves.
+    pub fn tables(&self) -> (&[u64], &[u64]) {
+        (&self.sum, &self.sum_sq)
+    }
+
     /// Sums over columns `x0..x1` and rows `y0..y1` (half-open, clamped to the image).
     pub fn window(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> WindowSums {
         let (x1, y1) = (x1.min(self.width), y1.min(self.height));

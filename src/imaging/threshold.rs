@@ -11,7 +11,11 @@ pub fn otsu_level(histogram: &[u64; 256]) -> Option<u8> {
     if total == 0 || histogram.iter().filter(|&&c| c > 0).count() < 2 {
         return None;
     }
-    let sum_all: f64 = histogram.iter().enumerate().map(|(v, &c)| v as f64 * c as f64).sum();
+    let sum_all: f64 = histogram
+        .iter()
+        .enumerate()
+        .map(|(v, &c)| v as f64 * c as f64)
+        .sum();
     let (mut w0, mut sum0) = (0f64, 0f64);
     let (mut best, mut best_var) = (0u8, -1f64);
     for (t, &c) in histogram.iter().enumerate().take(255) {
@@ -55,13 +59,21 @@ mod tests {
 
     #[test]
     fn otsu_matches_brute_force() {
-        let v: Vec<u8> = (0..5000u32).map(|i| ((i * i * 7 + i * 13) % 256) as u8 / 2 + (i % 3 * 60) as u8).collect();
+        let v: Vec<u8> = (0..5000u32)
+            .map(|i| ((i * i * 7 + i * 13) % 256) as u8 / 2 + (i % 3 * 60) as u8)
+            .collect();
         let h = histogram(v.iter().copied());
         let t = otsu_level(&h).unwrap();
         let between = |t: usize| {
             let (a, b): (Vec<f64>, Vec<f64>) = (
-                v.iter().filter(|&&x| x as usize <= t).map(|&x| x as f64).collect(),
-                v.iter().filter(|&&x| x as usize > t).map(|&x| x as f64).collect(),
+                v.iter()
+                    .filter(|&&x| x as usize <= t)
+                    .map(|&x| x as f64)
+                    .collect(),
+                v.iter()
+                    .filter(|&&x| x as usize > t)
+                    .map(|&x| x as f64)
+                    .collect(),
             );
             if a.is_empty() || b.is_empty() {
                 return -1.0;

@@ -62,7 +62,8 @@ pub fn decode_pfm(bytes: &[u8], path: &Path) -> Result<PfmImage> {
         Some("PF") => 3,
         _ => return Err(bad("missing `Pf`/`PF` magic")),
     };
-    let mut num = |what: &str| -> Result<String> { token().ok_or_else(|| bad(&format!("missing {what}"))) };
+    let mut num =
+        |what: &str| -> Result<String> { token().ok_or_else(|| bad(&format!("missing {what}"))) };
     let width: usize = num("width")?.parse().map_err(|_| bad("bad width"))?;
     let height: usize = num("height")?.parse().map_err(|_| bad("bad height"))?;
     let scale: f32 = num("scale")?.parse().map_err(|_| bad("bad scale"))?;
@@ -82,14 +83,25 @@ pub fn decode_pfm(bytes: &[u8], path: &Path) -> Result<PfmImage> {
     }
     let little = scale < 0.0;
     let mut data = vec![0f32; width * height];
-    for (i, c) in bytes[body..body + need].chunks_exact(4 * channels).enumerate() {
+    for (i, c) in bytes[body..body + need]
+        .chunks_exact(4 * channels)
+        .enumerate()
+    {
         let b = [c[0], c[1], c[2], c[3]];
-        let v = if little { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) };
+        let v = if little {
+            f32::from_le_bytes(b)
+        } else {
+            f32::from_be_bytes(b)
+        };
         // File rows are bottom-up.
         let (fy, x) = (i / width, i % width);
         data[(height - 1 - fy) * width + x] = v;
     }
-    Ok(PfmImage { width, height, data })
+    Ok(PfmImage {
+        width,
+        height,
+        data,
+    })
 }
 
 /// Reads a PFM file (see [`decode_pfm`]).
@@ -109,9 +121,19 @@ mod tests {
         assert!(bytes.starts_with(b"Pf\n3 2\n-1.0\n"));
         // First stored row is the bottom one.
         let body = &bytes[b"Pf\n3 2\n-1.0\n".len()..];
-        assert_eq!(f32::from_le_bytes(body[0..4].try_into().unwrap()), f32::INFINITY);
+        assert_eq!(
+            f32::from_le_bytes(body[0..4].try_into().unwrap()),
+            f32::INFINITY
+        );
         let back = decode_pfm(&bytes, Path::new("x.pfm")).unwrap();
-        assert_eq!(back, PfmImage { width: 3, height: 2, data });
+        assert_eq!(
+            back,
+            PfmImage {
+                width: 3,
+                height: 2,
+                data
+            }
+        );
     }
 
     #[test]
