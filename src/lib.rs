@@ -8,6 +8,7 @@
 //! [`sim`] forest scenes and a ray caster; [`io`] file formats; [`crown`] tree crowns from
 //! two UAV images; [`imaging`] image primitives. The core does no I/O.
 
+pub mod branch;
 pub mod crown;
 pub mod error;
 pub mod eval;

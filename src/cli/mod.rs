@@ -1,5 +1,6 @@
 //! Flag parsing and dispatch; one file per subcommand.
 
+mod branch;
 mod common;
 mod crown;
 mod extract;
@@ -26,6 +27,8 @@ enum Command {
     Info(info::InfoArgs),
     /// Simulate a forest scan with ground truth (scenes of the paper's Fig. 13).
     Simulate(simulate::SimulateArgs),
+    /// Branch model (12-sided frustums) from a rectified stereo pair (paper 002).
+    Branch(branch::BranchArgs),
 }
 
 /// Runs the command line; returns the process exit code (0 ok, 2 error).
@@ -36,6 +39,7 @@ pub fn main() -> i32 {
         Command::Extract(a) => extract::run(a),
         Command::Info(a) => info::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Branch(args) => branch::run(args),
     };
     match result {
         Ok(()) => 0,

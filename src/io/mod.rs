@@ -6,6 +6,7 @@
 pub mod atomic;
 pub mod image;
 pub mod mesh;
+pub mod pfm;
 
 pub use atomic::write_atomic;
 pub mod extra_bytes;
