@@ -25,7 +25,14 @@ fn main() -> anyhow::Result<()> {
             .map(|seed| {
                 let scene = generate_scene(kind, seed);
                 let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
-                let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), seed).unwrap();
+                let mut opts = if std::env::var("NOISE").as_deref() == Ok("0") { SimOptions::noiseless() } else { SimOptions::default() };
+                if std::env::var("MIXED").as_deref() == Ok("0") {
+                    opts.mixed_pixel_probability = 0.0;
+                }
+                if std::env::var("DROPOUT").as_deref() == Ok("0") {
+                    opts.dropout_probability = 0.0;
+                }
+                let sim = simulate(&scene, &sensor, &pose, &opts, seed).unwrap();
                 let ex = trunkline::trunk::extract(&sim.scan, &params).unwrap();
                 let any: Vec<bool> = sim
                     .truth

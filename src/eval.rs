@@ -22,7 +22,8 @@ pub struct TrunkMatch {
     pub trunk: usize,
     /// Tree id.
     pub tree: u32,
-    /// Extracted minus true radius, metres.
+    /// Extracted radius minus the radius of the true trunk piece nearest the trunk's
+    /// midpoint (pieces above a branch point are thinner), metres.
     pub radius_error_m: f64,
     /// Distance of the trunk's axis midpoint to the tree's axis, metres.
     pub position_error_m: f64,
@@ -117,16 +118,17 @@ pub fn evaluate_detectable(trunks: &[Trunk], truth: &Truth, detectable: &[bool])
     for (ti, t) in trunks.iter().enumerate() {
         let mid = (t.bottom_m + t.top_m) * 0.5;
         for tree in &truth.trees {
-            let (mut best, mut dir) = (f64::INFINITY, Vec3::z());
+            let (mut best, mut dir, mut radius) = (f64::INFINITY, Vec3::z(), tree.radius_m);
             for p in tree.pieces.iter().filter(|p| p.role == PieceRole::Trunk) {
                 let d = point_segment_distance(&mid, &v(p.bottom_m), &v(p.top_m));
                 if d < best {
                     best = d;
                     dir = (v(p.top_m) - v(p.bottom_m)).normalize();
+                    radius = p.radius_m;
                 }
             }
             if best <= (1.5 * tree.radius_m).max(0.3) {
-                pairs.push((best, ti, tree.id, dir));
+                pairs.push((best, ti, tree.id, dir, radius));
             }
         }
     }
@@ -134,18 +136,17 @@ pub fn evaluate_detectable(trunks: &[Trunk], truth: &Truth, detectable: &[bool])
     let mut used_trunk = vec![false; trunks.len()];
     let mut used_tree = std::collections::HashSet::new();
     let mut matches = Vec::new();
-    for (d, ti, id, dir) in pairs {
+    for (d, ti, id, dir, radius) in pairs {
         if used_trunk[ti] || used_tree.contains(&id) {
             continue;
         }
         used_trunk[ti] = true;
         used_tree.insert(id);
         let t = &trunks[ti];
-        let tree = &truth.trees[id as usize];
         matches.push(TrunkMatch {
             trunk: ti,
             tree: id,
-            radius_error_m: t.radius_m - tree.radius_m,
+            radius_error_m: t.radius_m - radius,
             position_error_m: d,
             axis_error_rad: t.direction.dot(&dir).abs().clamp(0.0, 1.0).acos(),
         });

@@ -73,6 +73,7 @@ fn circles_for(section: &Section, direction: Vec3, params: &Params) -> Vec<Segme
                 next_m: s.next_m,
                 prev_beyond_m: s.prev_beyond_m,
                 next_beyond_m: s.next_beyond_m,
+                at_fov_edge: s.at_fov_edge,
                 column_span: s.last_column.saturating_sub(s.first_column),
                 max_radius_m: params.max_trunk_radius_m,
                 min_points: params.circle.min_segment_points as usize,
@@ -195,6 +196,7 @@ mod tests {
                 next_m: None,
                 prev_beyond_m: None,
                 next_beyond_m: None,
+                at_fov_edge: false,
             });
         }
         s

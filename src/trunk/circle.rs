@@ -5,8 +5,9 @@
 //! beams are tangent, R_sup (eq. 5, + root, both ends) when the outside neighbour beams
 //! are, R = (R_sub + R_sup)/2 (eq. 6). The centre is the least-squares fit with R fixed
 //! (eq. 7). A circle is valid when the centre and O lie on opposite sides of the segment
-//! (a convex contour), the segment has enough points, R ≤ R_max, and neither end is
-//! hidden behind a nearer return (our addition: the bounds need silhouette ends).
+//! (a convex contour), the segment has enough points, R ≤ R_max, and both ends are
+//! silhouette edges (our addition, since the bounds assume them): not hidden behind a
+//! nearer return, not next to a dropout inside the surface, not at the field-of-view edge.
 
 use super::segment::same_surface;
 use crate::geometry::{fit_circle_fixed_radius, Basis, Vec2, Vec3};
@@ -64,6 +65,8 @@ pub struct SegmentContext<'a> {
     pub prev_beyond_m: Option<[f32; 3]>,
     /// When the beam after has no return, the return two beams after, if any.
     pub next_beyond_m: Option<[f32; 3]>,
+    /// An end lies on the first or last beam of the field of view.
+    pub at_fov_edge: bool,
     /// Column of the last point minus column of the first.
     pub column_span: u32,
     /// R_max, metres.
@@ -127,7 +130,8 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
             same_surface([end.x, end.y], [q.x, q.y], ctx.max_radius_m)
         })
     };
-    let ends_visible = !occluded(ctx.prev_m, first)
+    let ends_visible = !ctx.at_fov_edge
+        && !occluded(ctx.prev_m, first)
         && !occluded(ctx.next_m, last)
         && !interrupted(ctx.prev_beyond_m, first)
         && !interrupted(ctx.next_beyond_m, last);
@@ -280,6 +284,7 @@ mod tests {
             next_m: None,
             prev_beyond_m: None,
             next_beyond_m: None,
+            at_fov_edge: false,
             column_span: span,
             max_radius_m: 0.5,
             min_points: 3,
@@ -350,6 +355,7 @@ mod tests {
             next_m: None,
             prev_beyond_m: None,
             next_beyond_m: None,
+            at_fov_edge: false,
             column_span: 2,
             max_radius_m: 0.5,
             min_points: 3,

@@ -104,6 +104,12 @@ impl Extractor {
         })
     }
 
+    /// Tells the extractor how many beams a row has (columns `0..n`), so that segments
+    /// cut by the field-of-view edges give no circle. [`extract`] sets it from the scan.
+    pub fn set_columns(&mut self, columns: Option<u32>) {
+        self.assembler.set_columns(columns);
+    }
+
     /// Stages 1–2 on one row. Rows must come in one strictly monotonic order (either
     /// direction); points in ascending column order. Non-finite points are dropped and
     /// counted.
@@ -225,6 +231,7 @@ impl Extractor {
 /// Runs the whole pipeline over a scan held in memory.
 pub fn extract(scan: &Scan, params: &Params) -> Result<Extraction> {
     let mut ex = Extractor::new(params.clone())?;
+    ex.set_columns(scan.points().map(|p| p.column + 1).max());
     for row in &scan.rows {
         ex.push_row(row)?;
     }

@@ -34,6 +34,9 @@ pub struct SectionSegment {
     pub prev_beyond_m: Option<[f32; 3]>,
     /// When the beam after the segment has no return: the return two beams after.
     pub next_beyond_m: Option<[f32; 3]>,
+    /// The segment touches the first or last beam of the sensor's field of view: that
+    /// end is cut by the field of view, not a silhouette.
+    pub at_fov_edge: bool,
 }
 
 /// A tree section: consecutive-row segments of one trunk piece.
@@ -99,6 +102,7 @@ pub struct AssemblyCounts {
 pub struct SectionAssembler {
     max_width_m: f64,
     max_width_f32: f32,
+    columns: Option<u32>,
     open: Vec<OpenSection>,
     next_id: u32,
     counts: AssemblyCounts,
@@ -118,6 +122,7 @@ impl SectionAssembler {
         SectionAssembler {
             max_width_m: 2.0 * max_trunk_radius_m,
             max_width_f32: (2.0 * max_trunk_radius_m) as f32,
+            columns: None,
             open: Vec::new(),
             next_id: 0,
             counts: AssemblyCounts::default(),
@@ -134,6 +139,12 @@ impl SectionAssembler {
     /// Counts so far.
     pub fn counts(&self) -> AssemblyCounts {
         self.counts
+    }
+
+    /// Sets the number of beams per row (columns `0..n`), so that segments touching the
+    /// field-of-view edges are marked. Without it only column 0 is known to be an edge.
+    pub fn set_columns(&mut self, columns: Option<u32>) {
+        self.columns = columns;
     }
 
     /// Adds the segments of `row` (from [`super::segment::segment_row`]) and moves every
@@ -228,7 +239,7 @@ impl SectionAssembler {
             o.last_row = row.index;
             o.last_center = s.center_xy_m;
             o.last_width = s.width_m;
-            append_segment(&mut o.section, row, s);
+            append_segment(&mut o.section, row, s, self.columns);
         }
     }
 
@@ -238,7 +249,7 @@ impl SectionAssembler {
     }
 }
 
-fn append_segment(section: &mut Section, row: &Row, s: &Segment) {
+fn append_segment(section: &mut Section, row: &Row, s: &Segment, columns: Option<u32>) {
     let pts = &row.points;
     let start = section.points.len() as u32;
     section
@@ -262,6 +273,7 @@ fn append_segment(section: &mut Section, row: &Row, s: &Segment) {
         last_column: last.column,
         prev_m,
         next_m,
+        at_fov_edge: first.column == 0 || columns.is_some_and(|n| last.column + 1 >= n),
         prev_beyond_m: if prev_m.is_none() {
             neighbour(before, first.column.checked_sub(2))
         } else {
