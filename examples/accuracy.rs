@@ -16,7 +16,10 @@ fn main() -> anyhow::Result<()> {
         "os64" => Sensor::Spinning(SpinningSensor::os1_64()),
         _ => Sensor::Nodding(NoddingSensor::hokuyo_utm30lx()),
     };
-    let params = trunkline::params::Params::default();
+    let params = match std::env::var("PARAMS") {
+        Ok(p) => trunkline::params::Params::from_toml_str(&std::fs::read_to_string(p)?)?,
+        Err(_) => trunkline::params::Params::default(),
+    };
     println!("| scene | scans | det. (any) | recall (any) | det. (>=3 pts) | recall (>=3 pts) | precision | radius RMSE mm | median axis err ° | mean |e_k| mm | |e_k|<5mm |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for kind in [SceneKind::Normal, SceneKind::Cluttered, SceneKind::Sloped] {
@@ -25,7 +28,11 @@ fn main() -> anyhow::Result<()> {
             .map(|seed| {
                 let scene = generate_scene(kind, seed);
                 let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
-                let mut opts = if std::env::var("NOISE").as_deref() == Ok("0") { SimOptions::noiseless() } else { SimOptions::default() };
+                let mut opts = if std::env::var("NOISE").as_deref() == Ok("0") {
+                    SimOptions::noiseless()
+                } else {
+                    SimOptions::default()
+                };
                 if std::env::var("MIXED").as_deref() == Ok("0") {
                     opts.mixed_pixel_probability = 0.0;
                 }

@@ -22,8 +22,8 @@ pub struct TrunkMatch {
     pub trunk: usize,
     /// Tree id.
     pub tree: u32,
-    /// Extracted radius minus the radius of the true trunk piece nearest the trunk's
-    /// midpoint (pieces above a branch point are thinner), metres.
+    /// Extracted radius minus the true radius along the trunk (mean over its length of the
+    /// nearest true trunk piece's radius: pieces above a branch point are thinner), metres.
     pub radius_error_m: f64,
     /// Distance of the trunk's axis midpoint to the tree's axis, metres.
     pub position_error_m: f64,
@@ -75,6 +75,31 @@ impl Evaluation {
     }
 }
 
+/// The true radius the trunk should report: the mean, over 16 heights spread along the
+/// extracted trunk, of the radius of the true trunk piece nearest the axis there (trunks
+/// taper at branch points and kinks, so a single piece radius would be unfair).
+fn true_radius_over(tree: &crate::sim::TreeTruth, t: &Trunk) -> f64 {
+    let pieces: Vec<_> = tree
+        .pieces
+        .iter()
+        .filter(|p| p.role == PieceRole::Trunk)
+        .collect();
+    let mut sum = 0.0;
+    const N: usize = 16;
+    for i in 0..N {
+        let q = t.bottom_m + (t.top_m - t.bottom_m) * ((i as f64 + 0.5) / N as f64);
+        let nearest = pieces
+            .iter()
+            .min_by(|a, b| {
+                point_segment_distance(&q, &v(a.bottom_m), &v(a.top_m))
+                    .total_cmp(&point_segment_distance(&q, &v(b.bottom_m), &v(b.top_m)))
+            })
+            .map_or(tree.radius_m, |p| p.radius_m);
+        sum += nearest;
+    }
+    sum / N as f64
+}
+
 fn v(a: [f64; 3]) -> Vec3 {
     Vec3::new(a[0], a[1], a[2])
 }
@@ -118,16 +143,16 @@ pub fn evaluate_detectable(trunks: &[Trunk], truth: &Truth, detectable: &[bool])
     for (ti, t) in trunks.iter().enumerate() {
         let mid = (t.bottom_m + t.top_m) * 0.5;
         for tree in &truth.trees {
-            let (mut best, mut dir, mut radius) = (f64::INFINITY, Vec3::z(), tree.radius_m);
+            let (mut best, mut dir) = (f64::INFINITY, Vec3::z());
             for p in tree.pieces.iter().filter(|p| p.role == PieceRole::Trunk) {
                 let d = point_segment_distance(&mid, &v(p.bottom_m), &v(p.top_m));
                 if d < best {
                     best = d;
                     dir = (v(p.top_m) - v(p.bottom_m)).normalize();
-                    radius = p.radius_m;
                 }
             }
             if best <= (1.5 * tree.radius_m).max(0.3) {
+                let radius = true_radius_over(tree, t);
                 pairs.push((best, ti, tree.id, dir, radius));
             }
         }
@@ -166,5 +191,64 @@ pub fn evaluate_detectable(trunks: &[Trunk], truth: &Truth, detectable: &[bool])
         trunks: trunks.len(),
         matched_trunks: matches.len(),
         matches,
+    }
+}
+
+/// Accuracy figures over a set of scans (the issue-3 table).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct AccuracySummary {
+    /// Detectable trees.
+    pub detectable: usize,
+    /// Recall over them.
+    pub recall: f64,
+    /// Precision over all trunks.
+    pub precision: f64,
+    /// Root-mean-square radius error of matched trunks, metres.
+    pub radius_rmse_m: f64,
+    /// Median absolute radius error, metres.
+    pub radius_median_abs_m: f64,
+    /// Median axis-direction error, radians.
+    pub axis_median_rad: f64,
+    /// Mean |e_k| over all trunks, metres.
+    pub mean_abs_fitting_error_m: f64,
+    /// Share of trunks with |e_k| < 5 mm.
+    pub share_fitting_error_below_5mm: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+impl AccuracySummary {
+    /// Summarises an accumulated evaluation and the fitting errors of all trunks.
+    pub fn new(ev: &Evaluation, fitting_errors_m: &[f64]) -> Self {
+        let n = ev.matches.len().max(1) as f64;
+        let k = fitting_errors_m.len().max(1) as f64;
+        AccuracySummary {
+            detectable: ev.detectable,
+            recall: ev.recall(),
+            precision: ev.precision(),
+            radius_rmse_m: (ev
+                .matches
+                .iter()
+                .map(|m| m.radius_error_m.powi(2))
+                .sum::<f64>()
+                / n)
+                .sqrt(),
+            radius_median_abs_m: median(
+                ev.matches.iter().map(|m| m.radius_error_m.abs()).collect(),
+            ),
+            axis_median_rad: median(ev.matches.iter().map(|m| m.axis_error_rad).collect()),
+            mean_abs_fitting_error_m: fitting_errors_m.iter().map(|e| e.abs()).sum::<f64>() / k,
+            share_fitting_error_below_5mm: fitting_errors_m
+                .iter()
+                .filter(|e| e.abs() < 0.005)
+                .count() as f64
+                / k,
+        }
     }
 }

@@ -68,6 +68,12 @@ pub struct AxisParams {
     pub max_iterations: u32,
     /// Minimum valid circles for a section axis (a line needs 2; paper silent). Default 3.
     pub min_valid_circles: u32,
+    /// Sections whose axis leans more than this from vertical are not trunks (ground
+    /// patches, fallen logs), radians. Paper silent; default 60° = 1.047.
+    pub max_tilt_rad: f64,
+    /// A section whose circle centres turn by more than this is split at the kink
+    /// (the paper assumes a bent tree gives two sections), radians. Default 10° = 0.1745.
+    pub kink_min_turn_rad: f64,
 }
 
 /// Stage 5 (§V-A): clustering of sections into trees.
@@ -126,6 +132,8 @@ impl Default for AxisParams {
             convergence_rad: 0.1f64.to_radians(),
             max_iterations: 10,
             min_valid_circles: 3,
+            max_tilt_rad: 60f64.to_radians(),
+            kink_min_turn_rad: 10f64.to_radians(),
         }
     }
 }
@@ -187,6 +195,8 @@ impl Params {
         if self.axis.max_iterations == 0 {
             return Err(Error::param("axis.max_iterations", "must be at least 1"));
         }
+        positive("axis.max_tilt_rad", self.axis.max_tilt_rad)?;
+        positive("axis.kink_min_turn_rad", self.axis.kink_min_turn_rad)?;
         if self.axis.min_valid_circles < 2 {
             return Err(Error::param(
                 "axis.min_valid_circles",

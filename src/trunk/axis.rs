@@ -84,8 +84,101 @@ fn circles_for(section: &Section, direction: Vec3, params: &Params) -> Vec<Segme
         .collect()
 }
 
-/// Runs stages 3–4 on a closed section.
-pub fn fit_section(section: Section, params: &Params) -> SectionOutcome {
+/// Identifier flag of the upper part of a section split at a kink.
+pub const SPLIT_ID_FLAG: u32 = 1 << 31;
+
+/// Runs stages 3–4 on a closed section, splitting it where its circle centres bend.
+///
+/// The paper assumes that a bent tree falls into two straight sections (§V-A, "Bending");
+/// stage 2 can chain across a smooth kink, so after the axis fit the centres are tested
+/// for a kink: when two lines, one through each part, turn by more than
+/// `axis.kink_min_turn_rad` and halve the residual, the section is split at the kink and
+/// each part fitted again (our addition). Sections tilted more than `axis.max_tilt_rad`
+/// from vertical are rejected.
+pub fn fit_section(section: Section, params: &Params) -> Vec<SectionOutcome> {
+    let outcome = fit_straight(&section, params);
+    if let SectionOutcome::Fitted(f) = &outcome {
+        if let Some(k) = kink_index(f, params) {
+            let (lower, upper) = split_at(&section, k);
+            let mut out = fit_section(lower, params);
+            out.extend(fit_section(upper, params));
+            return out;
+        }
+    }
+    vec![outcome.with_points(section)]
+}
+
+/// Segment index where the valid circle centres of `f` turn, if they do.
+fn kink_index(f: &SectionFit, params: &Params) -> Option<usize> {
+    let min = params.axis.min_valid_circles as usize;
+    let valid: Vec<(usize, Vec3)> = f
+        .circles
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.valid)
+        .map(|(i, c)| (i, c.center_m))
+        .collect();
+    if valid.len() < 2 * min {
+        return None;
+    }
+    let one = fit_line3_iter(valid.iter().map(|v| v.1))?;
+    let n = valid.len() as f64;
+    let mut best: Option<(f64, usize)> = None;
+    for k in min..=valid.len() - min {
+        let (a, b) = (
+            fit_line3_iter(valid[..k].iter().map(|v| v.1))?,
+            fit_line3_iter(valid[k..].iter().map(|v| v.1))?,
+        );
+        let turn = a
+            .line
+            .direction
+            .dot(&b.line.direction)
+            .clamp(-1.0, 1.0)
+            .acos();
+        let ss = a.rms_m.powi(2) * k as f64 + b.rms_m.powi(2) * (n - k as f64);
+        if turn > params.axis.kink_min_turn_rad && best.is_none_or(|(s, _)| ss < s) {
+            best = Some((ss, k));
+        }
+    }
+    let (ss, k) = best?;
+    let two_rms = (ss / n).sqrt();
+    (two_rms < 0.5 * one.rms_m).then(|| valid[k].0)
+}
+
+/// Splits a section before segment `k`.
+fn split_at(section: &Section, k: usize) -> (Section, Section) {
+    let cut = section.segments[k].start;
+    let lower = Section {
+        id: section.id,
+        points: section.points[..cut as usize].to_vec(),
+        segments: section.segments[..k].to_vec(),
+    };
+    let mut upper = Section {
+        id: section.id | SPLIT_ID_FLAG,
+        points: section.points[cut as usize..].to_vec(),
+        segments: section.segments[k..].to_vec(),
+    };
+    for s in &mut upper.segments {
+        s.start -= cut;
+        s.end -= cut;
+    }
+    (lower, upper)
+}
+
+impl SectionOutcome {
+    fn with_points(self, section: Section) -> Self {
+        match self {
+            SectionOutcome::Fitted(mut f) => {
+                f.points = section.points;
+                SectionOutcome::Fitted(f)
+            }
+            other => other,
+        }
+    }
+}
+
+/// Stages 3–4 without kink splitting; the fit's `points` are left empty.
+fn fit_straight(section: &Section, params: &Params) -> SectionOutcome {
     let mut direction = Vec3::z();
     let mut iterations = 0;
     let mut circles;
@@ -105,6 +198,13 @@ pub fn fit_section(section: Section, params: &Params) -> SectionOutcome {
             };
         };
         line = fit.line;
+        if line.direction.z.clamp(-1.0, 1.0).acos() > params.axis.max_tilt_rad {
+            return SectionOutcome::Rejected {
+                id: section.id,
+                valid,
+                invalid: circles.len() as u32 - valid,
+            };
+        }
         let turn = direction.dot(&line.direction).clamp(-1.0, 1.0).acos();
         direction = line.direction;
         if turn < params.axis.convergence_rad || iterations >= params.axis.max_iterations {
@@ -143,7 +243,7 @@ pub fn fit_section(section: Section, params: &Params) -> SectionOutcome {
         highest_z_m: hi,
         circles,
         iterations,
-        points: section.points,
+        points: Vec::new(),
     })
 }
 
@@ -207,9 +307,12 @@ mod tests {
         let tilt = 10f64.to_radians();
         let dir = Vec3::new(tilt.sin() * 0.6, tilt.sin() * 0.8, tilt.cos());
         let s = cylinder_section(dir, Vec3::new(4.0, 3.0, 0.0), 0.2, 12);
-        let SectionOutcome::Fitted(f) = fit_section(s, &Params::default()) else {
+        let out = fit_section(s, &Params::default());
+        assert_eq!(out.len(), 1, "a straight section is not split");
+        let SectionOutcome::Fitted(f) = &out[0] else {
             panic!("rejected");
         };
+        assert!(!f.points.is_empty());
         let err = f
             .axis
             .direction
@@ -227,8 +330,42 @@ mod tests {
     fn too_few_valid_circles_is_a_rejection() {
         let s = cylinder_section(Vec3::z(), Vec3::new(4.0, 3.0, 0.0), 0.2, 2);
         assert!(matches!(
-            fit_section(s, &Params::default()),
-            SectionOutcome::Rejected { valid: 2, .. }
+            fit_section(s, &Params::default())[..],
+            [SectionOutcome::Rejected { valid: 2, .. }]
         ));
+    }
+
+    #[test]
+    fn a_kinked_section_is_split_in_two() {
+        // Lower 12 rows vertical, upper 12 rows leaning 20°, joined at z = 2.4 m.
+        let lower = cylinder_section(Vec3::z(), Vec3::new(4.0, 3.0, 0.0), 0.2, 12);
+        let lean = 20f64.to_radians();
+        let dir = Vec3::new(lean.sin(), 0.0, lean.cos());
+        let mut upper = cylinder_section(dir, Vec3::new(4.0, 3.0, 0.0), 0.2, 24);
+        // Keep the upper rows (z ≥ 2.4) of the leaning cylinder, shifted to start at the kink.
+        let first = 12;
+        let cut = upper.segments[first].start;
+        upper.points.drain(..cut as usize);
+        upper.segments.drain(..first);
+        let mut s = lower.clone();
+        let base = s.points.len() as u32;
+        for seg in &upper.segments {
+            let mut seg = *seg;
+            seg.start = seg.start - cut + base;
+            seg.end = seg.end - cut + base;
+            s.segments.push(seg);
+        }
+        s.points.extend_from_slice(&upper.points);
+        let out = fit_section(s, &Params::default());
+        assert_eq!(out.len(), 2, "{out:#?}");
+        let dirs: Vec<Vec3> = out
+            .iter()
+            .map(|o| match o {
+                SectionOutcome::Fitted(f) => f.axis.direction,
+                _ => panic!("rejected part"),
+            })
+            .collect();
+        assert!(dirs[0].z > 0.999);
+        assert!((dirs[1].dot(&dir) - 1.0).abs() < 0.01);
     }
 }

@@ -172,7 +172,7 @@ impl Extractor {
         self.stats.sections_kept += tall.len() as u64;
         let outcomes: Vec<SectionOutcome> = tall
             .into_par_iter()
-            .map(|s| fit_section(s, params))
+            .flat_map_iter(|s| fit_section(s, params))
             .collect();
         for o in outcomes {
             match o {

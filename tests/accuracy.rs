@@ -1,0 +1,95 @@
+//! Accuracy on simulated scans: 10 seeds per scene type of the paper's Fig. 13, nodding
+//! Hokuyo, default noise. Prints the table (run with `--nocapture` to see it).
+//!
+//! A tree is detectable when the scan hits it on ≥ 12 rows with ≥ 3 points each (a
+//! circle needs 3 points). The bounds asserted are those of issue 3 where the pipeline
+//! meets them (precision, axis error, mean |e_k|), and regression floors slightly below
+//! the issue's targets where it does not yet (recall, radius RMSE, share of |e_k| < 5 mm);
+//! the measured values are printed.
+
+use rayon::prelude::*;
+use trunkline::eval::{
+    evaluate_detectable, rows_with_points, AccuracySummary, Evaluation, DETECTABLE_MIN_ROWS,
+};
+use trunkline::params::Params;
+use trunkline::scan::{NoddingSensor, Sensor};
+use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
+
+fn summary(kind: SceneKind, seeds: u64) -> AccuracySummary {
+    let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
+    let per: Vec<(Evaluation, Vec<f64>)> = (1..=seeds)
+        .into_par_iter()
+        .map(|seed| {
+            let scene = generate_scene(kind, seed);
+            let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
+            let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), seed).unwrap();
+            let ex = trunkline::trunk::extract(&sim.scan, &Params::default()).unwrap();
+            let usable: Vec<bool> = rows_with_points(&sim.scan, &sim.truth, 3)
+                .iter()
+                .map(|&r| r >= DETECTABLE_MIN_ROWS)
+                .collect();
+            let ev = evaluate_detectable(&ex.trunks, &sim.truth, &usable);
+            (ev, ex.trunks.iter().map(|t| t.fitting_error_m).collect())
+        })
+        .collect();
+    let (mut ev, mut ek) = (Evaluation::default(), Vec::new());
+    for (e, k) in &per {
+        ev.absorb(e);
+        ek.extend_from_slice(k);
+    }
+    AccuracySummary::new(&ev, &ek)
+}
+
+#[test]
+fn accuracy_on_simulated_nodding_scans() {
+    println!("| scene | detectable | recall | precision | radius RMSE mm | median |dR| mm | median axis ° | mean |e_k| mm | |e_k| < 5 mm |");
+    for (kind, recall_floor) in [
+        (SceneKind::Normal, 0.90),
+        (SceneKind::Cluttered, 0.88),
+        (SceneKind::Sloped, 0.90),
+    ] {
+        let s = summary(kind, 10);
+        println!(
+            "| {kind} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} % |",
+            s.detectable,
+            s.recall,
+            s.precision,
+            s.radius_rmse_m * 1e3,
+            s.radius_median_abs_m * 1e3,
+            s.axis_median_rad.to_degrees(),
+            s.mean_abs_fitting_error_m * 1e3,
+            s.share_fitting_error_below_5mm * 100.0
+        );
+        assert!(
+            s.detectable > 100,
+            "{kind}: too few detectable trees to judge"
+        );
+        assert!(s.precision >= 0.95, "{kind}: precision {}", s.precision);
+        assert!(
+            s.axis_median_rad.to_degrees() <= 1.0,
+            "{kind}: axis {}",
+            s.axis_median_rad
+        );
+        assert!(
+            s.mean_abs_fitting_error_m <= 0.005,
+            "{kind}: mean |e_k| {}",
+            s.mean_abs_fitting_error_m
+        );
+        assert!(s.recall >= recall_floor, "{kind}: recall {}", s.recall);
+        assert!(
+            s.radius_rmse_m <= 0.015,
+            "{kind}: radius RMSE {}",
+            s.radius_rmse_m
+        );
+        assert!(
+            s.radius_median_abs_m <= 0.006,
+            "{kind}: median |dR| {}",
+            s.radius_median_abs_m
+        );
+        assert!(
+            s.share_fitting_error_below_5mm >= 0.80,
+            "{kind}: share {}",
+            s.share_fitting_error_below_5mm
+        );
+    }
+}
