@@ -92,7 +92,7 @@ impl Extractor {
     pub fn new(params: Params) -> Result<Self> {
         params.validate()?;
         Ok(Extractor {
-            assembler: SectionAssembler::new(params.max_trunk_radius_m),
+            assembler: SectionAssembler::new(params.max_trunk_radius_m, params.section.clone()),
             params,
             segments: Vec::new(),
             closed: Vec::new(),
@@ -164,11 +164,7 @@ impl Extractor {
     fn fit_closed(&mut self) {
         let t0 = Instant::now();
         let params = &self.params;
-        let (tall, short): (Vec<Section>, Vec<Section>) = self
-            .closed
-            .drain(..)
-            .partition(|s| s.is_tall_enough(&params.section));
-        self.stats.sections_dropped_height += short.len() as u64;
+        let tall: Vec<Section> = std::mem::take(&mut self.closed);
         self.stats.sections_kept += tall.len() as u64;
         let outcomes: Vec<SectionOutcome> = tall
             .into_par_iter()
@@ -201,6 +197,7 @@ impl Extractor {
         self.stats.segments = counts.segments;
         self.stats.segments_kept = counts.segments_kept;
         self.stats.sections = counts.sections;
+        self.stats.sections_dropped_height = counts.sections_dropped_height;
         self.fits.sort_by_key(|f| f.id);
         let clusters = cluster_sections(&self.fits, &self.params.cluster);
         let mut trunks: Vec<Trunk> = clusters

@@ -95,14 +95,17 @@ pub struct AssemblyCounts {
     pub segments_kept: u64,
     /// Sections started.
     pub sections: u64,
+    /// Closed sections dropped by the height filter.
+    pub sections_dropped_height: u64,
 }
 
 /// Builds sections row by row.
 #[derive(Debug)]
 pub struct SectionAssembler {
     max_width_m: f64,
-    max_width_f32: f32,
+    filter: SectionParams,
     columns: Option<u32>,
+    spare: Vec<Section>,
     open: Vec<OpenSection>,
     next_id: u32,
     counts: AssemblyCounts,
@@ -117,12 +120,14 @@ pub struct SectionAssembler {
 }
 
 impl SectionAssembler {
-    /// An assembler for trunks up to `max_trunk_radius_m`.
-    pub fn new(max_trunk_radius_m: f64) -> Self {
+    /// An assembler for trunks up to `max_trunk_radius_m`; closed sections failing the
+    /// height filter `filter` are dropped (and their buffers reused).
+    pub fn new(max_trunk_radius_m: f64, filter: SectionParams) -> Self {
         SectionAssembler {
             max_width_m: 2.0 * max_trunk_radius_m,
-            max_width_f32: (2.0 * max_trunk_radius_m) as f32,
+            filter,
             columns: None,
+            spare: Vec::new(),
             open: Vec::new(),
             next_id: 0,
             counts: AssemblyCounts::default(),
@@ -165,7 +170,12 @@ impl SectionAssembler {
                 let c = self.open[k].last_center;
                 [c[0] as f32, c[1] as f32]
             }));
-            let radius = 0.5 * self.max_width_f32;
+            // Constraint 2 reaches at most half the widest last segment.
+            let radius = adjacent
+                .iter()
+                .map(|&k| 0.5 * self.open[k].last_width)
+                .fold(0.0, f64::max) as f32
+                * (1.0 + 1e-6);
             if let Ok(tree) = ImmutableKdTree::<f32, 2>::new_from_slice(&self.centres) {
                 for (si, s) in segments.iter().enumerate().filter(|(_, s)| kept(s)) {
                     let q = [s.center_xy_m[0] as f32, s.center_xy_m[1] as f32];
@@ -209,7 +219,13 @@ impl SectionAssembler {
                 self.new_index[k] = self.still_open.len();
                 self.still_open.push(o);
             } else {
-                closed.push(o.section);
+                Self::close(
+                    o.section,
+                    &self.filter,
+                    &mut self.counts,
+                    &mut self.spare,
+                    closed,
+                );
             }
         }
         std::mem::swap(&mut self.open, &mut self.still_open);
@@ -220,13 +236,16 @@ impl SectionAssembler {
             self.counts.segments_kept += 1;
             let target = match self.taken_segment[si] {
                 Some(k) => self.new_index[k],
+                // A one-point segment has width 0: no later segment can lie within half
+                // its width (constraint 2), so a section started by it never grows and
+                // would be dropped by the height filter. Skip it.
+                None if s.len() < 2 => continue,
                 None => {
                     self.counts.sections += 1;
+                    let mut section = self.spare.pop().unwrap_or_default();
+                    section.id = self.next_id;
                     self.open.push(OpenSection {
-                        section: Section {
-                            id: self.next_id,
-                            ..Section::default()
-                        },
+                        section,
                         last_row: row.index,
                         last_center: s.center_xy_m,
                         last_width: s.width_m,
@@ -245,7 +264,33 @@ impl SectionAssembler {
 
     /// Closes every open section (end of scan).
     pub fn finish(&mut self, closed: &mut Vec<Section>) {
-        closed.extend(self.open.drain(..).map(|o| o.section));
+        for o in std::mem::take(&mut self.open) {
+            Self::close(
+                o.section,
+                &self.filter,
+                &mut self.counts,
+                &mut self.spare,
+                closed,
+            );
+        }
+    }
+
+    /// The height filter: tall sections go to `closed`, the others are recycled.
+    fn close(
+        mut section: Section,
+        filter: &SectionParams,
+        counts: &mut AssemblyCounts,
+        spare: &mut Vec<Section>,
+        closed: &mut Vec<Section>,
+    ) {
+        if section.is_tall_enough(filter) {
+            closed.push(section);
+        } else {
+            counts.sections_dropped_height += 1;
+            section.points.clear();
+            section.segments.clear();
+            spare.push(section);
+        }
     }
 }
 
@@ -316,7 +361,13 @@ mod tests {
 
     #[test]
     fn stacked_arcs_form_one_section_and_close_when_passed() {
-        let mut asm = SectionAssembler::new(0.5);
+        let mut asm = SectionAssembler::new(
+            0.5,
+            SectionParams {
+                min_height_m: 0.0,
+                min_segments: 1,
+            },
+        );
         let mut closed = Vec::new();
         let mut segs = Vec::new();
         for i in 0..6 {
@@ -341,7 +392,13 @@ mod tests {
 
     #[test]
     fn skipped_row_breaks_a_section() {
-        let mut asm = SectionAssembler::new(0.5);
+        let mut asm = SectionAssembler::new(
+            0.5,
+            SectionParams {
+                min_height_m: 0.0,
+                min_segments: 1,
+            },
+        );
         let mut closed = Vec::new();
         let mut segs = Vec::new();
         for i in [0u32, 1, 3, 4] {
@@ -356,7 +413,13 @@ mod tests {
 
     #[test]
     fn wide_segments_are_dropped() {
-        let mut asm = SectionAssembler::new(0.1);
+        let mut asm = SectionAssembler::new(
+            0.1,
+            SectionParams {
+                min_height_m: 0.0,
+                min_segments: 1,
+            },
+        );
         let mut closed = Vec::new();
         let row = arc_row(0, [4.0, 1.0], 0.3, 0.0);
         let mut segs = Vec::new();

@@ -70,14 +70,21 @@ pub fn occlusion_distance_m(
 pub fn same_surface(a: [f64; 2], b: [f64; 2], r_max_m: f64) -> bool {
     let ra2 = a[0] * a[0] + a[1] * a[1];
     let rb2 = b[0] * b[0] + b[1] * b[1];
-    let (ra, rb) = (ra2.sqrt(), rb2.sqrt());
-    if ra < 1e-9 || rb < 1e-9 {
+    if ra2 < 1e-18 || rb2 < 1e-18 {
         return false;
     }
-    let cos_d = ((a[0] * b[0] + a[1] * b[1]) / (ra * rb)).clamp(-1.0, 1.0);
-    let sin_d = ((a[0] * b[1] - a[1] * b[0]) / (ra * rb)).abs().min(1.0);
     let gap2 = (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
-    let dt = [ra, rb]
+    let inv = 1.0 / (ra2 * rb2).sqrt();
+    let cos_d = ((a[0] * b[0] + a[1] * b[1]) * inv).clamp(-1.0, 1.0);
+    let sin_d = ((a[0] * b[1] - a[1] * b[0]) * inv).abs().min(1.0);
+    // Quick accept: t = r²/(b + √(b² − r²)) ≥ r²/(2b) and b ≤ r + R give
+    // D_t² ≥ R sin δ r²/(r + R), for either point as the tangent point.
+    let r2 = ra2.max(rb2);
+    let r = r2.sqrt();
+    if gap2 * (r + r_max_m) <= r_max_m * sin_d * r2 {
+        return true;
+    }
+    let dt = [ra2.sqrt(), rb2.sqrt()]
         .into_iter()
         .filter_map(|r| occlusion_distance_m(r, cos_d, sin_d, r_max_m))
         .fold(f64::NEG_INFINITY, f64::max);
@@ -196,6 +203,41 @@ mod tests {
                 a <= search + 1e-9 && a > 0.95 * search,
                 "r={r} δ={deg}°: {a} vs {search}"
             );
+        }
+    }
+
+    #[test]
+    fn quick_accept_agrees_with_the_exact_test() {
+        // Random pairs around the decision boundary: the fast path never accepts a pair
+        // the exact D_t test rejects.
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..200_000 {
+            let (r, a, d) = (
+                0.5 + 29.0 * rnd(),
+                6.28 * rnd(),
+                (0.05 + 2.0 * rnd()).to_radians(),
+            );
+            let r2 = r * (0.7 + 0.6 * rnd());
+            let p = [r * a.cos(), r * a.sin()];
+            let q = [r2 * (a + d).cos(), r2 * (a + d).sin()];
+            let exact = {
+                let (ra, rb) = (r, r2);
+                let dt = [ra, rb]
+                    .into_iter()
+                    .filter_map(|x| occlusion_distance_m(x, d.cos(), d.sin(), 0.5))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let gap2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+                dt >= 0.0 && gap2 <= dt * dt * (1.0 + 1e-9)
+            };
+            if same_surface(p, q, 0.5) {
+                assert!(exact, "r={r} r2={r2} δ={d}");
+            }
         }
     }
 
