@@ -1,0 +1,80 @@
+//! The bundled scans are what `scans/README.md` says made them, and the README's main
+//! command works on them.
+
+use std::path::Path;
+use trunkline::io::{read_las, truth::find_truth, ReadOptions};
+use trunkline::scan::{NoddingSensor, Sensor};
+use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
+
+#[test]
+fn bundled_scans_match_their_commands() {
+    for kind in [SceneKind::Normal, SceneKind::Cluttered, SceneKind::Sloped] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scans/{kind}.laz"));
+        assert!(
+            std::fs::metadata(&path).unwrap().len() < 2_000_000,
+            "{kind}: keep under 2 MB"
+        );
+        let read = read_las(&path, &ReadOptions::default()).unwrap();
+        let truth = find_truth(&path).unwrap().expect("truth sidecar");
+        let scene = generate_scene(kind, 1);
+        let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
+        let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), 1).unwrap();
+        assert_eq!(read.scan.point_count(), sim.scan.point_count(), "{kind}");
+        assert_eq!(truth.hit_ids.len(), sim.scan.point_count());
+        for (a, b) in read.scan.points().zip(sim.scan.points()) {
+            assert_eq!((a.row, a.column), (b.row, b.column));
+            assert!(
+                (a.x - b.x).abs() <= 1e-4 && (a.y - b.y).abs() <= 1e-4 && (a.z - b.z).abs() <= 1e-4
+            );
+        }
+        assert_eq!(truth.trees.len(), sim.truth.trees.len());
+    }
+}
+
+#[test]
+fn readme_main_command_prints_a_table() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["extract", "scans/normal.laz"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("trunks in") && text.contains("radius_m") && text.contains("WHOLE"),
+        "{text}"
+    );
+}
+
+#[test]
+fn extract_json_and_csv_agree() {
+    let run = |fmt: &str| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["extract", "scans/sloped.laz", "--format", fmt])
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let json: serde_json::Value = serde_json::from_str(&run("json")).unwrap();
+    let trunks = json["scans"][0]["trunks"].as_array().unwrap();
+    assert_eq!(json["source"], "scans/sloped.laz");
+    assert_eq!(json["scans"][0]["rows"], 180);
+    let csv = run("csv");
+    assert_eq!(csv.lines().count(), trunks.len() + 1);
+    for (t, line) in trunks.iter().zip(csv.lines().skip(1)) {
+        let f: Vec<&str> = line.split(',').collect();
+        let r: f64 = f[13].parse().unwrap();
+        assert!((r - t["radius"].as_f64().unwrap()).abs() < 1e-6);
+        assert_eq!(f[15], t["label"].as_str().unwrap());
+        let d = &t["direction"];
+        let norm = (0..3)
+            .map(|i| d[i].as_f64().unwrap().powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!((norm - 1.0).abs() < 1e-9 && d[2].as_f64().unwrap() > 0.0);
+        assert!(t["bottom"][2].as_f64().unwrap() <= t["top"][2].as_f64().unwrap());
+    }
+}
