@@ -2,27 +2,36 @@
 //! ≥ 95 % of points), for the nodding and the spinning projection.
 
 use std::collections::HashMap;
-use trunkline::scan::{build_virtual_rows, NoddingSensor, Projection, Scan, Sensor, SpinningSensor, VirtualGrid};
+use trunkline::scan::{
+    build_virtual_rows, NoddingSensor, Projection, Scan, Sensor, SpinningSensor, VirtualGrid,
+};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
 
 fn scan_of(sensor: &Sensor) -> Scan {
     let scene = generate_scene(SceneKind::Normal, 3);
     let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
-    simulate(&scene, sensor, &pose, &SimOptions::default(), 3).unwrap().scan
+    simulate(&scene, sensor, &pose, &SimOptions::default(), 3)
+        .unwrap()
+        .scan
 }
 
 /// Shuffles the points, rebuilds rows, and returns the share of points whose virtual row
 /// is within one of their true row (after the best constant offset).
 fn share_within_one_row(scan: &Scan, grid: &VirtualGrid) -> f64 {
-    let mut pts: Vec<([f64; 3], u32)> =
-        scan.points().map(|p| ([p.x as f64, p.y as f64, p.z as f64], p.row)).collect();
+    let mut pts: Vec<([f64; 3], u32)> = scan
+        .points()
+        .map(|p| ([p.x as f64, p.y as f64, p.z as f64], p.row))
+        .collect();
     // Deterministic shuffle.
     let n = pts.len();
     for i in 0..n {
         let j = (i.wrapping_mul(2_654_435_761) ^ (i >> 3)) % n;
         pts.swap(i, j);
     }
-    let truth: HashMap<[u32; 3], u32> = pts.iter().map(|(p, r)| (p.map(|v| (v as f32).to_bits()), *r)).collect();
+    let truth: HashMap<[u32; 3], u32> = pts
+        .iter()
+        .map(|(p, r)| (p.map(|v| (v as f32).to_bits()), *r))
+        .collect();
     let xyz: Vec<[f64; 3]> = pts.iter().map(|(p, _)| *p).collect();
     let v = build_virtual_rows(&xyz, grid).unwrap();
     let mut offsets: HashMap<i64, usize> = HashMap::new();
@@ -37,7 +46,10 @@ fn share_within_one_row(scan: &Scan, grid: &VirtualGrid) -> f64 {
         *offsets.entry(vr - r).or_default() += 1;
     }
     let (&offset, _) = offsets.iter().max_by_key(|(_, c)| **c).unwrap();
-    let ok = pairs.iter().filter(|(vr, r)| (vr - r - offset).abs() <= 1).count();
+    let ok = pairs
+        .iter()
+        .filter(|(vr, r)| (vr - r - offset).abs() <= 1)
+        .count();
     ok as f64 / scan.point_count() as f64
 }
 
@@ -68,8 +80,14 @@ fn spinning_scan_rings_are_reproduced() {
     let share = share_within_one_row(&scan, &grid);
     assert!(share >= 0.95, "{share}");
     // The same with steps estimated from the cloud itself.
-    let xyz: Vec<[f64; 3]> = scan.points().map(|p| [p.x as f64, p.y as f64, p.z as f64]).collect();
+    let xyz: Vec<[f64; 3]> = scan
+        .points()
+        .map(|p| [p.x as f64, p.y as f64, p.z as f64])
+        .collect();
     let est = trunkline::scan::estimate_angular_step(&xyz, [0.0; 3], Projection::Spinning).unwrap();
     assert!((est.row_step_rad.to_degrees() - 2.0).abs() < 0.1, "{est:?}");
-    assert!((est.col_step_rad.to_degrees() - 0.2).abs() < 0.02, "{est:?}");
+    assert!(
+        (est.col_step_rad.to_degrees() - 0.2).abs() < 0.02,
+        "{est:?}"
+    );
 }

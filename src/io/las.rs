@@ -12,7 +12,7 @@
 use super::extra_bytes::{ExtraBytes, ExtraType};
 use crate::scan::{
     build_virtual_rows, estimate_angular_step, rows_from_rings, Point, Projection, RowSource, Scan,
-    VirtualGrid,
+    ScanBuilder, VirtualGrid,
 };
 use crate::{Error, Result};
 use std::io::{BufWriter, Seek};
@@ -23,7 +23,7 @@ use std::path::Path;
 const MAX_OFFSET_M: f64 = 10_000.0;
 
 /// Points decoded per batch.
-const BATCH: u64 = 65_536;
+const BATCH: u64 = 16_384;
 
 /// How to get rows from a file without row/column dimensions.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -180,10 +180,9 @@ pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
     let capacity = info.points.min(plausible).min(50_000_000) as usize;
     let [ox, oy, oz] = opts.origin_m;
     let mut xyz: Vec<[f64; 3]> = Vec::new();
-    let mut points: Vec<Point> = Vec::new();
-    if use_rows {
-        points.reserve(capacity);
-    } else {
+    let mut points: Vec<Point> = Vec::new(); // ring-only files: columns come later
+    let mut builder = ScanBuilder::new(); // files with row and column
+    if !use_rows {
         xyz.reserve(capacity);
     }
     let mut pd = las::PointDataBuilder::new().for_header(&header).build();
@@ -247,7 +246,13 @@ pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
                 let mut p = Point::new(x as f32, y as f32, z as f32, row, column);
                 p.intensity = Some(intensity as f32);
                 p.time_s = times.get(i).copied();
-                points.push(p);
+                if ring_only {
+                    points.push(p);
+                } else {
+                    builder
+                        .push(p)
+                        .map_err(|e| Error::format(path, e.to_string()))?;
+                }
             } else {
                 xyz.push([x, y, z]);
             }
@@ -280,8 +285,7 @@ pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
         });
     }
     if use_rows {
-        let mut scan = Scan::from_points(points, RowSource::Real)
-            .map_err(|e| Error::format(path, e.to_string()))?;
+        let mut scan = builder.finish(RowSource::Real);
         scan.origin_m = opts.origin_m;
         return Ok(LasScan {
             scan,

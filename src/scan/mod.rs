@@ -99,6 +99,56 @@ pub struct Scan {
     pub origin_m: [f64; 3],
 }
 
+/// Builds a [`Scan`] from points arriving in any order, placing each point in its row at
+/// once (one copy of the points in memory, not two).
+#[derive(Debug, Default)]
+pub struct ScanBuilder {
+    rows: std::collections::BTreeMap<u32, Vec<Point>>,
+}
+
+impl ScanBuilder {
+    /// An empty builder.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds one point; non-finite coordinates are an error.
+    pub fn push(&mut self, p: Point) -> Result<()> {
+        if !p.is_finite() {
+            return Err(Error::Input(format!(
+                "point at row {}, column {} has a non-finite coordinate ({}, {}, {})",
+                p.row, p.column, p.x, p.y, p.z
+            )));
+        }
+        self.rows.entry(p.row).or_default().push(p);
+        Ok(())
+    }
+
+    /// Sorts each row by column, keeps the nearest point per column, and returns the scan.
+    pub fn finish(self, row_source: RowSource) -> Scan {
+        let rows = self
+            .rows
+            .into_iter()
+            .map(|(index, mut points)| {
+                points.sort_unstable_by(|a, b| {
+                    a.column
+                        .cmp(&b.column)
+                        .then(a.range_sq().total_cmp(&b.range_sq()))
+                });
+                points.dedup_by(|later, kept| later.column == kept.column);
+                points.shrink_to_fit();
+                Row { index, points }
+            })
+            .collect();
+        Scan {
+            rows,
+            timestamp_s: None,
+            row_source,
+            origin_m: [0.0; 3],
+        }
+    }
+}
+
 impl Scan {
     /// Groups points into rows, sorts rows and columns.
     ///
@@ -138,6 +188,7 @@ impl Scan {
     }
 
     /// Number of points over all rows.
+    #[inline]
     pub fn point_count(&self) -> usize {
         self.rows.iter().map(|r| r.points.len()).sum()
     }
