@@ -185,7 +185,7 @@ fn fit_straight(section: &Section, params: &Params) -> SectionOutcome {
     let mut line;
     loop {
         iterations += 1;
-        circles = circles_for(&section, direction, params);
+        circles = circles_for(section, direction, params);
         let valid = circles.iter().filter(|c| c.valid).count() as u32;
         let fit = (valid >= params.axis.min_valid_circles)
             .then(|| fit_line3_iter(circles.iter().filter(|c| c.valid).map(|c| c.center_m)))

@@ -220,7 +220,7 @@ mod tests {
         for _ in 0..200_000 {
             let (r, a, d) = (
                 0.5 + 29.0 * rnd(),
-                6.28 * rnd(),
+                std::f64::consts::TAU * rnd(),
                 (0.05 + 2.0 * rnd()).to_radians(),
             );
             let r2 = r * (0.7 + 0.6 * rnd());
