@@ -13,3 +13,5 @@ pub mod landmarks;
 pub mod las;
 
 pub use self::las::{read_las, read_las_info, write_las, LasInfo, LasScan, ReadOptions};
+pub mod mcap;
+pub mod pointcloud2;
