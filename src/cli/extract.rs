@@ -2,25 +2,25 @@
 
 use super::common::ScanInput;
 use anyhow::{bail, Context, Result};
-use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
-use trunkline::io::landmarks::{csv_row, ScanRecord, SourceRecord, CSV_HEADER};
+use trunkline::io::landmarks::{csv_row, SourceRecord, CSV_HEADER};
 use trunkline::io::write_atomic;
 use trunkline::params::Params;
 
 /// Extract tree-trunk landmarks (axis + radius + fitting error) from scans.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Examples:\n  trunkline extract scans/normal.laz\n  trunkline extract scans/*.laz --format csv -o trunks.csv\n  trunkline extract plot.laz --origin 5,5,1.3 --params my.toml --format json"
+    after_help = "Examples:\n  trunkline extract scans/normal.laz\n  trunkline extract drive.mcap --topic /ouster/points --mcap-out trunks.mcap\n  trunkline extract scans/normal.laz --format ply -o trunks.ply\n  trunkline extract scans/*.laz --format csv -o trunks.csv\n  trunkline extract plot.laz --origin 5,5,1.3 --params my.toml --format json"
 )]
 pub struct ExtractArgs {
-    /// LAS/LAZ scans; several run in parallel.
+    /// LAS/LAZ scans (several run in parallel) or MCAP files of ROS 2 PointCloud2
+    /// messages (one scan per message, streamed).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Output format: `json` (one document per input; JSON Lines for several inputs),
-    /// `csv` (one row per trunk) or `table` (readable) [default: table, or json when -o is given].
+    /// `csv` (one row per trunk), `table` (readable) or `ply` (trunks as 12-sided frustum
+    /// meshes, needs -o; `.obj` writes OBJ) [default: table, or json when -o is given].
     #[arg(long, value_name = "FORMAT")]
     pub format: Option<String>,
     /// Output file (written atomically) instead of standard output.
@@ -33,6 +33,13 @@ pub struct ExtractArgs {
     /// Print the default parameters as TOML and exit.
     #[arg(long)]
     pub print_params: bool,
+    /// MCAP topic to read (repeatable) [default: every PointCloud2 topic].
+    #[arg(long = "topic", value_name = "TOPIC")]
+    pub topics: Vec<String>,
+    /// Also write an MCAP file for Foxglove: per scan a foxglove.SceneUpdate (a cylinder
+    /// per trunk), a trunkline.TrunkArray (JSON landmarks) and the input cloud.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub mcap_out: Option<PathBuf>,
     #[command(flatten)]
     pub input: ScanInput,
 }
@@ -48,46 +55,29 @@ pub fn load_params(path: Option<&Path>) -> Result<Params> {
     }
 }
 
-/// Reads and extracts one file.
-pub fn extract_file(path: &Path, input: &ScanInput, params: &Params) -> Result<SourceRecord> {
-    let read = trunkline::io::read_las(path, &input.read_options()?)?;
-    let t0 = Instant::now();
-    let ex = trunkline::trunk::extract(&read.scan, params)
-        .with_context(|| format!("{}", path.display()))?;
-    let elapsed = t0.elapsed().as_secs_f64();
-    Ok(SourceRecord {
-        source: path.display().to_string(),
-        scans: vec![ScanRecord::new(
-            0,
-            read.scan.timestamp_s,
-            read.scan.origin_m,
-            &ex,
-            elapsed,
-        )],
-    })
-}
-
 pub fn run(args: ExtractArgs) -> Result<()> {
     if args.print_params {
         print!("{}", Params::default().to_toml_string());
         return Ok(());
     }
     let format = match (args.format.as_deref(), &args.output) {
-        (Some(f @ ("json" | "csv" | "table")), _) => f,
-        (Some(other), _) => bail!("--format: expected json, csv or table, got `{other}`"),
+        (Some(f @ ("json" | "csv" | "table" | "ply")), _) => f,
+        (Some(other), _) => bail!("--format: expected json, csv, table or ply, got `{other}`"),
         (None, Some(_)) => "json",
         (None, None) => "table",
     };
     let params = load_params(args.params.as_deref())?;
-    let results: Vec<Result<SourceRecord>> = args
-        .files
-        .par_iter()
-        .map(|f| extract_file(f, &args.input, &params))
-        .collect();
-    let mut records = Vec::with_capacity(results.len());
-    for r in results {
-        records.push(r?);
+    if format == "ply" && args.output.is_none() {
+        bail!("--format ply needs -o FILE.ply");
     }
+    let run = super::robot::extract_inputs(
+        &args.files,
+        &args.input,
+        &args.topics,
+        args.mcap_out.as_deref(),
+        &params,
+    )?;
+    let records = run.records;
     let render = |w: &mut dyn Write| -> std::io::Result<()> {
         match format {
             "json" => write_json(w, &records),
@@ -96,12 +86,19 @@ pub fn run(args: ExtractArgs) -> Result<()> {
         }
     };
     match &args.output {
+        Some(out) if format == "ply" => super::robot::write_ply(out, &records)?,
         Some(out) => write_atomic(out, |w| render(w).map_err(|e| trunkline::Error::io(out, e)))?,
         None => {
             let stdout = std::io::stdout();
             let mut lock = stdout.lock();
             render(&mut lock)?;
         }
+    }
+    if run.problems > 0 {
+        bail!(
+            "{} input messages, chunks or files could not be read (reported above); the outputs hold the rest",
+            run.problems
+        );
     }
     Ok(())
 }

@@ -3,6 +3,7 @@
 mod common;
 mod extract;
 mod info;
+mod robot;
 
 use clap::{Parser, Subcommand};
 

@@ -13,5 +13,6 @@ pub mod landmarks;
 pub mod las;
 
 pub use self::las::{read_las, read_las_info, write_las, LasInfo, LasScan, ReadOptions};
+pub mod foxglove;
 pub mod mcap;
 pub mod pointcloud2;

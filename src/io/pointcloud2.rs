@@ -972,11 +972,19 @@ mod tests {
         c.height = u32::MAX;
         c.width = 1;
         c.row_step = c.point_step;
-        assert!(err_of(&c).contains("shorter than row_step"), "{}", err_of(&c));
+        assert!(
+            err_of(&c).contains("shorter than row_step"),
+            "{}",
+            err_of(&c)
+        );
         let mut c = base_cloud();
         c.width = u32::MAX;
         c.row_step = u32::MAX;
-        assert!(err_of(&c).contains("row_step 4294967295 is smaller"), "{}", err_of(&c));
+        assert!(
+            err_of(&c).contains("row_step 4294967295 is smaller"),
+            "{}",
+            err_of(&c)
+        );
         // A data length beyond the message, and a field count beyond it.
         let mut msg = encode_pointcloud2(&base_cloud(), false);
         let e = decode_pointcloud2(&msg[..msg.len() / 2])

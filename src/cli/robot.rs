@@ -1,0 +1,335 @@
+//! The robot front end of `trunkline extract`: MCAP inputs (`--topic`), `--mcap-out`
+//! (Foxglove scene + landmark arrays + clouds passed through) and `--format ply`.
+//!
+//! MCAP files are streamed: messages are read in small batches, extracted in parallel
+//! and written out in order, so memory holds a batch, not the file. A message or chunk
+//! that cannot be read is reported on stderr (naming file, topic, message index and
+//! cause) and counted; the others are processed, outputs hold them, and the command
+//! then exits with code 2.
+
+use super::common::ScanInput;
+use anyhow::{Context, Result};
+use rayon::prelude::*;
+use std::path::Path;
+use std::time::Instant;
+use trunkline::geometry::{frustum, TriMesh, Vec3};
+use trunkline::io::foxglove::{
+    pointcloud2_schema, seconds_to_ns, LandmarkMcapWriter, PassThrough, SceneScan,
+};
+use trunkline::io::landmarks::{ScanRecord, SourceRecord};
+use trunkline::io::mcap::{McapReadOptions, McapScan, McapScanReader};
+use trunkline::io::pointcloud2::{
+    encode_pointcloud2, pointcloud2_from_scan, CloudEncoding, CloudRows,
+};
+use trunkline::io::{LasScan, ReadOptions};
+use trunkline::params::Params;
+use trunkline::scan::{Projection, VirtualGrid};
+use trunkline::trunk::Extraction;
+
+/// What the inputs gave.
+pub struct ExtractRun {
+    /// One record per LAS file, one per (MCAP file, topic).
+    pub records: Vec<SourceRecord>,
+    /// Messages, chunks or files that could not be read (already reported on stderr).
+    pub problems: u64,
+}
+
+/// True when `path` starts with the MCAP magic (or, unreadable, ends in `.mcap`).
+pub fn is_mcap(path: &Path) -> bool {
+    use std::io::Read;
+    let mut magic = [0u8; 8];
+    match std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut magic)) {
+        Ok(()) => magic == mcap::MAGIC,
+        Err(_) => path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap")),
+    }
+}
+
+fn projection_name(p: Projection) -> &'static str {
+    match p {
+        Projection::Spinning => "spinning",
+        Projection::Nodding => "nodding",
+    }
+}
+
+/// Prints (stderr) the virtual-row grid when its steps were derived from the cloud.
+pub fn note_grid(what: &str, grid: &VirtualGrid, opts: &ReadOptions, ring_only: bool) {
+    if ring_only {
+        if opts.col_step_rad.is_none() {
+            eprintln!(
+                "trunkline: {what}: rows from the ring field, columns by azimuth: column step {:.4}° \
+                 from the cloud's own spacing (set --col-step-deg to override)",
+                grid.col_step_rad.to_degrees()
+            );
+        }
+        return;
+    }
+    if opts.row_step_rad.is_none() || opts.col_step_rad.is_none() {
+        eprintln!(
+            "trunkline: {what}: virtual rows ({}) from origin {:?}: row step {:.4}°, column step {:.4}° \
+             from the cloud's own spacing (set --row-step-deg/--col-step-deg to override)",
+            projection_name(grid.projection),
+            grid.origin_m,
+            grid.row_step_rad.to_degrees(),
+            grid.col_step_rad.to_degrees()
+        );
+    }
+}
+
+/// Reads and extracts one LAS/LAZ file.
+pub fn extract_las(
+    path: &Path,
+    input: &ScanInput,
+    params: &Params,
+) -> Result<(SourceRecord, LasScan, Extraction)> {
+    let opts = input.read_options()?;
+    let read = trunkline::io::read_las(path, &opts)?;
+    if let Some(g) = &read.grid {
+        let ring_only =
+            read.scan.row_source == trunkline::scan::RowSource::Virtual && g.row_step_rad == 0.0;
+        note_grid(&path.display().to_string(), g, &opts, ring_only);
+    }
+    let t0 = Instant::now();
+    let ex = trunkline::trunk::extract(&read.scan, params)
+        .with_context(|| format!("{}", path.display()))?;
+    let elapsed = t0.elapsed().as_secs_f64();
+    let record = SourceRecord {
+        source: path.display().to_string(),
+        scans: vec![ScanRecord::new(
+            0,
+            read.scan.timestamp_s,
+            read.scan.origin_m,
+            &ex,
+            elapsed,
+        )],
+    };
+    Ok((record, read, ex))
+}
+
+/// Runs every input; MCAP files stream, LAS files run in parallel unless `--mcap-out`
+/// needs them in order.
+pub fn extract_inputs(
+    files: &[std::path::PathBuf],
+    input: &ScanInput,
+    topics: &[String],
+    mcap_out: Option<&Path>,
+    params: &Params,
+) -> Result<ExtractRun> {
+    let mut writer = match mcap_out {
+        Some(p) => Some(LandmarkMcapWriter::create(p)?),
+        None => None,
+    };
+    let mut run = ExtractRun {
+        records: Vec::new(),
+        problems: 0,
+    };
+    if writer.is_none() && !files.iter().any(|f| is_mcap(f)) {
+        let results: Vec<Result<SourceRecord>> = files
+            .par_iter()
+            .map(|f| extract_las(f, input, params).map(|r| r.0))
+            .collect();
+        for r in results {
+            run.records.push(r?);
+        }
+        return Ok(run);
+    }
+    for (k, f) in files.iter().enumerate() {
+        if is_mcap(f) {
+            extract_mcap(f, input, topics, params, writer.as_mut(), &mut run)?;
+            continue;
+        }
+        let (record, read, ex) = extract_las(f, input, params)?;
+        if let Some(w) = writer.as_mut() {
+            // LAS scans go out in the sensor frame, the cloud as an unorganised PointCloud2
+            // with `ring` = row; scans without a time are spaced 0.1 s apart.
+            let stamp_s = read.scan.timestamp_s.unwrap_or(k as f64 * 0.1);
+            let cloud = pointcloud2_from_scan(
+                &read.scan,
+                &CloudEncoding {
+                    organised: false,
+                    stamp_s,
+                    ..CloudEncoding::default()
+                },
+            );
+            let data = encode_pointcloud2(&cloud, false);
+            let source = f.display().to_string();
+            let topic = format!("/trunkline/input/{k}");
+            w.write_scan(&SceneScan {
+                stamp_ns: seconds_to_ns(stamp_s),
+                log_time_ns: seconds_to_ns(stamp_s),
+                frame_id: "lidar",
+                source: &source,
+                scan: 0,
+                origin_m: [0.0; 3],
+                trunks: &ex.trunks,
+                cloud: Some(PassThrough {
+                    topic: &topic,
+                    schema: pointcloud2_schema(),
+                    message_encoding: "cdr",
+                    data: &data,
+                }),
+            })?;
+        }
+        run.records.push(record);
+    }
+    if let Some(w) = writer {
+        w.finish()?;
+    }
+    Ok(run)
+}
+
+/// Streams one MCAP file.
+fn extract_mcap(
+    path: &Path,
+    input: &ScanInput,
+    topics: &[String],
+    params: &Params,
+    mut writer: Option<&mut LandmarkMcapWriter>,
+    run: &mut ExtractRun,
+) -> Result<()> {
+    let scan_opts = input.read_options()?;
+    let opts = McapReadOptions {
+        topics: topics.to_vec(),
+        scan: scan_opts,
+        ..McapReadOptions::default()
+    };
+    let mut reader = McapScanReader::open(path, &opts)?;
+    let batch_len = 2 * rayon::current_num_threads().max(1);
+    let mut by_topic: Vec<SourceRecord> = Vec::new();
+    let mut noted: Vec<String> = Vec::new();
+    let mut errors = 0u64;
+    loop {
+        let mut batch: Vec<McapScan> = Vec::with_capacity(batch_len);
+        let mut exhausted = false;
+        while batch.len() < batch_len {
+            match reader.next() {
+                None => {
+                    exhausted = true;
+                    break;
+                }
+                Some(Ok(s)) => batch.push(s),
+                Some(Err(e)) => {
+                    eprintln!("trunkline: error: {e}");
+                    errors += 1;
+                }
+            }
+        }
+        let done: Vec<(McapScan, Result<Extraction>, f64)> = batch
+            .into_par_iter()
+            .map(|s| {
+                let t0 = Instant::now();
+                let ex = trunkline::trunk::extract(&s.cloud.scan, params).map_err(Into::into);
+                (s, ex, t0.elapsed().as_secs_f64())
+            })
+            .collect();
+        for (s, ex, elapsed) in done {
+            let source = format!("{}:{}", path.display(), s.topic);
+            let ex = match ex {
+                Ok(ex) => ex,
+                Err(e) => {
+                    eprintln!(
+                        "trunkline: error: {}: topic {}, message {}: {e:#}",
+                        path.display(),
+                        s.topic,
+                        s.index
+                    );
+                    errors += 1;
+                    continue;
+                }
+            };
+            if !noted.contains(&s.topic) {
+                noted.push(s.topic.clone());
+                let what = format!("{} topic {}", path.display(), s.topic);
+                match s.cloud.rows {
+                    CloudRows::Virtual(g) => note_grid(&what, &g, &opts.scan, false),
+                    CloudRows::Rings { col_step_rad } => {
+                        let g = VirtualGrid {
+                            projection: Projection::Spinning,
+                            origin_m: opts.scan.origin_m,
+                            row_step_rad: 0.0,
+                            col_step_rad,
+                        };
+                        note_grid(&what, &g, &opts.scan, true)
+                    }
+                    CloudRows::Organised => {}
+                }
+            }
+            let scan = &s.cloud.scan;
+            let record = ScanRecord::new(s.index, scan.timestamp_s, scan.origin_m, &ex, elapsed);
+            match by_topic.iter_mut().find(|r| r.source == source) {
+                Some(r) => r.scans.push(record),
+                None => by_topic.push(SourceRecord {
+                    source: source.clone(),
+                    scans: vec![record],
+                }),
+            }
+            if let Some(w) = writer.as_deref_mut() {
+                let schema = s.channel.schema.as_ref();
+                w.write_scan(&SceneScan {
+                    stamp_ns: seconds_to_ns(scan.timestamp_s.unwrap_or(0.0)),
+                    log_time_ns: s.log_time_ns,
+                    frame_id: &s.cloud.frame_id,
+                    source: &source,
+                    scan: s.index,
+                    origin_m: scan.origin_m,
+                    trunks: &ex.trunks,
+                    cloud: Some(PassThrough {
+                        topic: &s.topic,
+                        schema: (
+                            schema.map_or("", |x| x.name.as_str()),
+                            schema.map_or("", |x| x.encoding.as_str()),
+                            schema.map_or(&[][..], |x| &x.data[..]),
+                        ),
+                        message_encoding: &s.channel.message_encoding,
+                        data: &s.data,
+                    }),
+                })?;
+            }
+        }
+        if exhausted {
+            break;
+        }
+    }
+    let st = reader.stats();
+    if errors > 0 {
+        eprintln!(
+            "trunkline: {}: {} of {} selected messages read; skipped {} messages, {} chunks ({} messages in them)",
+            path.display(),
+            st.scans,
+            st.messages_selected,
+            st.messages_skipped,
+            st.chunks_skipped,
+            st.messages_in_skipped_chunks
+        );
+    }
+    run.problems += errors;
+    run.records.extend(by_topic);
+    Ok(())
+}
+
+/// Writes every trunk of `records` as a 12-sided frustum mesh (PLY, or OBJ by extension),
+/// coloured by label like the Foxglove cylinders.
+pub fn write_ply(path: &Path, records: &[SourceRecord]) -> Result<()> {
+    let mut mesh = TriMesh::default();
+    let mut colors = Vec::new();
+    let v = |a: [f64; 3]| Vec3::new(a[0], a[1], a[2]);
+    for t in records
+        .iter()
+        .flat_map(|r| &r.scans)
+        .flat_map(|s| &s.trunks)
+    {
+        let Some(m) = frustum(v(t.bottom), t.radius, v(t.top), t.radius) else {
+            continue;
+        };
+        let c = match t.label.as_str() {
+            "WHOLE" => [51, 204, 77],
+            "BRANCHED" => [242, 140, 26],
+            _ => [51, 128, 242],
+        };
+        colors.extend(std::iter::repeat_n(c, m.vertices.len()));
+        mesh.append(&m);
+    }
+    trunkline::io::mesh::save_mesh(path, &mesh, Some(&colors))?;
+    Ok(())
+}
