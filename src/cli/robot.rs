@@ -294,13 +294,18 @@ fn extract_mcap(
     let st = reader.stats();
     if errors > 0 {
         eprintln!(
-            "trunkline: {}: {} of {} selected messages read; skipped {} messages, {} chunks ({} messages in them)",
+            "trunkline: {}: {} of {} selected messages read; skipped {} messages, {} chunks ({} messages in them){}",
             path.display(),
             st.scans,
             st.messages_selected,
             st.messages_skipped,
             st.chunks_skipped,
-            st.messages_in_skipped_chunks
+            st.messages_in_skipped_chunks,
+            if st.stopped_early {
+                "; reading stopped at a file error"
+            } else {
+                ""
+            }
         );
     }
     run.problems += errors;

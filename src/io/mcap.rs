@@ -86,6 +86,8 @@ pub struct McapReadStats {
     pub chunks_skipped: u64,
     /// Selected messages lost in skipped chunks (from the chunks' message indexes).
     pub messages_in_skipped_chunks: u64,
+    /// Reading stopped early at a file-level error (truncation, bad magic, bad length).
+    pub stopped_early: bool,
     /// Topics seen with their schema names.
     pub topics: BTreeMap<String, String>,
 }
@@ -410,6 +412,7 @@ impl State {
     fn fatal(&mut self, e: mcap::McapError) -> Error {
         self.done = true;
         self.chunk = None;
+        self.stats.stopped_early = true;
         let cause = match e {
             mcap::McapError::UnexpectedEof => "file is truncated (it ends inside a record)".into(),
             mcap::McapError::BadMagic => {
