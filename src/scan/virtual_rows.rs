@@ -121,7 +121,8 @@ pub struct AngularSteps {
     pub col_step_rad: f64,
 }
 
-/// Estimates grid steps from the cloud (a sample of at most 20,000 points).
+/// Estimates grid steps from the cloud: column gaps from whole row bands holding about
+/// 20,000 points (so the point order does not matter), rings from a uniform sample.
 ///
 /// The column step is the median gap between sorted column angles of points in the same
 /// fine row band; the row step is the median spacing of ring centres when the vertical
@@ -132,10 +133,8 @@ pub fn estimate_angular_step(
     origin_m: [f64; 3],
     projection: Projection,
 ) -> Option<AngularSteps> {
-    let stride = (points.len() / 20_000).max(1);
-    let mut ang: Vec<(f64, f64)> = points
+    let all: Vec<(f64, f64)> = points
         .iter()
-        .step_by(stride)
         .filter_map(|p| {
             let (x, y, z) = (p[0] - origin_m[0], p[1] - origin_m[1], p[2] - origin_m[2]);
             let ok =
@@ -143,20 +142,30 @@ pub fn estimate_angular_step(
             ok.then(|| angles(projection, x, y, z))
         })
         .collect();
-    if ang.len() < 10 {
+    if all.len() < 10 {
         return None;
     }
-    // Column step: sort by (row angle band, column angle) and take median neighbour gap.
-    // The sample thins each row by `stride`, so the gap is divided back by it.
+    // Column step: the median neighbour gap within fine row bands. The sample keeps
+    // whole bands (chosen by a hash of the band index), so the gaps are the cloud's own
+    // whatever the point order; a uniform thinning would widen them.
     let band = 1e-3;
-    ang.sort_by(|a, b| {
-        ((a.0 / band).floor())
-            .total_cmp(&(b.0 / band).floor())
-            .then(a.1.total_cmp(&b.1))
-    });
-    let mut gaps: Vec<f64> = ang
+    let band_of = |a: &(f64, f64)| (a.0 / band).floor() as i64;
+    let keep_one_in = (all.len() / 20_000).max(1) as u64;
+    let mut sample: Vec<(f64, f64)> = all
+        .iter()
+        .copied()
+        .filter(|a| {
+            let h = (band_of(a) as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+            h % keep_one_in == 0
+        })
+        .collect();
+    if sample.len() < 10 {
+        sample = all.clone();
+    }
+    sample.sort_by(|a, b| band_of(a).cmp(&band_of(b)).then(a.1.total_cmp(&b.1)));
+    let mut gaps: Vec<f64> = sample
         .windows(2)
-        .filter(|w| (w[0].0 / band).floor() == (w[1].0 / band).floor())
+        .filter(|w| band_of(&w[0]) == band_of(&w[1]))
         .map(|w| w[1].1 - w[0].1)
         .filter(|g| *g > 1e-9)
         .collect();
@@ -164,8 +173,10 @@ pub fn estimate_angular_step(
         0.25f64.to_radians()
     } else {
         let m = gaps.len() / 2;
-        *gaps.select_nth_unstable_by(m, f64::total_cmp).1 / stride as f64
+        *gaps.select_nth_unstable_by(m, f64::total_cmp).1
     };
+    let stride = (all.len() / 20_000).max(1);
+    let ang: Vec<(f64, f64)> = all.iter().step_by(stride).copied().collect();
     // Row step: histogram of row angles with bins of a quarter column step.
     let (lo, hi) = ang
         .iter()
@@ -200,7 +211,23 @@ pub fn estimate_angular_step(
     let row_step = if ringed {
         let mut d: Vec<f64> = centres.windows(2).map(|w| w[1] - w[0]).collect();
         let m = d.len() / 2;
-        *d.select_nth_unstable_by(m, f64::total_cmp).1
+        let median = *d.select_nth_unstable_by(m, f64::total_cmp).1;
+        // The histogram quantises each centre to a bin; over many rings that error would
+        // accumulate into skipped row indices: average the single-ring gaps, then refine
+        // over the whole span.
+        let single: Vec<f64> = d
+            .iter()
+            .copied()
+            .filter(|g| (g / median - 1.0).abs() < 0.25)
+            .collect();
+        let coarse = single.iter().sum::<f64>() / single.len().max(1) as f64;
+        let span = centres[centres.len() - 1] - centres[0];
+        let steps = (span / coarse).round();
+        if steps >= 1.0 {
+            span / steps
+        } else {
+            coarse
+        }
     } else {
         col_step
     };
