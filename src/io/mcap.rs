@@ -167,7 +167,7 @@ impl State {
                 .as_ref()
                 .is_some_and(|s| s.name.ends_with("PointCloud2"))
         } else {
-            self.opts.topics.iter().any(|t| *t == channel.topic)
+            self.opts.topics.contains(&channel.topic)
         }
     }
 

@@ -790,10 +790,7 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
         }
     }
     let (mut scan, rows) = if organised {
-        (
-            Scan::from_points(points, RowSource::Real)?,
-            CloudRows::Organised,
-        )
+        (organised_scan(points), CloudRows::Organised)
     } else if use_ring {
         let (scan, col_step_rad) = rows_from_rings(points, opts.col_step_rad)?;
         (scan, CloudRows::Rings { col_step_rad })
@@ -833,6 +830,27 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
         points_announced: lay.points(),
         points_missing: missing,
     })
+}
+
+/// Rows of an organised cloud: its points already come in (row, column) order, one per
+/// cell, so they are grouped without [`Scan::from_points`]' sort.
+fn organised_scan(points: Vec<Point>) -> Scan {
+    let mut rows: Vec<crate::scan::Row> = Vec::new();
+    for p in points {
+        match rows.last_mut() {
+            Some(r) if r.index == p.row => r.points.push(p),
+            _ => rows.push(crate::scan::Row {
+                index: p.row,
+                points: vec![p],
+            }),
+        }
+    }
+    Scan {
+        rows,
+        timestamp_s: None,
+        row_source: RowSource::Real,
+        origin_m: [0.0; 3],
+    }
 }
 
 #[cfg(test)]
