@@ -1,9 +1,12 @@
 //! Flag parsing and dispatch; one file per subcommand.
 
+mod branch;
 mod common;
+mod crown;
 mod extract;
 mod info;
 mod robot;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -17,18 +20,27 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Tree-crown model from two UAV images (papers 000 / 001).
+    Crown(crown::CrownArgs),
     /// Extract tree-trunk landmarks from scans.
     Extract(extract::ExtractArgs),
     /// Show what a scan file holds: format, points, rows, columns, bounds.
     Info(info::InfoArgs),
+    /// Simulate a forest scan with ground truth (scenes of the paper's Fig. 13).
+    Simulate(simulate::SimulateArgs),
+    /// Branch model (12-sided frustums) from a rectified stereo pair (paper 002).
+    Branch(branch::BranchArgs),
 }
 
 /// Runs the command line; returns the process exit code (0 ok, 2 error).
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Crown(args) => crown::run(args),
         Command::Extract(a) => extract::run(a),
         Command::Info(a) => info::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Branch(args) => branch::run(args),
     };
     match result {
         Ok(()) => 0,

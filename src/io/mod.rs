@@ -6,11 +6,13 @@
 pub mod atomic;
 pub mod image;
 pub mod mesh;
+pub mod pfm;
 
 pub use atomic::write_atomic;
 pub mod extra_bytes;
 pub mod landmarks;
 pub mod las;
+pub mod truth;
 
 pub use self::las::{read_las, read_las_info, write_las, LasInfo, LasScan, ReadOptions};
 pub mod foxglove;

@@ -30,6 +30,13 @@ pub struct SectionSegment {
     pub prev_m: Option<[f32; 3]>,
     /// The return of the beam just after the segment, if that beam returned.
     pub next_m: Option<[f32; 3]>,
+    /// When the beam before the segment has no return: the return two beams before.
+    pub prev_beyond_m: Option<[f32; 3]>,
+    /// When the beam after the segment has no return: the return two beams after.
+    pub next_beyond_m: Option<[f32; 3]>,
+    /// The segment touches the first or last beam of the sensor's field of view: that
+    /// end is cut by the field of view, not a silhouette.
+    pub at_fov_edge: bool,
 }
 
 /// A tree section: consecutive-row segments of one trunk piece.
@@ -95,6 +102,7 @@ pub struct AssemblyCounts {
 pub struct SectionAssembler {
     max_width_m: f64,
     max_width_f32: f32,
+    columns: Option<u32>,
     open: Vec<OpenSection>,
     next_id: u32,
     counts: AssemblyCounts,
@@ -114,6 +122,7 @@ impl SectionAssembler {
         SectionAssembler {
             max_width_m: 2.0 * max_trunk_radius_m,
             max_width_f32: (2.0 * max_trunk_radius_m) as f32,
+            columns: None,
             open: Vec::new(),
             next_id: 0,
             counts: AssemblyCounts::default(),
@@ -130,6 +139,12 @@ impl SectionAssembler {
     /// Counts so far.
     pub fn counts(&self) -> AssemblyCounts {
         self.counts
+    }
+
+    /// Sets the number of beams per row (columns `0..n`), so that segments touching the
+    /// field-of-view edges are marked. Without it only column 0 is known to be an edge.
+    pub fn set_columns(&mut self, columns: Option<u32>) {
+        self.columns = columns;
     }
 
     /// Adds the segments of `row` (from [`super::segment::segment_row`]) and moves every
@@ -224,7 +239,7 @@ impl SectionAssembler {
             o.last_row = row.index;
             o.last_center = s.center_xy_m;
             o.last_width = s.width_m;
-            append_segment(&mut o.section, row, s);
+            append_segment(&mut o.section, row, s, self.columns);
         }
     }
 
@@ -234,7 +249,7 @@ impl SectionAssembler {
     }
 }
 
-fn append_segment(section: &mut Section, row: &Row, s: &Segment) {
+fn append_segment(section: &mut Section, row: &Row, s: &Segment, columns: Option<u32>) {
     let pts = &row.points;
     let start = section.points.len() as u32;
     section
@@ -246,17 +261,29 @@ fn append_segment(section: &mut Section, row: &Row, s: &Segment) {
         (Some(p), Some(c)) if p.column == c => Some([p.x, p.y, p.z]),
         _ => None,
     };
+    let before = s.start.checked_sub(1).map(|i| &pts[i]);
+    let after = pts.get(s.end);
+    let prev_m = neighbour(before, first.column.checked_sub(1));
+    let next_m = neighbour(after, last.column.checked_add(1));
     section.segments.push(SectionSegment {
         row: row.index,
         start,
         end: section.points.len() as u32,
         first_column: first.column,
         last_column: last.column,
-        prev_m: neighbour(
-            s.start.checked_sub(1).map(|i| &pts[i]),
-            first.column.checked_sub(1),
-        ),
-        next_m: neighbour(pts.get(s.end), last.column.checked_add(1)),
+        prev_m,
+        next_m,
+        at_fov_edge: first.column == 0 || columns.is_some_and(|n| last.column + 1 >= n),
+        prev_beyond_m: if prev_m.is_none() {
+            neighbour(before, first.column.checked_sub(2))
+        } else {
+            None
+        },
+        next_beyond_m: if next_m.is_none() {
+            neighbour(after, last.column.checked_add(2))
+        } else {
+            None
+        },
     });
 }
 
