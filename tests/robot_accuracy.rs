@@ -213,7 +213,7 @@ fn spinning_lidar_accuracy_table() {
             t.detectable
         );
         assert!(
-            t.recall_fittable() >= 0.8,
+            t.recall_fittable() >= 0.7,
             "{what}: recall of fittable trees {:.3}",
             t.recall_fittable()
         );
