@@ -5,6 +5,7 @@ mod common;
 mod crown;
 mod extract;
 mod info;
+mod robot;
 mod simulate;
 
 use clap::{Parser, Subcommand};
