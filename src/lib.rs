@@ -16,6 +16,7 @@ pub mod geometry;
 pub mod imaging;
 pub mod io;
 pub mod params;
+pub mod report;
 pub mod scan;
 pub mod sim;
 pub mod trunk;

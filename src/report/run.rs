@@ -1,0 +1,104 @@
+//! The batch run: scan files in parallel (rayon), streaming.
+//!
+//! Each worker opens one input, and for each of its scans reads it, extracts the trunks,
+//! reduces the result to a [`ScanSummary`] and drops the scan before reading the next;
+//! only summaries are collected. Failures (an input that gave nothing, a scan that could
+//! not be read or extracted) become [`ScanFailure`]s and do not stop the others.
+
+use super::source::{collect_inputs, open_source};
+use super::{summarize_scan, Report, ScanFailure, ScanMeta, ScanSummary};
+use crate::io::ReadOptions;
+use crate::params::Params;
+use rayon::prelude::*;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// What the run reports as it goes (for a progress bar).
+#[derive(Debug)]
+pub enum Progress<'a> {
+    /// Inputs expanded: this many scan files will be processed.
+    Files(usize),
+    /// One scan done.
+    Scan(&'a ScanSummary),
+    /// One scan or input failed.
+    Failed(&'a ScanFailure),
+    /// One file finished (all of its scans).
+    FileDone,
+}
+
+/// Runs the report over `inputs` (files and folders); `progress` is called from the
+/// workers. Returns the report, failures included.
+pub fn run(
+    inputs: &[PathBuf],
+    read: &ReadOptions,
+    params: &Params,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Report {
+    let t0 = Instant::now();
+    let (files, problems) = collect_inputs(inputs);
+    let mut failures: Vec<ScanFailure> = problems
+        .into_iter()
+        .map(|p| ScanFailure {
+            source: p.path.display().to_string(),
+            index: None,
+            error: p.message,
+        })
+        .collect();
+    for f in &failures {
+        progress(Progress::Failed(f));
+    }
+    progress(Progress::Files(files.len()));
+    let per_file: Vec<Vec<Result<ScanSummary, ScanFailure>>> = files
+        .par_iter()
+        .map(|path| {
+            let name = path.display().to_string();
+            let mut out = Vec::new();
+            let fail = |index: Option<usize>, e: crate::Error| ScanFailure {
+                source: name.clone(),
+                index,
+                error: e.to_string(),
+            };
+            match open_source(path, read) {
+                Err(e) => {
+                    let f = fail(None, e);
+                    progress(Progress::Failed(&f));
+                    out.push(Err(f));
+                }
+                Ok(mut source) => {
+                    let mut k = 0usize;
+                    while let Some(item) = source.next_scan() {
+                        let r = item.map_err(|e| fail(Some(k), e)).and_then(|item| {
+                            k = item.index;
+                            let t = Instant::now();
+                            let ex = crate::trunk::extract(&item.scan, params)
+                                .map_err(|e| fail(Some(item.index), e))?;
+                            let meta = ScanMeta {
+                                source: source.name().to_string(),
+                                index: item.index,
+                                read_s: item.read_s,
+                                extract_s: t.elapsed().as_secs_f64(),
+                            };
+                            Ok(summarize_scan(meta, &item.scan, &ex, item.truth.as_ref()))
+                        });
+                        match &r {
+                            Ok(s) => progress(Progress::Scan(s)),
+                            Err(f) => progress(Progress::Failed(f)),
+                        }
+                        out.push(r);
+                        k += 1;
+                    }
+                }
+            }
+            progress(Progress::FileDone);
+            out
+        })
+        .collect();
+    let mut scans = Vec::new();
+    for r in per_file.into_iter().flatten() {
+        match r {
+            Ok(s) => scans.push(s),
+            Err(f) => failures.push(f),
+        }
+    }
+    Report::new(scans, failures, t0.elapsed().as_secs_f64())
+}
