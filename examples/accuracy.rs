@@ -25,7 +25,11 @@ fn main() -> anyhow::Result<()> {
             .map(|seed| {
                 let scene = generate_scene(kind, seed);
                 let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
-                let mut opts = if std::env::var("NOISE").as_deref() == Ok("0") { SimOptions::noiseless() } else { SimOptions::default() };
+                let mut opts = if std::env::var("NOISE").as_deref() == Ok("0") {
+                    SimOptions::noiseless()
+                } else {
+                    SimOptions::default()
+                };
                 if std::env::var("MIXED").as_deref() == Ok("0") {
                     opts.mixed_pixel_probability = 0.0;
                 }

@@ -10,7 +10,11 @@ fn main() -> anyhow::Result<()> {
     for seed in 1..=10 {
         let scene = generate_scene(SceneKind::Normal, seed);
         let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
-        let opts = if noise { SimOptions::default() } else { SimOptions::noiseless() };
+        let opts = if noise {
+            SimOptions::default()
+        } else {
+            SimOptions::noiseless()
+        };
         let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
         let sim = simulate(&scene, &sensor, &pose, &opts, seed)?;
         let ex = trunkline::trunk::extract(&sim.scan, &trunkline::params::Params::default())?;
@@ -18,7 +22,13 @@ fn main() -> anyhow::Result<()> {
         if std::env::var("LIST").is_ok() {
             for (i, t) in ex.trunks.iter().enumerate() {
                 if !ev.matches.iter().any(|m| m.trunk == i) {
-                    println!("ek {:+6.1} UNMATCHED seed {seed} circles {} points {} len {:.2}", t.fitting_error_m * 1e3, t.circles, t.points, t.length_m());
+                    println!(
+                        "ek {:+6.1} UNMATCHED seed {seed} circles {} points {} len {:.2}",
+                        t.fitting_error_m * 1e3,
+                        t.circles,
+                        t.points,
+                        t.length_m()
+                    );
                 }
             }
         }
@@ -33,14 +43,30 @@ fn main() -> anyhow::Result<()> {
                 let f = ex.sections.iter().find(|f| f.id == *id).unwrap();
                 for c in f.circles.iter().filter(|c| c.valid) {
                     n += 1;
-                    if r_true < c.r_sub_m { below += 1 } else if r_true > c.r_sup_m { above += 1 } else { inside += 1 }
+                    if r_true < c.r_sub_m {
+                        below += 1
+                    } else if r_true > c.r_sup_m {
+                        above += 1
+                    } else {
+                        inside += 1
+                    }
                     rel.push(((r_true - c.r_sub_m) / (c.r_sup_m - c.r_sub_m)).clamp(-2.0, 3.0));
                 }
             }
         }
     }
     rel.sort_by(f64::total_cmp);
-    println!("{n} circles: true R below R_sub {:.1} %, inside {:.1} %, above R_sup {:.1} %", 100.0 * below as f64 / n as f64, 100.0 * inside as f64 / n as f64, 100.0 * above as f64 / n as f64);
-    println!("position of true R in [sub, sup]: quartiles {:.2} {:.2} {:.2}", rel[n / 4], rel[n / 2], rel[3 * n / 4]);
+    println!(
+        "{n} circles: true R below R_sub {:.1} %, inside {:.1} %, above R_sup {:.1} %",
+        100.0 * below as f64 / n as f64,
+        100.0 * inside as f64 / n as f64,
+        100.0 * above as f64 / n as f64
+    );
+    println!(
+        "position of true R in [sub, sup]: quartiles {:.2} {:.2} {:.2}",
+        rel[n / 4],
+        rel[n / 2],
+        rel[3 * n / 4]
+    );
     Ok(())
 }

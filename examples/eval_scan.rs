@@ -18,7 +18,11 @@ fn main() -> anyhow::Result<()> {
     };
     let scene = generate_scene(kind, seed);
     let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
-    let opts = if std::env::var("NOISE").as_deref() == Ok("0") { SimOptions::noiseless() } else { SimOptions::default() };
+    let opts = if std::env::var("NOISE").as_deref() == Ok("0") {
+        SimOptions::noiseless()
+    } else {
+        SimOptions::default()
+    };
     let sim = simulate(&scene, &sensor, &pose, &opts, seed)?;
     let ex = trunkline::trunk::extract(&sim.scan, &trunkline::params::Params::default())?;
     let ev = evaluate(&ex.trunks, &sim.truth, DETECTABLE_MIN_ROWS);

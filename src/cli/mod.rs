@@ -5,6 +5,7 @@ mod common;
 mod crown;
 mod extract;
 mod info;
+mod report;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -25,6 +26,8 @@ enum Command {
     Extract(extract::ExtractArgs),
     /// Show what a scan file holds: format, points, rows, columns, bounds.
     Info(info::InfoArgs),
+    /// Fitting-error report (HTML, JSON, CSV) over many scans, in parallel.
+    Report(report::ReportArgs),
     /// Simulate a forest scan with ground truth (scenes of the paper's Fig. 13).
     Simulate(simulate::SimulateArgs),
     /// Branch model (12-sided frustums) from a rectified stereo pair (paper 002).
@@ -38,6 +41,7 @@ pub fn main() -> i32 {
         Command::Crown(args) => crown::run(args),
         Command::Extract(a) => extract::run(a),
         Command::Info(a) => info::run(a),
+        Command::Report(a) => report::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Branch(args) => branch::run(args),
     };

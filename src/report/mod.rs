@@ -58,7 +58,7 @@ use serde::Serialize;
 /// Decimated points kept per scan for its top-down map.
 pub const MAP_POINTS: usize = 3000;
 /// Decimated points kept for the side view (of one scan only).
-pub const SIDE_POINTS: usize = 4000;
+pub const SIDE_POINTS: usize = 8000;
 /// Lowest point height kept in a map, metres in the sensor frame (the paper's sensor is
 /// about 1 m above the ground, so the map is a slice from 0.5 m to 2.5 m above it).
 pub const MAP_SLICE_MIN_Z_M: f32 = -0.5;

@@ -193,7 +193,11 @@ mod tests {
         let (files, problems) = collect_inputs(&inputs);
         assert_eq!(
             files,
-            vec![good.join("a.las"), good.join("b.LAZ"), good.join("sub/c.mcap")]
+            vec![
+                good.join("a.las"),
+                good.join("b.LAZ"),
+                good.join("sub/c.mcap")
+            ]
         );
         assert_eq!(problems.len(), 3);
         assert!(problems[0].message.contains("empty folder"));

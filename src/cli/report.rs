@@ -1,0 +1,155 @@
+//! `trunkline report INPUT... -o report.html`: fitting-error report over many scans.
+
+use super::common::ScanInput;
+use super::extract::load_params;
+use anyhow::{bail, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use trunkline::io::write_atomic;
+use trunkline::report::{html, trunks_csv, Progress, Report};
+
+/// Fitting-error report (paper 003 §VI) over files and folders of scans: one
+/// self-contained HTML page, optionally JSON and CSV.
+#[derive(clap::Args, Debug)]
+#[command(
+    after_help = "Scans run in parallel (RAYON_NUM_THREADS sets the threads); a failing scan is listed in the report and the run exits with 2.\n\nExamples:\n  trunkline report scans/ -o report.html\n  scripts/make_dataset.sh set 100 && trunkline report set -o report.html --json report.json --csv trunks.csv"
+)]
+pub struct ReportArgs {
+    /// LAS/LAZ/MCAP files, or folders of them (searched one level deep).
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// HTML report to write (atomically).
+    #[arg(short = 'o', long, value_name = "HTML")]
+    pub output: PathBuf,
+    /// Also write the numbers as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Also write one CSV row per trunk.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Pipeline parameters (TOML), as for `extract`.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: ScanInput,
+}
+
+/// Fails early when an output's folder does not exist (before hours of work).
+fn check_output(path: &Path) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "{}: cannot write the output: folder {} does not exist",
+            path.display(),
+            dir.display()
+        );
+    }
+    if path.is_dir() {
+        bail!("{}: is a folder, expected a file name", path.display());
+    }
+    Ok(())
+}
+
+fn progress_bar() -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(0);
+    if let Ok(style) = ProgressStyle::with_template(
+        "{bar:40.cyan/blue} {pos}/{len} files  {msg}  [{elapsed_precise} < {eta}]",
+    ) {
+        pb.set_style(style);
+    }
+    pb
+}
+
+fn summary_line(report: &Report, out: &Path) -> String {
+    let s = &report.set;
+    let mut line = format!("{}: {} scans, {} trunks", out.display(), s.scans, s.trunks);
+    if let (Some(m), Some(b)) = (s.mean_fitting_error_m, s.share_below_5mm) {
+        line += &format!(
+            ", mean e_k {:.2} mm, |e_k| < 5 mm {:.1} %",
+            m * 1e3,
+            b * 100.0
+        );
+    }
+    if let Some(t) = &s.truth {
+        if let (Some(r), Some(p)) = (t.recall, t.precision) {
+            line += &format!(", recall {:.1} %, precision {:.1} %", r * 100.0, p * 100.0);
+        }
+    }
+    if let Some(w) = s.timings.wall_s {
+        line += &format!(", {w:.1} s");
+    }
+    if s.failed > 0 {
+        line += &format!("; {} FAILED", s.failed);
+    }
+    line
+}
+
+pub fn run(args: ReportArgs) -> Result<()> {
+    let params = load_params(args.params.as_deref())?;
+    let read = args.input.read_options()?;
+    let outputs: Vec<&PathBuf> = std::iter::once(&args.output)
+        .chain(args.json.iter())
+        .chain(args.csv.iter())
+        .collect();
+    for o in &outputs {
+        check_output(o)?;
+    }
+    let pb = progress_bar();
+    let (trunks, failed) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let on_progress = |p: Progress<'_>| match p {
+        Progress::Files(n) => pb.set_length(n as u64),
+        Progress::Scan(s) => {
+            let t = trunks.fetch_add(s.trunks.len(), Ordering::Relaxed) + s.trunks.len();
+            pb.set_message(format!(
+                "{t} trunks, {} failed",
+                failed.load(Ordering::Relaxed)
+            ));
+        }
+        Progress::Failed(f) => {
+            failed.fetch_add(1, Ordering::Relaxed);
+            let at = f.index.map(|i| format!(" (scan {i})")).unwrap_or_default();
+            pb.suspend(|| eprintln!("trunkline: {}{at}: {}", f.source, f.error));
+        }
+        Progress::FileDone => pb.inc(1),
+    };
+    let report = trunkline::report::run(&args.inputs, &read, &params, &on_progress);
+    pb.finish_and_clear();
+
+    let mut write_errors = Vec::new();
+    let page = html::render(&report);
+    let mut put = |path: &Path, body: &dyn Fn(&mut dyn std::io::Write) -> std::io::Result<()>| {
+        if let Err(e) = write_atomic(path, |w| body(w).map_err(|e| trunkline::Error::io(path, e))) {
+            write_errors.push(e.to_string());
+        }
+    };
+    put(&args.output, &|w| w.write_all(page.as_bytes()));
+    if let Some(p) = &args.json {
+        put(p, &|w| {
+            serde_json::to_writer_pretty(&mut *w, &report)?;
+            writeln!(w)
+        });
+    }
+    if let Some(p) = &args.csv {
+        put(p, &|w| trunks_csv::write(w, &report));
+    }
+    eprintln!("{}", summary_line(&report, &args.output));
+    for e in &write_errors {
+        eprintln!("trunkline: {e}");
+    }
+    match (report.failures.len(), write_errors.len()) {
+        (0, 0) => Ok(()),
+        (0, n) => bail!("{n} output file(s) could not be written"),
+        (n, _) => bail!(
+            "{n} input(s) or scan(s) failed; the report covers the {} that succeeded",
+            report.set.scans
+        ),
+    }
+}
