@@ -124,13 +124,12 @@ pub fn run(args: ReportArgs) -> Result<()> {
     pb.finish_and_clear();
 
     let mut write_errors = Vec::new();
-    let page = html::render(&report);
     let mut put = |path: &Path, body: &dyn Fn(&mut dyn std::io::Write) -> std::io::Result<()>| {
         if let Err(e) = write_atomic(path, |w| body(w).map_err(|e| trunkline::Error::io(path, e))) {
             write_errors.push(e.to_string());
         }
     };
-    put(&args.output, &|w| w.write_all(page.as_bytes()));
+    put(&args.output, &|w| html::write_html(w, &report));
     if let Some(p) = &args.json {
         put(p, &|w| {
             serde_json::to_writer_pretty(&mut *w, &report)?;

@@ -6,6 +6,37 @@ use super::svg::{self, esc};
 use super::{Report, GOOD_FIT_M};
 use std::fmt::Write;
 
+/// Buffers the page and hands it to an `io::Write` in 64 KiB pieces, so the page is
+/// never held whole (it grows with the number of scans: one map each).
+struct Sink<'a> {
+    buf: String,
+    w: &'a mut dyn std::io::Write,
+    err: Option<std::io::Error>,
+}
+
+impl Sink<'_> {
+    fn push_str(&mut self, s: &str) {
+        self.buf.push_str(s);
+        if self.buf.len() >= 1 << 16 {
+            self.flush();
+        }
+    }
+
+    fn flush(&mut self) {
+        if self.err.is_none() {
+            self.err = self.w.write_all(self.buf.as_bytes()).err();
+        }
+        self.buf.clear();
+    }
+}
+
+impl std::fmt::Write for Sink<'_> {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        self.push_str(s);
+        Ok(())
+    }
+}
+
 const CSS: &str = r#"
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,Helvetica,Arial,sans-serif;color:#111;background:#fff;margin:2em auto;max-width:1100px;padding:0 1em;line-height:1.35}
 h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;border-bottom:1px solid #999;margin-top:1.6em}
@@ -23,7 +54,7 @@ svg.figure{max-width:100%;height:auto;display:block}
 .err{color:#a00}
 @media print{body{margin:0;max-width:none;font-size:10pt}h2{break-after:avoid;page-break-after:avoid}
 thead{display:table-header-group}table{font-size:7.5pt}.tw{overflow:visible}tr{break-inside:avoid}*{print-color-adjust:exact;-webkit-print-color-adjust:exact}
-.maps figure,.maps svg.figure{width:31%}@page{margin:12mm}}
+.figs figure{width:48%}.figs svg.figure{width:100%}.maps figure{width:31%}.maps svg.figure{width:100%}@page{margin:12mm}}
 "#;
 
 fn mm(v: Option<f64>) -> String {
@@ -47,7 +78,7 @@ fn rows_of(report: &Report) -> Vec<(&SetSummary, bool)> {
     rows
 }
 
-fn fit_table(out: &mut String, report: &Report) {
+fn fit_table(out: &mut Sink<'_>, report: &Report) {
     out.push_str(r#"<div class="tw"><table><thead><tr><th class="l">set</th><th>scans</th><th>failed</th><th>trunks</th><th>trunks / scan</th><th>mean e<sub>k</sub>, mm</th><th>mean |e<sub>k</sub>|, mm</th><th>median |e<sub>k</sub>|, mm</th><th>|e<sub>k</sub>| &lt; 5 mm</th><th>WHOLE</th><th>NON_BRANCHED</th><th>BRANCHED</th><th>extract / scan, ms</th></tr></thead><tbody>"#);
     for (s, total) in rows_of(report) {
         let per = (s.scans > 0).then(|| s.trunks as f64 / s.scans as f64);
@@ -73,7 +104,7 @@ fn fit_table(out: &mut String, report: &Report) {
     out.push_str(r#"<tr class="paper"><td class="l">paper 003 §VI (real scans)</td><td>100</td><td></td><td>2103</td><td>21.0</td><td>6.27</td><td></td><td></td><td>88.96 %</td><td></td><td></td><td></td><td></td></tr></tbody></table></div>"#);
 }
 
-fn truth_table(out: &mut String, report: &Report) {
+fn truth_table(out: &mut Sink<'_>, report: &Report) {
     out.push_str(r#"<div class="tw"><table><thead><tr><th class="l">set</th><th>scans</th><th>detectable</th><th>detected</th><th>recall</th><th>recall (any point)</th><th>trunks</th><th>precision</th><th>radius error mean, mm</th><th>radius RMSE, mm</th><th>position error mean, mm</th><th>median, mm</th><th>axis error mean, °</th><th>median, °</th></tr></thead><tbody>"#);
     for (s, total) in rows_of(report) {
         let Some(t) = &s.truth else { continue };
@@ -102,16 +133,27 @@ fn truth_table(out: &mut String, report: &Report) {
     out.push_str("</tbody></table></div>");
 }
 
-fn figure(out: &mut String, svg: &str, caption: &str) {
+fn figure(out: &mut Sink<'_>, svg: &str, caption: &str) {
     let _ = write!(
         out,
         "<figure>{svg}<figcaption>{caption}</figcaption></figure>"
     );
 }
 
-/// Renders the whole page.
+/// Renders the whole page into a string.
 pub fn render(report: &Report) -> String {
-    let mut o = String::with_capacity(1 << 20);
+    let mut v = Vec::new();
+    write_html(&mut v, report).expect("writing to memory");
+    String::from_utf8(v).expect("the page is UTF-8")
+}
+
+/// Writes the whole page to `w`, piece by piece.
+pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Result<()> {
+    let mut o = Sink {
+        buf: String::with_capacity(1 << 17),
+        w,
+        err: None,
+    };
     let _ = write!(
         o,
         r#"<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1"><title>trunkline report: {} scans, {} trunks</title><style>{CSS}</style></head><body>"#,
@@ -249,5 +291,6 @@ pub fn render(report: &Report) -> String {
         }
     }
     o.push_str("</tbody></table></div></body></html>\n");
-    o
+    o.flush();
+    o.err.map_or(Ok(()), Err)
 }

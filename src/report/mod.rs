@@ -153,6 +153,25 @@ pub struct PointSample {
     pub of: u64,
 }
 
+/// Decimated map points of a scan: x, y in the sensor frame, centimetres (i16: ±327 m),
+/// so that a summary costs little memory (4 bytes a point).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MapSample {
+    /// The kept points, cm.
+    pub xy_cm: Vec<[i16; 2]>,
+    /// Points the sample was drawn from.
+    pub of: u64,
+}
+
+impl MapSample {
+    /// The points in metres.
+    pub fn points_m(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.xy_cm
+            .iter()
+            .map(|p| (p[0] as f64 / 100.0, p[1] as f64 / 100.0))
+    }
+}
+
 /// One scan reduced to what the report needs.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ScanSummary {
@@ -178,7 +197,7 @@ pub struct ScanSummary {
     pub truth: Option<ScanTruth>,
     /// Map points (a height slice, decimated).
     #[serde(skip)]
-    pub map: PointSample,
+    pub map: MapSample,
     /// Side-view points (all heights, decimated); only kept for the scan shown.
     #[serde(skip)]
     pub side: PointSample,
@@ -203,7 +222,7 @@ pub struct ScanFailure {
     pub error: String,
 }
 
-/// Every `step`-th point so that at most `max` remain, with a filter.
+/// Every `step`-th point so that at most `max` remain.
 fn sample<'a, I>(points: I, total: usize, max: usize) -> PointSample
 where
     I: Iterator<Item = &'a crate::scan::Point>,
@@ -284,7 +303,17 @@ pub fn summarize_scan(
     });
     let slice = |p: &&crate::scan::Point| (MAP_SLICE_MIN_Z_M..=MAP_SLICE_MAX_Z_M).contains(&p.z);
     let in_slice = scan.points().filter(slice).count();
-    let map = sample(scan.points().filter(slice), in_slice, MAP_POINTS);
+    let step = in_slice.div_ceil(MAP_POINTS).max(1);
+    let cm = |v: f32| (v * 100.0).round().clamp(i16::MIN as f32, i16::MAX as f32) as i16;
+    let map = MapSample {
+        xy_cm: scan
+            .points()
+            .filter(slice)
+            .step_by(step)
+            .map(|p| [cm(p.x), cm(p.y)])
+            .collect(),
+        of: in_slice as u64,
+    };
     let side = sample(scan.points(), scan.point_count(), SIDE_POINTS);
     ScanSummary {
         meta,
@@ -299,6 +328,15 @@ pub fn summarize_scan(
         map,
         side,
     }
+}
+
+/// Order of preference for the side view: most trunks, then first source and index.
+pub fn side_view_key(s: &ScanSummary) -> (std::cmp::Reverse<usize>, &str, usize) {
+    (
+        std::cmp::Reverse(s.trunks.len()),
+        s.meta.source.as_str(),
+        s.meta.index,
+    )
 }
 
 /// A whole report: the set's numbers, per-scene-kind groups, per-scan summaries and the
@@ -322,8 +360,9 @@ pub struct Report {
 
 impl Report {
     /// Builds the report from the scans' summaries (any order: they are sorted by source
-    /// and index) and failures; `wall_s` is the run's wall time. Only the side-view scan
-    /// keeps its side sample (the scan with the most trunks, first in order on ties).
+    /// and index) and failures; `wall_s` is the run's wall time. The side view shows the
+    /// scan with the most trunks (first in order on ties, [`side_view_key`]); only it
+    /// keeps its side sample.
     pub fn new(mut scans: Vec<ScanSummary>, mut failures: Vec<ScanFailure>, wall_s: f64) -> Self {
         scans.sort_by(|a, b| {
             (a.meta.source.as_str(), a.meta.index).cmp(&(b.meta.source.as_str(), b.meta.index))
@@ -332,7 +371,7 @@ impl Report {
         let side_view = scans
             .iter()
             .enumerate()
-            .max_by(|(i, a), (j, b)| a.trunks.len().cmp(&b.trunks.len()).then(j.cmp(i)))
+            .min_by(|(_, a), (_, b)| side_view_key(a).cmp(&side_view_key(b)))
             .map(|(i, _)| i);
         for (i, s) in scans.iter_mut().enumerate() {
             if Some(i) != side_view {

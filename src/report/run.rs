@@ -6,11 +6,14 @@
 //! not be read or extracted) become [`ScanFailure`]s and do not stop the others.
 
 use super::source::{collect_inputs, open_source};
-use super::{summarize_scan, Report, ScanFailure, ScanMeta, ScanSummary};
+use super::{
+    side_view_key, summarize_scan, PointSample, Report, ScanFailure, ScanMeta, ScanSummary,
+};
 use crate::io::ReadOptions;
 use crate::params::Params;
 use rayon::prelude::*;
 use std::path::PathBuf;
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// What the run reports as it goes (for a progress bar).
@@ -48,6 +51,19 @@ pub fn run(
         progress(Progress::Failed(f));
     }
     progress(Progress::Files(files.len()));
+    // The side view needs one scan's side sample: keep only the best candidate's, here,
+    // so that summaries stay small (memory independent of the number of scans).
+    type Key = (std::cmp::Reverse<usize>, String, usize);
+    let side: Mutex<Option<(Key, PointSample)>> = Mutex::new(None);
+    let keep_side = |s: &mut ScanSummary| {
+        let sample = std::mem::take(&mut s.side);
+        let (r, src, i) = side_view_key(s);
+        let key = (r, src.to_string(), i);
+        let mut best = side.lock().unwrap_or_else(|e| e.into_inner());
+        if best.as_ref().is_none_or(|(k, _)| key < *k) {
+            *best = Some((key, sample));
+        }
+    };
     let per_file: Vec<Vec<Result<ScanSummary, ScanFailure>>> = files
         .par_iter()
         .map(|path| {
@@ -78,7 +94,9 @@ pub fn run(
                                 read_s: item.read_s,
                                 extract_s: t.elapsed().as_secs_f64(),
                             };
-                            Ok(summarize_scan(meta, &item.scan, &ex, item.truth.as_ref()))
+                            let mut s = summarize_scan(meta, &item.scan, &ex, item.truth.as_ref());
+                            keep_side(&mut s);
+                            Ok(s)
                         });
                         match &r {
                             Ok(s) => progress(Progress::Scan(s)),
@@ -98,6 +116,14 @@ pub fn run(
         match r {
             Ok(s) => scans.push(s),
             Err(f) => failures.push(f),
+        }
+    }
+    if let Some(((_, src, i), sample)) = side.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        if let Some(s) = scans
+            .iter_mut()
+            .find(|s| s.meta.source == src && s.meta.index == i)
+        {
+            s.side = sample;
         }
     }
     Report::new(scans, failures, t0.elapsed().as_secs_f64())

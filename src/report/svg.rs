@@ -360,18 +360,16 @@ pub fn scan_map(scan: &ScanSummary) -> String {
         .unzip();
     let xs = extent(
         scan.map
-            .points
-            .iter()
-            .map(|p| p[0] as f64)
+            .points_m()
+            .map(|p| p.0)
             .chain(tx.iter().copied())
             .chain([0.0]),
         (-10.0, 10.0),
     );
     let ys = extent(
         scan.map
-            .points
-            .iter()
-            .map(|p| p[1] as f64)
+            .points_m()
+            .map(|p| p.1)
             .chain(ty.iter().copied())
             .chain([0.0]),
         (-10.0, 10.0),
@@ -401,10 +399,7 @@ pub fn scan_map(scan: &ScanSummary) -> String {
     ax.frame(&mut s, "x, m", "y, m");
     dots(
         &mut s,
-        scan.map
-            .points
-            .iter()
-            .map(|p| (ax.px(p[0] as f64), ax.py(p[1] as f64))),
+        scan.map.points_m().map(|(x, y)| (ax.px(x), ax.py(y))),
         "#808080",
         1.4,
     );
