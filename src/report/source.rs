@@ -160,9 +160,15 @@ impl ScanSource for LasSource {
 /// LAS/LAZ).
 pub fn open_source(path: &Path, options: &ReadOptions) -> Result<Box<dyn ScanSource>> {
     match extension(path).as_deref() {
-        // TODO(robot branch): return an MCAP source yielding one ScanItem per
-        // PointCloud2 message (index = message index, truth = None) once `io::mcap`
-        // is merged.
+        // TODO(robot branch): once `io::mcap` is merged, return an MCAP source here:
+        //   struct McapSource { name: String, reader: crate::io::mcap::McapScanReader }
+        //   next_scan: let t0 = Instant::now(); self.reader.next().map(|r| r.map(|m|
+        //     ScanItem { index: m.index, scan: m.cloud.scan, truth: None,
+        //                read_s: t0.elapsed().as_secs_f64() }))
+        //   opened with McapScanReader::open(path, &McapReadOptions { scan: *options,
+        //     ..Default::default() }).
+        // The scans of one file then run one after the other in their worker (files
+        // run in parallel); a bad message is one failure and the file goes on.
         Some("mcap") => Err(Error::format(
             path,
             "MCAP input not available in this build (use LAS/LAZ)",
