@@ -39,6 +39,7 @@
 //! ```
 
 pub mod html;
+mod plot;
 pub mod run;
 pub mod source;
 pub mod stats;
