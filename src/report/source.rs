@@ -7,8 +7,7 @@
 //! then says what is wrong).
 //!
 //! A [`ScanSource`] yields the scans of one input: one for LAS/LAZ, one per message for
-//! MCAP. MCAP is the hook for the `robot` branch: [`open_source`] answers "not available
-//! in this build" until that reader is merged (see the TODO there).
+//! MCAP ([`McapSource`], streamed one message at a time).
 
 use crate::io::ReadOptions;
 use crate::scan::Scan;
@@ -156,23 +155,45 @@ impl ScanSource for LasSource {
     }
 }
 
+/// An MCAP file: one scan per PointCloud2 message, decoded one at a time. A bad
+/// message is one failure and the file goes on.
+pub struct McapSource {
+    name: String,
+    reader: crate::io::mcap::McapScanReader,
+}
+
+impl ScanSource for McapSource {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn next_scan(&mut self) -> Option<Result<ScanItem>> {
+        let t0 = Instant::now();
+        self.reader.next().map(|r| {
+            r.map(|m| ScanItem {
+                index: m.index,
+                scan: m.cloud.scan,
+                truth: None,
+                read_s: t0.elapsed().as_secs_f64(),
+            })
+        })
+    }
+}
+
 /// Opens the source of one scan file, by extension (anything but `.mcap` is read as
 /// LAS/LAZ).
 pub fn open_source(path: &Path, options: &ReadOptions) -> Result<Box<dyn ScanSource>> {
     match extension(path).as_deref() {
-        // TODO(robot branch): once `io::mcap` is merged, return an MCAP source here:
-        //   struct McapSource { name: String, reader: crate::io::mcap::McapScanReader }
-        //   next_scan: let t0 = Instant::now(); self.reader.next().map(|r| r.map(|m|
-        //     ScanItem { index: m.index, scan: m.cloud.scan, truth: None,
-        //                read_s: t0.elapsed().as_secs_f64() }))
-        //   opened with McapScanReader::open(path, &McapReadOptions { scan: *options,
-        //     ..Default::default() }).
-        // The scans of one file then run one after the other in their worker (files
-        // run in parallel); a bad message is one failure and the file goes on.
-        Some("mcap") => Err(Error::format(
-            path,
-            "MCAP input not available in this build (use LAS/LAZ)",
-        )),
+        Some("mcap") => Ok(Box::new(McapSource {
+            name: path.display().to_string(),
+            reader: crate::io::mcap::McapScanReader::open(
+                path,
+                &crate::io::mcap::McapReadOptions {
+                    scan: *options,
+                    ..Default::default()
+                },
+            )?,
+        })),
         _ => Ok(Box::new(LasSource::new(path, options))),
     }
 }
@@ -208,7 +229,11 @@ mod tests {
         assert_eq!(problems.len(), 3);
         assert!(problems[0].message.contains("empty folder"));
         assert!(problems[1].message.contains("1 other files ignored"));
-        let mcap = open_source(&good.join("sub/c.mcap"), &ReadOptions::default());
-        assert!(mcap.err().unwrap().to_string().contains("MCAP"));
+        // A one-byte "MCAP" file: opening or the first read is a clear error naming it.
+        let err = match open_source(&good.join("sub/c.mcap"), &ReadOptions::default()) {
+            Err(e) => e.to_string(),
+            Ok(mut src) => src.next_scan().unwrap().err().unwrap().to_string(),
+        };
+        assert!(err.contains("c.mcap"), "{err}");
     }
 }
