@@ -11,21 +11,27 @@ pub fn write_atomic<F>(path: &Path, body: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> Result<()>,
 {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let tmp = tempfile::Builder::new()
-        .prefix(".trunkline-")
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(|e| Error::io(path, e))?;
+    let tmp = temp_beside(path)?;
     {
         let mut w = BufWriter::new(tmp.as_file());
         body(&mut w)?;
         w.flush().map_err(|e| Error::io(path, e))?;
     }
     publish(tmp, path)
+}
+
+/// A temporary file in the folder of `path` (so the final rename stays on one file
+/// system), to be finished with [`publish`]; it is removed if dropped unpublished.
+pub fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    tempfile::Builder::new()
+        .prefix(".trunkline-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| Error::io(path, e))
 }
 
 /// Gives a finished temporary file the usual permissions (0644; tempfile creates 0600)

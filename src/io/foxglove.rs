@@ -238,15 +238,7 @@ impl LandmarkMcapWriter {
     /// Starts `path` (written to a temporary file until [`Self::finish`]).
     pub fn create(path: &Path) -> Result<Self> {
         let err = |e: mcap::McapError| Error::format(path, format!("MCAP write: {e}"));
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let tmp = tempfile::Builder::new()
-            .prefix(".trunkline-")
-            .suffix(".tmp")
-            .tempfile_in(dir)
-            .map_err(|e| Error::io(path, e))?;
+        let tmp = super::atomic::temp_beside(path)?;
         let file = tmp.reopen().map_err(|e| Error::io(path, e))?;
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -370,8 +362,7 @@ impl LandmarkMcapWriter {
         let mut out = writer.into_inner();
         out.flush().map_err(|e| Error::io(&path, e))?;
         drop(out);
-        tmp.persist(&path).map_err(|e| Error::io(&path, e.error))?;
-        Ok(())
+        super::atomic::publish(tmp, &path)
     }
 }
 

@@ -369,15 +369,7 @@ pub fn write_las(path: &Path, scan: &Scan) -> Result<()> {
         .into_header()
         .map_err(|e| Error::Input(format!("LAS header: {e}")))?;
 
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let tmp = tempfile::Builder::new()
-        .prefix(".trunkline-")
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(|e| Error::io(path, e))?;
+    let tmp = super::atomic::temp_beside(path)?;
     {
         let file = tmp.as_file().try_clone().map_err(|e| Error::io(path, e))?;
         let mut w = BufWriter::new(file);
