@@ -15,6 +15,7 @@ pub mod eval;
 pub mod geometry;
 pub mod imaging;
 pub mod io;
+pub mod localize;
 pub mod params;
 pub mod scan;
 pub mod sim;

@@ -1,0 +1,216 @@
+//! Parameters of the trunk registration. The paper gives none (its conclusion only names
+//! the step); every default below was set on the simulated pairs of
+//! `examples/register_eval.rs` and is documented with its meaning and unit.
+
+use crate::{Error, Result};
+
+/// Parameters of [`register`](super::register), one struct per concern.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RegisterParams {
+    /// Association (invariants and consensus).
+    pub associate: AssociateParams,
+    /// Least-squares refinement.
+    pub refine: RefineParams,
+    /// When a result is "not enough structure".
+    pub degeneracy: DegeneracyParams,
+}
+
+/// Pairwise invariants and the consensus over them ([`super::associate`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AssociateParams {
+    /// Two trunks may correspond when their radii differ by at most
+    /// `radius_abs_tol_m + radius_rel_tol · max(r_a, r_b)`. Default 0.04 m.
+    pub radius_abs_tol_m: f64,
+    /// See `radius_abs_tol_m`. Default 0.2.
+    pub radius_rel_tol: f64,
+    /// Base tolerance on the separation of two trunks (measured between their crossings of
+    /// the plane through the sensor perpendicular to up), metres. Default 0.12.
+    pub distance_tol_m: f64,
+    /// Relative part of the separation tolerance (errors of the up estimate grow with
+    /// range). Default 0.01.
+    pub distance_rel_tol: f64,
+    /// Largest sensor height change along up between the two scans that the separation
+    /// test allows for (it moves the crossings of leaning trunks), metres. Default 1.5.
+    pub height_change_max_m: f64,
+    /// Tolerance on the angle between two trunks' directions, radians. Default 2°.
+    pub angle_tol_rad: f64,
+    /// At most this many candidate correspondences (best radius agreement first) enter
+    /// the consensus graph. Default 1500.
+    pub max_candidates: usize,
+    /// Node budget of the maximum-clique search (it returns the best clique found when
+    /// exhausted). Default 200 000.
+    pub max_clique_steps: usize,
+}
+
+/// Gauss–Newton on SE(3) over point-to-line distances ([`super::refine`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RefineParams {
+    /// Points sampled along each axis segment (ends included). Default 5.
+    pub samples_per_segment: usize,
+    /// Scale of the point-to-line residuals (Cauchy loss), metres. Default 0.02.
+    pub line_sigma_m: f64,
+    /// Scale of the along-axis distance of the trunk feet (bottom ends; Cauchy loss):
+    /// feet pin the translation along near-parallel trunks, but a foot hidden by
+    /// undergrowth is an outlier. Default 0.05 m.
+    pub foot_sigma_m: f64,
+    /// Gauss–Newton iterations at most. Default 20.
+    pub max_iterations: usize,
+    /// A correspondence is an inlier when its median point-to-line distance is below
+    /// this, metres. Default 0.15.
+    pub inlier_distance_m: f64,
+    /// … and its directions agree within this, radians. Default 3°.
+    pub inlier_angle_rad: f64,
+}
+
+/// When a result is flagged "not enough structure" ([`super::Degeneracy`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DegeneracyParams {
+    /// Fewest inlier correspondences. Default 3.
+    pub min_inliers: usize,
+    /// Largest standard deviation of a translation component, metres. Default 0.05.
+    pub max_translation_std_m: f64,
+    /// Largest standard deviation of a rotation component, radians. Default 0.5°.
+    pub max_rotation_std_rad: f64,
+    /// Inlier crossings whose minor spread (standard deviation across their best-fit
+    /// line) is below this are collinear, metres. Default 0.3.
+    pub min_spread_m: f64,
+    /// Inlier directions all within this of their mean are parallel, radians.
+    /// Default 2°. Parallel and collinear inliers are degenerate.
+    pub parallel_tol_rad: f64,
+    /// A rival hypothesis (a consensus among the correspondences the result rejects)
+    /// with at least `inliers − rival_margin` inliers makes the result ambiguous.
+    /// Default 1.
+    pub rival_margin: usize,
+}
+
+impl Default for AssociateParams {
+    fn default() -> Self {
+        AssociateParams {
+            radius_abs_tol_m: 0.04,
+            radius_rel_tol: 0.2,
+            distance_tol_m: 0.12,
+            distance_rel_tol: 0.01,
+            height_change_max_m: 1.5,
+            angle_tol_rad: 2f64.to_radians(),
+            max_candidates: 1500,
+            max_clique_steps: 200_000,
+        }
+    }
+}
+
+impl Default for RefineParams {
+    fn default() -> Self {
+        RefineParams {
+            samples_per_segment: 5,
+            line_sigma_m: 0.02,
+            foot_sigma_m: 0.05,
+            max_iterations: 20,
+            inlier_distance_m: 0.15,
+            inlier_angle_rad: 3f64.to_radians(),
+        }
+    }
+}
+
+impl Default for DegeneracyParams {
+    fn default() -> Self {
+        DegeneracyParams {
+            min_inliers: 3,
+            max_translation_std_m: 0.05,
+            max_rotation_std_rad: 0.5f64.to_radians(),
+            min_spread_m: 0.3,
+            parallel_tol_rad: 2f64.to_radians(),
+            rival_margin: 1,
+        }
+    }
+}
+
+impl Default for RegisterParams {
+    fn default() -> Self {
+        RegisterParams {
+            associate: AssociateParams::default(),
+            refine: RefineParams::default(),
+            degeneracy: DegeneracyParams::default(),
+        }
+    }
+}
+
+fn check(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(Error::param(name, format!("{v} is outside [{lo}, {hi}]")))
+    }
+}
+
+impl RegisterParams {
+    /// Checks every field; the error names it (`register.<stage>.<field>`).
+    pub fn validate(&self) -> Result<()> {
+        let a = &self.associate;
+        check("register.associate.radius_abs_tol_m", a.radius_abs_tol_m, 0.0, 1.0)?;
+        check("register.associate.radius_rel_tol", a.radius_rel_tol, 0.0, 1.0)?;
+        check("register.associate.distance_tol_m", a.distance_tol_m, 1e-4, 5.0)?;
+        check("register.associate.distance_rel_tol", a.distance_rel_tol, 0.0, 0.5)?;
+        check(
+            "register.associate.height_change_max_m",
+            a.height_change_max_m,
+            0.0,
+            50.0,
+        )?;
+        check("register.associate.angle_tol_rad", a.angle_tol_rad, 1e-5, 0.5)?;
+        if a.max_candidates < 3 || a.max_clique_steps == 0 {
+            return Err(Error::param(
+                "register.associate.max_candidates",
+                "needs at least 3 candidates and a positive clique budget",
+            ));
+        }
+        let r = &self.refine;
+        if !(2..=64).contains(&r.samples_per_segment) {
+            return Err(Error::param(
+                "register.refine.samples_per_segment",
+                format!("{} is outside [2, 64]", r.samples_per_segment),
+            ));
+        }
+        check("register.refine.line_sigma_m", r.line_sigma_m, 1e-5, 1.0)?;
+        check("register.refine.foot_sigma_m", r.foot_sigma_m, 1e-5, 10.0)?;
+        check("register.refine.max_iterations", r.max_iterations as f64, 1.0, 1000.0)?;
+        check("register.refine.inlier_distance_m", r.inlier_distance_m, 1e-4, 5.0)?;
+        check("register.refine.inlier_angle_rad", r.inlier_angle_rad, 1e-5, 1.0)?;
+        let d = &self.degeneracy;
+        check("register.degeneracy.min_inliers", d.min_inliers as f64, 3.0, 1e6)?;
+        check(
+            "register.degeneracy.max_translation_std_m",
+            d.max_translation_std_m,
+            1e-6,
+            100.0,
+        )?;
+        check(
+            "register.degeneracy.max_rotation_std_rad",
+            d.max_rotation_std_rad,
+            1e-7,
+            3.2,
+        )?;
+        check("register.degeneracy.min_spread_m", d.min_spread_m, 0.0, 100.0)?;
+        check("register.degeneracy.parallel_tol_rad", d.parallel_tol_rad, 0.0, 1.6)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_bad_values_name_the_field() {
+        RegisterParams::default().validate().unwrap();
+        let mut p = RegisterParams::default();
+        p.refine.line_sigma_m = f64::NAN;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("register.refine.line_sigma_m"), "{e}");
+        let mut p = RegisterParams::default();
+        p.degeneracy.min_inliers = 2;
+        assert!(p.validate().is_err());
+    }
+}
