@@ -36,10 +36,7 @@ pub fn robust_mode(values: &[f64], window: f64) -> Option<f64> {
 
 /// True when every match pairs two bit-identical landmarks: the transform is the identity.
 pub fn is_exact_identity(a: &ScanLandmarks, b: &ScanLandmarks, matches: &[Candidate]) -> bool {
-    !matches.is_empty()
-        && matches
-            .iter()
-            .all(|m| a.landmarks[m.a] == b.landmarks[m.b])
+    !matches.is_empty() && matches.iter().all(|m| a.landmarks[m.a] == b.landmarks[m.b])
 }
 
 /// The first `a_from_b` from `matches` (module docs); `None` for fewer than two matches

@@ -187,7 +187,10 @@ mod tests {
             UnitQuaternion::from_euler_angles(0.08, -0.1, 0.6),
         );
         // B sees trunks 5, 0, 2, 3 of A (in that order) and one of its own.
-        let mut b: Vec<Landmark> = [5, 0, 2, 3].iter().map(|&i| a[i].transformed(&iso)).collect();
+        let mut b: Vec<Landmark> = [5, 0, 2, 3]
+            .iter()
+            .map(|&i| a[i].transformed(&iso))
+            .collect();
         b.push(Landmark::new(Vec3::new(-9.0, 2.0, -1.0), Vec3::new(-9.0, 2.0, 4.0), 0.15).unwrap());
         let (sa, sb) = (ScanLandmarks::new(a), ScanLandmarks::new(b));
         let mut m = associate(&sa, &sb, &AssociateParams::default()).matches();
@@ -203,7 +206,11 @@ mod tests {
     fn empty_sets_give_no_candidates() {
         let e = ScanLandmarks::new(Vec::new());
         let a = ScanLandmarks::new(forest());
-        assert!(associate(&e, &a, &AssociateParams::default()).matches().is_empty());
-        assert!(associate(&a, &e, &AssociateParams::default()).matches().is_empty());
+        assert!(associate(&e, &a, &AssociateParams::default())
+            .matches()
+            .is_empty());
+        assert!(associate(&a, &e, &AssociateParams::default())
+            .matches()
+            .is_empty());
     }
 }

@@ -26,10 +26,17 @@ pub struct Landmark {
     pub direction: Vec3,
     /// Radius, metres.
     pub radius_m: f64,
+    /// Range from the sensor at which the foot (bottom end) was observed, metres: the
+    /// foot's height is known to about a row step times this range.
+    pub foot_range_m: f64,
+    /// Where the axis meets the ground, if the scan saw the ground around the trunk
+    /// ([`super::ground::attach_ground_feet`]).
+    pub ground_foot_m: Option<Vec3>,
 }
 
 impl Landmark {
-    /// A landmark from its segment ends; `None` for coincident or non-finite ends or a
+    /// A landmark from its segment ends, its foot observed from the frame origin;
+    /// `None` for coincident or non-finite ends or a
     /// non-finite or negative radius.
     pub fn new(bottom_m: Vec3, top_m: Vec3, radius_m: f64) -> Option<Self> {
         let d = (top_m - bottom_m).try_normalize(1e-9)?;
@@ -39,6 +46,8 @@ impl Landmark {
             top_m,
             direction: d,
             radius_m,
+            foot_range_m: bottom_m.norm(),
+            ground_foot_m: None,
         })
     }
 
@@ -49,6 +58,8 @@ impl Landmark {
             top_m: t.top_m,
             direction: t.direction,
             radius_m: t.radius_m,
+            foot_range_m: t.bottom_m.norm(),
+            ground_foot_m: None,
         }
     }
 
@@ -77,6 +88,10 @@ impl Landmark {
             top_m: iso.transform_point(&Point3::from(self.top_m)).coords,
             direction: iso.rotation * self.direction,
             radius_m: self.radius_m,
+            foot_range_m: self.foot_range_m,
+            ground_foot_m: self
+                .ground_foot_m
+                .map(|g| iso.transform_point(&Point3::from(g)).coords),
         }
     }
 }
@@ -145,7 +160,11 @@ pub fn reference_up(landmarks: &[Landmark]) -> Vec3 {
     let dirs: Vec<(Vec3, f64)> = landmarks
         .iter()
         .map(|l| {
-            let d = if l.direction.z < 0.0 { -l.direction } else { l.direction };
+            let d = if l.direction.z < 0.0 {
+                -l.direction
+            } else {
+                l.direction
+            };
             (d, l.length_m().max(0.1))
         })
         .collect();

@@ -4,8 +4,8 @@
 //! A map trunk keeps the axis segments of its last observations (moved into the map
 //! frame); its axis is the least-squares line through points sampled on them
 //! ([`fit_line3`]), its extent the union of their projections, its foot the lowest
-//! observed bottom end (a foot hidden by undergrowth is only ever too high), its radius
-//! the mean.
+//! observed bottom end (a foot hidden by undergrowth is only ever too high), its ground
+//! foot the mean of the observed ones projected on the axis, its radius the mean.
 
 use super::associate::Candidate;
 use super::landmark::Landmark;
@@ -50,7 +50,8 @@ pub struct MapLandmark {
     pub observations: usize,
     /// Index of the last scan that saw it.
     pub last_seen: usize,
-    segments: Vec<(Vec3, Vec3)>,
+    segments: Vec<(Vec3, Vec3, f64)>,
+    ground_feet: Vec<Vec3>,
     radius_sum_m: f64,
 }
 
@@ -61,7 +62,8 @@ impl MapLandmark {
             landmark: l,
             observations: 1,
             last_seen: scan,
-            segments: vec![(l.bottom_m, l.top_m)],
+            segments: vec![(l.bottom_m, l.top_m, l.foot_range_m)],
+            ground_feet: l.ground_foot_m.into_iter().collect(),
             radius_sum_m: l.radius_m,
         }
     }
@@ -73,11 +75,17 @@ impl MapLandmark {
         if self.segments.len() == MAX_OBSERVATIONS {
             self.segments.remove(0);
         }
-        self.segments.push((l.bottom_m, l.top_m));
+        self.segments.push((l.bottom_m, l.top_m, l.foot_range_m));
+        if let Some(g) = l.ground_foot_m {
+            if self.ground_feet.len() == MAX_OBSERVATIONS {
+                self.ground_feet.remove(0);
+            }
+            self.ground_feet.push(g);
+        }
         let pts: Vec<Vec3> = self
             .segments
             .iter()
-            .flat_map(|(b, t)| {
+            .flat_map(|(b, t, _)| {
                 (0..FIT_SAMPLES).map(move |s| b + (t - b) * (s as f64 / (FIT_SAMPLES - 1) as f64))
             })
             .collect();
@@ -90,20 +98,29 @@ impl MapLandmark {
             dir = -dir;
         }
         let along = |p: &Vec3| (p - line.point_m).dot(&dir);
-        let lo = self
+        let (lo, foot_range_m) = self
             .segments
             .iter()
-            .map(|(b, _)| along(b))
-            .fold(f64::INFINITY, f64::min);
+            .map(|(b, _, r)| (along(b), *r))
+            .fold((f64::INFINITY, 0.0), |x, y| if y.0 < x.0 { y } else { x });
         let hi = self
             .segments
             .iter()
-            .map(|(_, t)| along(t))
+            .map(|(_, t, _)| along(t))
             .fold(f64::NEG_INFINITY, f64::max);
         let radius = self.radius_sum_m / self.observations as f64;
         if let Some(fused) = Landmark::new(line.point_m + dir * lo, line.point_m + dir * hi, radius)
         {
-            self.landmark = fused;
+            let ground_foot_m = (!self.ground_feet.is_empty()).then(|| {
+                let h =
+                    self.ground_feet.iter().map(along).sum::<f64>() / self.ground_feet.len() as f64;
+                line.point_m + dir * h
+            });
+            self.landmark = Landmark {
+                foot_range_m,
+                ground_foot_m,
+                ..fused
+            };
         }
     }
 }
@@ -167,13 +184,22 @@ impl LandmarkMap {
         let mut cands = Vec::new();
         for (ia, la) in map.iter().enumerate() {
             for (ib, lb) in scan.iter().enumerate() {
-                let tol = radius.radius_abs_tol_m + radius.radius_rel_tol * la.radius_m.max(lb.radius_m);
+                let tol =
+                    radius.radius_abs_tol_m + radius.radius_rel_tol * la.radius_m.max(lb.radius_m);
                 if (la.radius_m - lb.radius_m).abs() <= tol {
                     cands.push(Candidate { a: ia, b: ib });
                 }
             }
         }
-        gate(&map, scan, &cands, map_from_scan, distance_m, angle_rad, FIT_SAMPLES)
+        gate(
+            &map,
+            scan,
+            &cands,
+            map_from_scan,
+            distance_m,
+            angle_rad,
+            FIT_SAMPLES,
+        )
     }
 
     /// Adds scan `index` placed at `map_from_scan`: matched trunks (`matches`, a = map
@@ -223,7 +249,9 @@ mod tests {
         assert_eq!(map.len(), 2);
         let f = &map.landmarks[0];
         assert_eq!(f.observations, 2);
-        assert!((f.landmark.bottom_m.z + 0.5).abs() < 1e-9 && (f.landmark.top_m.z - 5.0).abs() < 1e-9);
+        assert!(
+            (f.landmark.bottom_m.z + 0.5).abs() < 1e-9 && (f.landmark.top_m.z - 5.0).abs() < 1e-9
+        );
         assert!((f.landmark.radius_m - 0.21).abs() < 1e-12);
     }
 }

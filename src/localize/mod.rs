@@ -46,6 +46,7 @@
 pub mod align;
 pub mod associate;
 pub mod clique;
+pub mod ground;
 pub mod landmark;
 pub mod map;
 pub mod odometry;
@@ -54,6 +55,7 @@ pub mod refine;
 pub mod result;
 pub mod simulate;
 
+pub use ground::{attach_ground_feet, GroundParams};
 pub use landmark::{Landmark, ScanLandmarks};
 pub use map::LandmarkMap;
 pub use odometry::{Odometry, OdometryParams, OdometryStep};
@@ -84,7 +86,12 @@ pub fn hypothesis(
     p: &RegisterParams,
 ) -> Option<Hypothesis> {
     let rp = &p.refine;
-    let init = align::initial_transform(a, b, seed, 2.0 * rp.foot_sigma_m)?;
+    let init = align::initial_transform(
+        a,
+        b,
+        seed,
+        2.0 * rp.foot_sigma_m + 20.0 * rp.foot_sigma_per_m,
+    )?;
     let (la, lb) = (&a.landmarks, &b.landmarks);
     let mut refined = refine::refine(la, lb, seed, init, rp);
     let mut inliers = seed.to_vec();
@@ -130,7 +137,10 @@ pub fn register(a: &[Landmark], b: &[Landmark], params: &RegisterParams) -> Resu
         };
         return Ok(Registration::not_enough(why, diag));
     }
-    let (sa, sb) = (ScanLandmarks::new(a.to_vec()), ScanLandmarks::new(b.to_vec()));
+    let (sa, sb) = (
+        ScanLandmarks::new(a.to_vec()),
+        ScanLandmarks::new(b.to_vec()),
+    );
     let assoc = associate::associate(&sa, &sb, &params.associate);
     diag.candidates = assoc.candidates.len();
     diag.clique = assoc.clique.vertices.len();
@@ -179,7 +189,16 @@ pub fn register(a: &[Landmark], b: &[Landmark], params: &RegisterParams) -> Resu
     Ok(out)
 }
 
-/// [`register`] on extracted trunks.
+/// The landmarks of extracted `trunks` with their ground feet from `scan` (the scan the
+/// trunks came from).
+pub fn landmarks_from_scan(scan: &crate::scan::Scan, trunks: &[Trunk]) -> Vec<Landmark> {
+    let mut l: Vec<Landmark> = trunks.iter().map(Landmark::from_trunk).collect();
+    attach_ground_feet(scan, &mut l, &GroundParams::default());
+    l
+}
+
+/// [`register`] on extracted trunks (bottom ends only, no ground feet: prefer
+/// [`landmarks_from_scan`] when the scans are at hand).
 pub fn register_trunks(a: &[Trunk], b: &[Trunk], params: &RegisterParams) -> Result<Registration> {
     let la: Vec<Landmark> = a.iter().map(Landmark::from_trunk).collect();
     let lb: Vec<Landmark> = b.iter().map(Landmark::from_trunk).collect();
@@ -218,8 +237,7 @@ fn rival_inliers(
         })
         .collect();
     let rc = clique::max_clique(&assoc.graph, Some(&others), p.associate.max_clique_steps);
-    if rc.vertices.len() < 2 || rc.vertices.len() + p.degeneracy.rival_margin < best.inliers.len()
-    {
+    if rc.vertices.len() < 2 || rc.vertices.len() + p.degeneracy.rival_margin < best.inliers.len() {
         return 0;
     }
     let seed: Vec<Candidate> = rc.vertices.iter().map(|&v| assoc.candidates[v]).collect();
@@ -243,7 +261,11 @@ fn parallel_and_collinear(a: &ScanLandmarks, inliers: &[Candidate], p: &Degenera
         return true;
     }
     let dirs: Vec<_> = inliers.iter().map(|c| a.landmarks[c.a].direction).collect();
-    let Some(mean) = dirs.iter().sum::<crate::geometry::Vec3>().try_normalize(1e-12) else {
+    let Some(mean) = dirs
+        .iter()
+        .sum::<crate::geometry::Vec3>()
+        .try_normalize(1e-12)
+    else {
         return false;
     };
     let cos = p.parallel_tol_rad.cos();

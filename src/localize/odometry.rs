@@ -241,9 +241,16 @@ mod tests {
         let world: Vec<Landmark> = (0..40)
             .map(|i| {
                 let (x, y) = ((i % 8) as f64 * 3.1 - 8.0, (i / 8) as f64 * 3.7 - 7.0);
-                let (x, y) = (x + 0.4 * ((i * 7) % 5) as f64, y + 0.3 * ((i * 3) % 4) as f64);
+                let (x, y) = (
+                    x + 0.4 * ((i * 7) % 5) as f64,
+                    y + 0.3 * ((i * 3) % 4) as f64,
+                );
                 let f = Vec3::new(x, y, -1.0);
-                let lean = Vec3::new(0.02 * ((i % 3) as f64 - 1.0), 0.01 * ((i % 5) as f64 - 2.0), 1.0);
+                let lean = Vec3::new(
+                    0.02 * ((i % 3) as f64 - 1.0),
+                    0.01 * ((i % 5) as f64 - 2.0),
+                    1.0,
+                );
                 Landmark::new(f, f + lean.normalize() * 6.0, 0.1 + 0.01 * (i % 9) as f64).unwrap()
             })
             .collect();

@@ -54,8 +54,20 @@ pub struct RefineParams {
     pub line_sigma_m: f64,
     /// Scale of the along-axis distance of the trunk feet (bottom ends; Cauchy loss):
     /// feet pin the translation along near-parallel trunks, but a foot hidden by
-    /// undergrowth is an outlier. Default 0.05 m.
+    /// undergrowth is an outlier. The scale of a pair is
+    /// √(foot_sigma_m² + (foot_sigma_per_m · range_a)² + (foot_sigma_per_m · range_b)²):
+    /// the lowest row that sees a trunk is a row step times the range above its foot.
+    /// Default 0.02 m.
     pub foot_sigma_m: f64,
+    /// Range-proportional part of the foot scale, metres per metre. Default 0.005
+    /// (a 1° row step, uniform: 0.0175 / √12).
+    pub foot_sigma_per_m: f64,
+    /// Scale of the along-axis distance of two ground feet (where both scans saw the
+    /// ground around the trunk; they replace the bottom ends then), metres. Default 0.03.
+    pub ground_sigma_m: f64,
+    /// Fewest feet agreeing (residual within 2 scales) for the feet to count in the
+    /// covariance; with fewer, only the lines do. Default 3.
+    pub min_agreeing_feet: usize,
     /// Gauss–Newton iterations at most. Default 20.
     pub max_iterations: usize,
     /// A correspondence is an inlier when its median point-to-line distance is below
@@ -107,7 +119,10 @@ impl Default for RefineParams {
         RefineParams {
             samples_per_segment: 5,
             line_sigma_m: 0.02,
-            foot_sigma_m: 0.05,
+            foot_sigma_m: 0.02,
+            foot_sigma_per_m: 0.005,
+            ground_sigma_m: 0.03,
+            min_agreeing_feet: 3,
             max_iterations: 20,
             inlier_distance_m: 0.15,
             inlier_angle_rad: 3f64.to_radians(),
@@ -150,17 +165,42 @@ impl RegisterParams {
     /// Checks every field; the error names it (`register.<stage>.<field>`).
     pub fn validate(&self) -> Result<()> {
         let a = &self.associate;
-        check("register.associate.radius_abs_tol_m", a.radius_abs_tol_m, 0.0, 1.0)?;
-        check("register.associate.radius_rel_tol", a.radius_rel_tol, 0.0, 1.0)?;
-        check("register.associate.distance_tol_m", a.distance_tol_m, 1e-4, 5.0)?;
-        check("register.associate.distance_rel_tol", a.distance_rel_tol, 0.0, 0.5)?;
+        check(
+            "register.associate.radius_abs_tol_m",
+            a.radius_abs_tol_m,
+            0.0,
+            1.0,
+        )?;
+        check(
+            "register.associate.radius_rel_tol",
+            a.radius_rel_tol,
+            0.0,
+            1.0,
+        )?;
+        check(
+            "register.associate.distance_tol_m",
+            a.distance_tol_m,
+            1e-4,
+            5.0,
+        )?;
+        check(
+            "register.associate.distance_rel_tol",
+            a.distance_rel_tol,
+            0.0,
+            0.5,
+        )?;
         check(
             "register.associate.height_change_max_m",
             a.height_change_max_m,
             0.0,
             50.0,
         )?;
-        check("register.associate.angle_tol_rad", a.angle_tol_rad, 1e-5, 0.5)?;
+        check(
+            "register.associate.angle_tol_rad",
+            a.angle_tol_rad,
+            1e-5,
+            0.5,
+        )?;
         if a.max_candidates < 3 || a.max_clique_steps == 0 {
             return Err(Error::param(
                 "register.associate.max_candidates",
@@ -176,11 +216,43 @@ impl RegisterParams {
         }
         check("register.refine.line_sigma_m", r.line_sigma_m, 1e-5, 1.0)?;
         check("register.refine.foot_sigma_m", r.foot_sigma_m, 1e-5, 10.0)?;
-        check("register.refine.max_iterations", r.max_iterations as f64, 1.0, 1000.0)?;
-        check("register.refine.inlier_distance_m", r.inlier_distance_m, 1e-4, 5.0)?;
-        check("register.refine.inlier_angle_rad", r.inlier_angle_rad, 1e-5, 1.0)?;
+        check(
+            "register.refine.foot_sigma_per_m",
+            r.foot_sigma_per_m,
+            0.0,
+            1.0,
+        )?;
+        check(
+            "register.refine.ground_sigma_m",
+            r.ground_sigma_m,
+            1e-5,
+            10.0,
+        )?;
+        check(
+            "register.refine.max_iterations",
+            r.max_iterations as f64,
+            1.0,
+            1000.0,
+        )?;
+        check(
+            "register.refine.inlier_distance_m",
+            r.inlier_distance_m,
+            1e-4,
+            5.0,
+        )?;
+        check(
+            "register.refine.inlier_angle_rad",
+            r.inlier_angle_rad,
+            1e-5,
+            1.0,
+        )?;
         let d = &self.degeneracy;
-        check("register.degeneracy.min_inliers", d.min_inliers as f64, 3.0, 1e6)?;
+        check(
+            "register.degeneracy.min_inliers",
+            d.min_inliers as f64,
+            3.0,
+            1e6,
+        )?;
         check(
             "register.degeneracy.max_translation_std_m",
             d.max_translation_std_m,
@@ -193,8 +265,18 @@ impl RegisterParams {
             1e-7,
             3.2,
         )?;
-        check("register.degeneracy.min_spread_m", d.min_spread_m, 0.0, 100.0)?;
-        check("register.degeneracy.parallel_tol_rad", d.parallel_tol_rad, 0.0, 1.6)
+        check(
+            "register.degeneracy.min_spread_m",
+            d.min_spread_m,
+            0.0,
+            100.0,
+        )?;
+        check(
+            "register.degeneracy.parallel_tol_rad",
+            d.parallel_tol_rad,
+            0.0,
+            1.6,
+        )
     }
 }
 

@@ -32,8 +32,11 @@ pub type Matrix6 = SMatrix<f64, 6, 6>;
 pub struct Refined {
     /// The refined transform mapping B's points into A's frame.
     pub a_from_b: Isometry3<f64>,
-    /// Information matrix JᵀWJ of the whitened residuals at the solution.
+    /// Information matrix of the whitened residuals at the solution: the Cauchy-weighted
+    /// lines plus, when at least `min_agreeing_feet` agree, the agreeing feet.
     pub information: Matrix6,
+    /// Feet whose residual is within 2 scales at the solution.
+    pub feet_agreeing: usize,
     /// Sum of weighted squared whitened residuals at the solution.
     pub chi2: f64,
     /// Residual rows.
@@ -57,6 +60,9 @@ fn perp_basis(d: &Vec3) -> Matrix2x3<f64> {
 /// Accumulates one residual block `r` (whitened by `sigma`) with Jacobian `j`.
 struct Normal {
     h: Matrix6,
+    h_lines: Matrix6,
+    h_feet: Matrix6,
+    feet_agreeing: usize,
     g: Vector6<f64>,
     chi2: f64,
     rows: usize,
@@ -68,6 +74,9 @@ impl Normal {
     fn new() -> Self {
         Normal {
             h: Matrix6::zeros(),
+            h_lines: Matrix6::zeros(),
+            h_feet: Matrix6::zeros(),
+            feet_agreeing: 0,
             g: Vector6::zeros(),
             chi2: 0.0,
             rows: 0,
@@ -86,7 +95,14 @@ impl Normal {
         let z = r.norm() / sigma;
         let w = 1.0 / (1.0 + z * z);
         let (rw, jw) = (r / sigma, j / sigma);
-        self.h += jw.transpose() * jw * w;
+        let jtj = jw.transpose() * jw;
+        self.h += jtj * w;
+        if line {
+            self.h_lines += jtj * w;
+        } else if z <= 2.0 {
+            self.h_feet += jtj;
+            self.feet_agreeing += 1;
+        }
         self.g += jw.transpose() * rw * w;
         self.chi2 += w * z * z;
         self.rows += R;
@@ -119,7 +135,8 @@ fn linearize(
             let r = ea * (q - la.bottom_m);
             let mut d = SMatrix::<f64, 3, 6>::zeros();
             d.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(&q)));
-            d.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
+            d.fixed_view_mut::<3, 3>(0, 3)
+                .copy_from(&Matrix3::identity());
             ne.add(&r, &(ea * d), p.line_sigma_m * scale, true);
             // A sample into B, against B's line.
             let pa = la.sample(f);
@@ -130,17 +147,24 @@ fn linearize(
             d.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-rt));
             ne.add(&r, &(eb * d), p.line_sigma_m * scale, true);
         }
-        let fb = t.transform_point(&Point3::from(lb.bottom_m)).coords;
-        let r = SMatrix::<f64, 1, 1>::new(la.direction.dot(&(fb - la.bottom_m)));
+        let (foot_a, foot_b, sigma) = match (la.ground_foot_m, lb.ground_foot_m) {
+            (Some(ga), Some(gb)) => (ga, gb, p.ground_sigma_m),
+            _ => (
+                la.bottom_m,
+                lb.bottom_m,
+                (p.foot_sigma_m.powi(2)
+                    + (p.foot_sigma_per_m * la.foot_range_m).powi(2)
+                    + (p.foot_sigma_per_m * lb.foot_range_m).powi(2))
+                .sqrt(),
+            ),
+        };
+        let fb = t.transform_point(&Point3::from(foot_b)).coords;
+        let r = SMatrix::<f64, 1, 1>::new(la.direction.dot(&(fb - foot_a)));
         let mut d = SMatrix::<f64, 3, 6>::zeros();
         d.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(&fb)));
-        d.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
-        ne.add(
-            &r,
-            &(la.direction.transpose() * d),
-            p.foot_sigma_m * scale,
-            false,
-        );
+        d.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&Matrix3::identity());
+        ne.add(&r, &(la.direction.transpose() * d), sigma * scale, false);
     }
     ne
 }
@@ -187,9 +211,15 @@ pub fn refine(
     if scale_at(iterations) > 1.0 {
         ne = linearize(a, b, matches, &t, p, 1.0);
     }
+    let information = if ne.feet_agreeing >= p.min_agreeing_feet {
+        ne.h_lines + ne.h_feet
+    } else {
+        ne.h_lines
+    };
     Refined {
         a_from_b: t,
-        information: ne.h,
+        information,
+        feet_agreeing: ne.feet_agreeing,
         chi2: ne.chi2,
         rows: ne.rows,
         rms_m: if ne.lines > 0 {
@@ -264,14 +294,23 @@ mod tests {
     use super::*;
 
     fn forest() -> Vec<Landmark> {
-        [(4.0, 1.0, 0.1), (-3.0, 6.0, -0.05), (7.5, -4.0, 0.0), (-6.0, -5.0, 0.12)]
-            .iter()
-            .map(|&(x, y, lean)| {
-                let f = Vec3::new(x, y, -1.0);
-                Landmark::new(f, f + Vec3::new(lean, 0.3 * lean, 1.0).normalize() * 6.0, 0.2)
-                    .unwrap()
-            })
-            .collect()
+        [
+            (4.0, 1.0, 0.1),
+            (-3.0, 6.0, -0.05),
+            (7.5, -4.0, 0.0),
+            (-6.0, -5.0, 0.12),
+        ]
+        .iter()
+        .map(|&(x, y, lean)| {
+            let f = Vec3::new(x, y, -1.0);
+            Landmark::new(
+                f,
+                f + Vec3::new(lean, 0.3 * lean, 1.0).normalize() * 6.0,
+                0.2,
+            )
+            .unwrap()
+        })
+        .collect()
     }
 
     #[test]

@@ -75,7 +75,13 @@ pub fn random_pair_poses<R: Rng>(
     rng: &mut R,
     ranges: &PairRanges,
 ) -> (Isometry3<f64>, Isometry3<f64>, f64) {
-    let sym = |rng: &mut R, m: f64| if m > 0.0 { rng.random_range(-m..=m) } else { 0.0 };
+    let sym = |rng: &mut R, m: f64| {
+        if m > 0.0 {
+            rng.random_range(-m..=m)
+        } else {
+            0.0
+        }
+    };
     let yaw_a = rng.random_range(-PI..PI);
     let pose_a = pose_on_ground(
         scene,
@@ -200,7 +206,9 @@ mod tests {
         let len = path_length_m(&poses);
         assert!(len > 30.0 && len < 50.0, "{len}");
         for p in &poses {
-            assert!(clearance_m(&scene, p.translation.x, p.translation.y) >= MIN_CLEARANCE_M - 0.05);
+            assert!(
+                clearance_m(&scene, p.translation.x, p.translation.y) >= MIN_CLEARANCE_M - 0.05
+            );
         }
     }
 }
