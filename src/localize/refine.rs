@@ -204,7 +204,7 @@ pub fn refine(
         t = Isometry3::from_parts(Translation3::from(v), UnitQuaternion::from_scaled_axis(w)) * t;
         let scale = scale_at(iterations);
         ne = linearize(a, b, matches, &t, p, scale);
-        if scale == 1.0 && w.norm() < 1e-10 && v.norm() < 1e-9 {
+        if scale == 1.0 && w.norm() < 1e-8 && v.norm() < 1e-7 {
             break;
         }
     }
