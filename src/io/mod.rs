@@ -15,3 +15,6 @@ pub mod las;
 pub mod truth;
 
 pub use self::las::{read_las, read_las_info, write_las, LasInfo, LasScan, ReadOptions};
+pub mod foxglove;
+pub mod mcap;
+pub mod pointcloud2;
