@@ -5,6 +5,8 @@ mod common;
 mod crown;
 mod extract;
 mod info;
+mod odometry;
+mod register;
 mod robot;
 mod simulate;
 
@@ -30,6 +32,10 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Branch model (12-sided frustums) from a rectified stereo pair (paper 002).
     Branch(branch::BranchArgs),
+    /// 6D transform between two scans from their trunk landmarks (no initial guess).
+    Register(register::RegisterArgs),
+    /// Trajectory (TUM) from trunk landmarks over a sequence of scans.
+    Odometry(odometry::OdometryArgs),
 }
 
 /// Runs the command line; returns the process exit code (0 ok, 2 error).
@@ -41,6 +47,8 @@ pub fn main() -> i32 {
         Command::Info(a) => info::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Branch(args) => branch::run(args),
+        Command::Register(a) => register::run(a),
+        Command::Odometry(a) => odometry::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -1,0 +1,112 @@
+//! `trunkline odometry FILE...`: a trajectory from trunk landmarks, scan to scan and scan
+//! to map, in TUM format.
+
+use super::common::ScanInput;
+use super::extract::load_params;
+use super::register::{load_register_params, origin_shift, scan_landmarks, ScanSequence};
+use anyhow::{Context, Result};
+use std::io::Write;
+use std::path::PathBuf;
+use trunkline::io::write_atomic;
+use trunkline::localize::odometry::PoseSource;
+use trunkline::localize::{Odometry, OdometryParams};
+
+/// Track the sensor through a sequence of scans from their trunk landmarks.
+#[derive(clap::Args, Debug)]
+#[command(
+    after_help = "Each scan is registered onto the previous one without a guess and refined against the\nmap of trunks seen so far. The trajectory is the pose of each scan in the first scan's\nframe (file coordinates), one TUM line per scan: `timestamp tx ty tz qx qy qz qw`.\n\nExamples:\n  trunkline odometry drive.mcap -o trajectory.tum --map map.json\n  trunkline odometry scans/seq_*.laz -o trajectory.tum"
+)]
+pub struct OdometryArgs {
+    /// MCAP files (one scan per PointCloud2 message) or LAS/LAZ files (one scan each),
+    /// in time order.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Trajectory output (TUM, written atomically) [default: standard output].
+    #[arg(short = 'o', long, value_name = "FILE.tum")]
+    pub output: Option<PathBuf>,
+    /// Also write the landmark map (JSON, first scan's frame).
+    #[arg(long, value_name = "FILE.json")]
+    pub map: Option<PathBuf>,
+    /// Scan to scan only (no scan-to-map refinement).
+    #[arg(long)]
+    pub no_map: bool,
+    /// Extraction parameters (TOML, as for `extract`).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Registration parameters (TOML, as for `register`).
+    #[arg(long, value_name = "FILE")]
+    pub register_params: Option<PathBuf>,
+    /// MCAP topic to read (repeatable) [default: every PointCloud2 topic].
+    #[arg(long = "topic", value_name = "TOPIC")]
+    pub topics: Vec<String>,
+    #[command(flatten)]
+    pub input: ScanInput,
+}
+
+#[derive(serde::Serialize)]
+struct MapDocument {
+    frame: &'static str,
+    scans: usize,
+    landmarks: Vec<trunkline::localize::map::MapRecord>,
+}
+
+pub fn run(args: OdometryArgs) -> Result<()> {
+    let params = load_params(args.params.as_deref())?;
+    let mut op = OdometryParams {
+        register: load_register_params(args.register_params.as_deref())?,
+        ..OdometryParams::default()
+    };
+    op.use_map = !args.no_map;
+    let mut odo = Odometry::new(op)?;
+    let mut file_from_first = None;
+    let mut lines = Vec::new();
+    let mut counts = [0usize; 4];
+    for item in ScanSequence::new(&args.files, &args.input, &args.topics) {
+        let (t, scan) = item?;
+        let index = odo.trajectory().len();
+        let landmarks = scan_landmarks(&scan, &params).with_context(|| format!("scan {index}"))?;
+        let step = odo.push(t, landmarks)?;
+        counts[match step.source {
+            PoseSource::First => 0,
+            PoseSource::ScanToMap => 1,
+            PoseSource::ScanToScan => 2,
+            PoseSource::ConstantVelocity => 3,
+        }] += 1;
+        // Report poses in the first scan's file coordinates.
+        let first = *file_from_first.get_or_insert_with(|| origin_shift(&scan));
+        let mut shown = step.clone();
+        shown.world_from_scan = first * step.world_from_scan * origin_shift(&scan).inverse();
+        lines.push(shown.tum_line());
+    }
+    eprintln!(
+        "trunkline: {} scans: {} scan-to-map, {} scan-to-scan only, {} constant velocity (not enough structure)",
+        lines.len(),
+        counts[1],
+        counts[2],
+        counts[3]
+    );
+    let render = |w: &mut dyn Write| -> std::io::Result<()> {
+        writeln!(w, "# timestamp tx ty tz qx qy qz qw")?;
+        for l in &lines {
+            writeln!(w, "{l}")?;
+        }
+        Ok(())
+    };
+    match &args.output {
+        Some(out) => write_atomic(out, |w| render(w).map_err(|e| trunkline::Error::io(out, e)))?,
+        None => render(&mut std::io::stdout().lock())?,
+    }
+    if let Some(path) = &args.map {
+        let doc = MapDocument {
+            frame: "first scan (sensor frame, file coordinates less its origin)",
+            scans: lines.len(),
+            landmarks: odo.map().records(),
+        };
+        write_atomic(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &doc)
+                .map_err(|e| trunkline::Error::io(path, e.into()))?;
+            writeln!(w).map_err(|e| trunkline::Error::io(path, e))
+        })?;
+    }
+    Ok(())
+}
