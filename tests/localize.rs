@@ -34,8 +34,15 @@ fn simulated_pairs_register_within_bounds() {
         let scene = generate_scene(kind, 5000 + i as u64);
         let mut rng = rand_pcg::Pcg64::seed_from_u64(i as u64);
         let (pa, pb, _) = random_pair_poses(&scene, &mut rng, &PairRanges::default());
-        let pair = simulate_pair(&scene, &nodding(), &pa, &pb, &SimOptions::default(), i as u64)
-            .unwrap();
+        let pair = simulate_pair(
+            &scene,
+            &nodding(),
+            &pa,
+            &pb,
+            &SimOptions::default(),
+            i as u64,
+        )
+        .unwrap();
         let ea = trunkline::trunk::extract(&pair.a.scan, &params).unwrap();
         let eb = trunkline::trunk::extract(&pair.b.scan, &params).unwrap();
         let la = landmarks_from_scan(&pair.a.scan, &ea.trunks);
@@ -53,8 +60,16 @@ fn simulated_pairs_register_within_bounds() {
     }
     assert!(ok * 10 >= n * 9, "{ok} of {n} pairs registered");
     assert_eq!(wrong, 0, "confident wrong answers");
-    assert!(median(rot.clone()) <= 0.2, "median rotation {}°", median(rot));
-    assert!(median(tr.clone()) <= 0.03, "median translation {} m", median(tr));
+    assert!(
+        median(rot.clone()) <= 0.2,
+        "median rotation {}°",
+        median(rot)
+    );
+    assert!(
+        median(tr.clone()) <= 0.03,
+        "median translation {} m",
+        median(tr)
+    );
 }
 
 fn random_forest(rng: &mut impl Rng, n: usize, spread_m: f64) -> Vec<Landmark> {
@@ -65,7 +80,11 @@ fn random_forest(rng: &mut impl Rng, n: usize, spread_m: f64) -> Vec<Landmark> {
                 rng.random_range(-spread_m..spread_m),
                 -1.0 + rng.random_range(-0.2..0.2),
             );
-            let lean = Vec3::new(rng.random_range(-0.04..0.04), rng.random_range(-0.04..0.04), 1.0);
+            let lean = Vec3::new(
+                rng.random_range(-0.04..0.04),
+                rng.random_range(-0.04..0.04),
+                1.0,
+            );
             let mut l = Landmark::new(
                 foot,
                 foot + lean.normalize() * rng.random_range(3.0..8.0),
@@ -90,9 +109,17 @@ fn empty_or_tiny_sets_are_not_enough_structure() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
     let a = random_forest(&mut rng, 10, 15.0);
     let p = RegisterParams::default();
-    for (x, y) in [(&[][..], &[][..]), (&a[..], &[][..]), (&[][..], &a[..]), (&a[..], &a[..2])] {
+    for (x, y) in [
+        (&[][..], &[][..]),
+        (&a[..], &[][..]),
+        (&[][..], &a[..]),
+        (&a[..], &a[..2]),
+    ] {
         let r = register(x, y, &p).unwrap();
-        assert!(matches!(r.degeneracy, Some(Degeneracy::TooFewLandmarks { .. })));
+        assert!(matches!(
+            r.degeneracy,
+            Some(Degeneracy::TooFewLandmarks { .. })
+        ));
         assert!(r.matches.is_empty());
         assert_eq!(r.a_from_b, Isometry3::identity());
     }
@@ -107,13 +134,19 @@ fn fewer_than_three_common_trunks_is_never_confident() {
         let others = random_forest(&mut rng, 10, 15.0);
         let common = 1 + seed as usize % 2;
         let b_from_a = motion().inverse();
-        let mut b: Vec<Landmark> = a[..common].iter().map(|l| l.transformed(&b_from_a)).collect();
+        let mut b: Vec<Landmark> = a[..common]
+            .iter()
+            .map(|l| l.transformed(&b_from_a))
+            .collect();
         b.extend(others.iter().map(|l| l.transformed(&b_from_a)));
         let r = register(&a, &b, &p).unwrap();
         if !r.is_degenerate() {
             // Only acceptable if it is right (the "others" happened to fit A's trunks).
             let (rot, t) = pose_error(&r.a_from_b, &motion());
-            panic!("seed {seed}: confident with {} inliers, errors {rot} rad {t} m", r.inliers());
+            panic!(
+                "seed {seed}: confident with {} inliers, errors {rot} rad {t} m",
+                r.inliers()
+            );
         }
     }
 }
@@ -131,7 +164,10 @@ fn parallel_collinear_trunks_are_not_enough_structure() {
                 l
             })
             .collect();
-        let b: Vec<Landmark> = a.iter().map(|l| l.transformed(&motion().inverse())).collect();
+        let b: Vec<Landmark> = a
+            .iter()
+            .map(|l| l.transformed(&motion().inverse()))
+            .collect();
         let r = register(&a, &b, &p).unwrap();
         assert!(
             matches!(
@@ -172,7 +208,11 @@ fn synthetic_forest_registers_exactly_without_a_guess() {
     let a = random_forest(&mut rng, 15, 15.0);
     let b_from_a = motion().inverse();
     // B sees 10 of A's trunks, shuffled, and 4 of its own.
-    let mut b: Vec<Landmark> = a[3..13].iter().rev().map(|l| l.transformed(&b_from_a)).collect();
+    let mut b: Vec<Landmark> = a[3..13]
+        .iter()
+        .rev()
+        .map(|l| l.transformed(&b_from_a))
+        .collect();
     b.extend(random_forest(&mut rng, 4, 15.0));
     let r = register(&a, &b, &RegisterParams::default()).unwrap();
     assert_eq!(r.degeneracy, None);
@@ -201,12 +241,17 @@ fn odometry_follows_a_simulated_path() {
     for (k, pose) in poses.iter().enumerate() {
         let sim = simulate(&scene, &nodding(), pose, &SimOptions::default(), k as u64).unwrap();
         let ex = trunkline::trunk::extract(&sim.scan, &params).unwrap();
-        odo.push(k as f64, landmarks_from_scan(&sim.scan, &ex.trunks)).unwrap();
+        odo.push(k as f64, landmarks_from_scan(&sim.scan, &ex.trunks))
+            .unwrap();
     }
     let truth = poses[0].inverse() * poses[poses.len() - 1];
     let est = odo.trajectory().last().unwrap().world_from_scan;
     let (rot, t) = pose_error(&est, &truth);
     let len = path_length_m(poses);
     assert!(t / len < 0.02, "drift {t} m over {len} m");
-    assert!(rot.to_degrees() / len < 0.05, "rotation drift {}°", rot.to_degrees());
+    assert!(
+        rot.to_degrees() / len < 0.05,
+        "rotation drift {}°",
+        rot.to_degrees()
+    );
 }
