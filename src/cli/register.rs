@@ -109,7 +109,7 @@ fn is_mcap(path: &Path) -> bool {
 /// Scans in order from LAS/LAZ files (one each) and MCAP files (one per message), with
 /// a timestamp (the scan's own, else its index in seconds).
 pub struct ScanSequence {
-    files: std::vec::IntoIter<PathBuf>,
+    files: std::collections::VecDeque<PathBuf>,
     mcap: Option<McapScanReader>,
     input: ScanInput,
     topics: Vec<String>,
@@ -119,7 +119,7 @@ pub struct ScanSequence {
 impl ScanSequence {
     pub fn new(files: &[PathBuf], input: &ScanInput, topics: &[String]) -> Self {
         ScanSequence {
-            files: files.to_vec().into_iter(),
+            files: files.iter().cloned().collect(),
             mcap: None,
             input: input.clone(),
             topics: topics.to_vec(),
@@ -146,7 +146,7 @@ impl Iterator for ScanSequence {
                     None => self.mcap = None,
                 }
             }
-            let path = self.files.next()?;
+            let path = self.files.pop_front()?;
             let opts = match self.input.read_options() {
                 Ok(o) => o,
                 Err(e) => return Some(Err(e)),

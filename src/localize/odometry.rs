@@ -108,8 +108,9 @@ impl Odometry {
     /// An odometry with validated parameters.
     pub fn new(params: OdometryParams) -> Result<Self> {
         params.register.validate()?;
-        if !(params.map_distance_m.is_finite() && params.map_distance_m > 0.0)
-            || !(params.map_angle_rad.is_finite() && params.map_angle_rad > 0.0)
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !positive(params.map_distance_m)
+            || !positive(params.map_angle_rad)
             || params.min_map_matches < 3
         {
             return Err(Error::param(

@@ -5,7 +5,7 @@
 use crate::{Error, Result};
 
 /// Parameters of [`register`](super::register), one struct per concern.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RegisterParams {
     /// Association (invariants and consensus).
@@ -139,16 +139,6 @@ impl Default for DegeneracyParams {
             min_spread_m: 0.3,
             parallel_tol_rad: 2f64.to_radians(),
             rival_margin: 1,
-        }
-    }
-}
-
-impl Default for RegisterParams {
-    fn default() -> Self {
-        RegisterParams {
-            associate: AssociateParams::default(),
-            refine: RefineParams::default(),
-            degeneracy: DegeneracyParams::default(),
         }
     }
 }
