@@ -125,16 +125,23 @@ impl Extractor {
             }
             self.ascending = Some(up);
         }
-        if row.points.windows(2).any(|w| w[1].column <= w[0].column) {
-            return Err(Error::Input(format!(
-                "row {}: points must be in strictly ascending column order",
-                row.index
-            )));
+        // One pass: column order and finiteness.
+        let mut all_finite = true;
+        let mut prev: Option<u32> = None;
+        for p in &row.points {
+            if prev.is_some_and(|c| p.column <= c) {
+                return Err(Error::Input(format!(
+                    "row {}: points must be in strictly ascending column order",
+                    row.index
+                )));
+            }
+            prev = Some(p.column);
+            all_finite &= p.is_finite();
         }
         self.last_row = Some(row.index);
         self.stats.rows += 1;
         self.stats.points += row.points.len() as u64;
-        let row = if row.points.iter().all(|p| p.is_finite()) {
+        let row = if all_finite {
             row
         } else {
             self.clean.index = row.index;

@@ -4,8 +4,9 @@
 //! open section whose last segment is on the adjacent row (constraint 1) and whose last
 //! mass centre is within half that segment's width (constraint 2); the nearest wins and a
 //! section takes at most one segment per row. A section that the current row did not
-//! extend can never grow again, so it is closed at once. Open sections are looked up
-//! through a k-d tree (kiddo) over their last centres.
+//! extend can never grow again, so it is closed at once. The pairs are found through a
+//! k-d tree (kiddo) over the row's kept segment centres, queried once per open section
+//! with that section's own radius w_last / 2.
 
 use super::segment::Segment;
 use crate::params::SectionParams;
@@ -115,6 +116,7 @@ pub struct SectionAssembler {
     taken_segment: Vec<Option<usize>>,
     adjacent: Vec<usize>,
     centres: Vec<[f32; 2]>,
+    segment_of: Vec<usize>,
     new_index: Vec<usize>,
     still_open: Vec<OpenSection>,
 }
@@ -136,6 +138,7 @@ impl SectionAssembler {
             taken_segment: Vec::new(),
             adjacent: Vec::new(),
             centres: Vec::new(),
+            segment_of: Vec::new(),
             new_index: Vec::new(),
             still_open: Vec::new(),
         }
@@ -164,36 +167,37 @@ impl SectionAssembler {
             (0..self.open.len()).filter(|&k| self.open[k].last_row.abs_diff(row.index) == 1),
         );
         let adjacent = &self.adjacent;
-        if !adjacent.is_empty() && segments.iter().any(|s| kept(&s)) {
+        if !adjacent.is_empty() {
+            // Index the kept segments of this row; each open section then asks for the
+            // segments within half its last width (constraint 2, its own radius).
             self.centres.clear();
-            self.centres.extend(adjacent.iter().map(|&k| {
-                let c = self.open[k].last_center;
-                [c[0] as f32, c[1] as f32]
-            }));
-            // Constraint 2 reaches at most half the widest last segment.
-            let radius = adjacent
-                .iter()
-                .map(|&k| 0.5 * self.open[k].last_width)
-                .fold(0.0, f64::max) as f32
-                * (1.0 + 1e-6);
+            self.segment_of.clear();
+            for (si, s) in segments.iter().enumerate().filter(|(_, s)| kept(s)) {
+                self.centres
+                    .push([s.center_xy_m[0] as f32, s.center_xy_m[1] as f32]);
+                self.segment_of.push(si);
+            }
             if let Ok(tree) = ImmutableKdTree::<f32, 2>::new_from_slice(&self.centres) {
-                for (si, s) in segments.iter().enumerate().filter(|(_, s)| kept(s)) {
-                    let q = [s.center_xy_m[0] as f32, s.center_xy_m[1] as f32];
-                    let hits = tree
-                        .query(&q)
-                        .within::<SquaredEuclidean<f32>>(radius * radius)
+                let (open, candidates, segment_of) =
+                    (&self.open, &mut self.candidates, &self.segment_of);
+                for &k in adjacent.iter() {
+                    let o = &open[k];
+                    let q = [o.last_center[0] as f32, o.last_center[1] as f32];
+                    // f32 search radius padded; the exact test below is in f64.
+                    let r = (0.5 * o.last_width) as f32 * (1.0 + 1e-5) + 1e-6;
+                    tree.query(&q)
+                        .within::<SquaredEuclidean<f32>>(r * r)
                         .unsorted()
-                        .execute();
-                    for h in hits {
-                        let k = adjacent[h.item as usize];
-                        let o = &self.open[k];
-                        let d = ((o.last_center[0] - s.center_xy_m[0]).powi(2)
-                            + (o.last_center[1] - s.center_xy_m[1]).powi(2))
-                        .sqrt();
-                        if d <= 0.5 * o.last_width {
-                            self.candidates.push((d, si, k));
-                        }
-                    }
+                        .visit(|h| {
+                            let si = segment_of[h.item as usize];
+                            let s = &segments[si];
+                            let d = ((o.last_center[0] - s.center_xy_m[0]).powi(2)
+                                + (o.last_center[1] - s.center_xy_m[1]).powi(2))
+                            .sqrt();
+                            if d <= 0.5 * o.last_width {
+                                candidates.push((d, si, k));
+                            }
+                        });
                 }
             }
         }
