@@ -1,0 +1,26 @@
+//! LAS/LAZ reader end to end (header, VLRs, extra bytes, point records, rows or virtual
+//! rows). The reader takes a path, so each input is written to one temp file per process.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use std::io::Write;
+use trunkline::io::{read_las, read_las_info, ReadOptions};
+
+fuzz_target!(|data: &[u8]| {
+    let path = std::env::temp_dir().join(format!("trunkline-fuzz-las-{}.las", std::process::id()));
+    {
+        let mut f = std::fs::File::create(&path).unwrap();
+        f.write_all(data).unwrap();
+    }
+    let _ = read_las_info(&path);
+    // Last byte picks the read mode, so both row sources get exercised.
+    let force_virtual = data.last().is_some_and(|b| b & 1 == 1);
+    let opts = ReadOptions {
+        force_virtual,
+        ..ReadOptions::default()
+    };
+    if let Ok(s) = read_las(&path, &opts) {
+        for p in s.scan.points() {
+            assert!(p.is_finite(), "reader handed out a non-finite point {p:?}");
+        }
+    }
+});
