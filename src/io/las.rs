@@ -20,7 +20,7 @@ use std::path::Path;
 
 /// Largest coordinate accepted relative to the origin, metres: beyond it f32 sensor-frame
 /// coordinates lose millimetre precision (and no LiDAR sees that far).
-const MAX_OFFSET_M: f64 = 10_000.0;
+pub(crate) const MAX_OFFSET_M: f64 = 10_000.0;
 
 /// Points decoded per batch.
 const BATCH: u64 = 16_384;

@@ -32,7 +32,7 @@ use crate::scan::{
 use crate::{Error, Result};
 use std::borrow::Cow;
 
-use super::las::ReadOptions;
+use super::las::{ReadOptions, MAX_OFFSET_M};
 
 /// Schema name of the message in MCAP files (`ros2msg` encoding).
 pub const SCHEMA_NAME: &str = "sensor_msgs/msg/PointCloud2";
@@ -755,7 +755,10 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
     let mut points = Vec::with_capacity(lay.points());
     let mut xyz: Vec<[f64; 3]> = Vec::new();
     let mut missing = 0usize;
-    for v in 0..lay.height {
+    // A zero-width cloud holds no point whatever its height (row_step 0 lets the size
+    // check pass for billions of empty rows): don't walk them.
+    let rows = if lay.width == 0 { 0 } else { lay.height };
+    for v in 0..rows {
         let row = &cloud.data[v * lay.row_step..v * lay.row_step + lay.width * lay.point_step];
         for (u, rec) in row.chunks_exact(lay.point_step).enumerate() {
             let (x, y, z) = (
@@ -768,6 +771,17 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
                 continue;
             }
             let (x, y, z) = (x - ox, y - oy, z - oz);
+            // Same limit as the LAS reader: beyond it f32 sensor-frame coordinates lose
+            // precision, and float64 data beyond f32's range would become infinite.
+            let far = x.abs().max(y.abs()).max(z.abs());
+            if far > MAX_OFFSET_M {
+                return Err(Error::Input(format!(
+                    "point {} lies {far:.0} m from the sensor origin {:?}: clouds are processed \
+                     in the sensor frame",
+                    v * lay.width + u,
+                    opts.origin_m
+                )));
+            }
             if !organised && !use_ring {
                 xyz.push([x, y, z]);
                 continue;
