@@ -94,3 +94,55 @@ fn pointcloud2_zero_width_and_billions_of_rows_is_quick() {
         t0.elapsed()
     );
 }
+
+// ---- LAS ----------------------------------------------------------------------------
+
+fn small_las(dir: &std::path::Path) -> Vec<u8> {
+    use trunkline::scan::{Point, RowSource, Scan};
+    let pts = (0..20u32)
+        .map(|c| Point::new(4.0, c as f32 * 0.01, 0.5, c % 2, c))
+        .collect();
+    let scan = Scan::from_points(pts, RowSource::Real).unwrap();
+    let p = dir.join("small.las");
+    trunkline::io::write_las(&p, &scan).unwrap();
+    std::fs::read(&p).unwrap()
+}
+
+#[test]
+fn las_extended_vlr_announcing_a_terabyte_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = small_las(dir.path());
+    // LAS 1.4 header: start of first EVLR (u64) at 235, number of EVLRs (u32) at 243.
+    let start = bytes.len() as u64;
+    bytes[235..243].copy_from_slice(&start.to_le_bytes());
+    bytes[243..247].copy_from_slice(&1u32.to_le_bytes());
+    let mut evlr = [0u8; 60];
+    evlr[2..11].copy_from_slice(b"LASF_Spec");
+    evlr[20..28].copy_from_slice(&(1u64 << 40).to_le_bytes());
+    bytes.extend_from_slice(&evlr);
+    let p = dir.path().join("evlr.las");
+    std::fs::write(&p, &bytes).unwrap();
+    for e in [
+        trunkline::io::read_las(&p, &ReadOptions::default()).unwrap_err(),
+        trunkline::io::read_las_info(&p).unwrap_err(),
+    ] {
+        let m = e.to_string();
+        assert!(m.contains("extended VLR") && m.contains("evlr.las"), "{m}");
+    }
+}
+
+#[test]
+fn las_point_count_overflowing_the_file_size_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = small_las(dir.path());
+    // Legacy count (u32) at 107 zero, LAS 1.4 count (u64) at 247 so large that times the
+    // record length it overflows u64.
+    bytes[107..111].copy_from_slice(&0u32.to_le_bytes());
+    bytes[247..255].copy_from_slice(&u64::MAX.to_le_bytes());
+    let p = dir.path().join("count.las");
+    std::fs::write(&p, &bytes).unwrap();
+    let m = trunkline::io::read_las(&p, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(m.contains("more than any file can hold"), "{m}");
+}

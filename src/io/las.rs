@@ -95,8 +95,57 @@ fn las_err(path: &Path, e: las::Error) -> Error {
 
 fn open(path: &Path) -> Result<las::Reader> {
     // Open the file ourselves first so that a missing file is an I/O error, not a format one.
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    check_raw_header(path, &mut file)?;
     las::Reader::new(std::io::BufReader::new(file)).map_err(|e| las_err(path, e))
+}
+
+/// Checks the sizes the `las` crate trusts when it opens a file: the extended VLR it reads
+/// (a u64 length, allocated as announced) must fit in the file, and the point count times
+/// the record length must not overflow. Anything else wrong is left for `las` to report.
+fn check_raw_header(path: &Path, file: &mut std::fs::File) -> Result<()> {
+    use std::io::{Read, SeekFrom};
+    let file_len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    let raw = las::raw::Header::read_from(&mut *file);
+    file.rewind().map_err(|e| Error::io(path, e))?;
+    let Ok(raw) = raw else { return Ok(()) };
+    // The count `las` uses: the legacy field unless it is zero.
+    let points = match raw.number_of_point_records {
+        0 => raw.large_file.map_or(0, |l| l.number_of_point_records),
+        legacy => legacy as u64,
+    };
+    if points
+        .checked_mul(raw.point_data_record_length as u64)
+        .and_then(|n| n.checked_add(raw.offset_to_point_data as u64))
+        .is_none()
+    {
+        return Err(Error::format(
+            path,
+            format!("header promises {points} points, more than any file can hold"),
+        ));
+    }
+    let Some(evlr) = raw.evlr else { return Ok(()) };
+    // EVLR header: reserved u16, user id [u8; 16], record id u16, record length u64, …
+    let mut head = [0u8; 60];
+    let start = evlr.start_of_first_evlr;
+    let read = file
+        .seek(SeekFrom::Start(start))
+        .and_then(|_| file.read_exact(&mut head));
+    file.rewind().map_err(|e| Error::io(path, e))?;
+    if read.is_err() {
+        return Ok(()); // past the end: `las` reports the truncation
+    }
+    let len = u64::from_le_bytes(head[20..28].try_into().expect("8 bytes"));
+    let left = file_len.saturating_sub(start + 60);
+    if len > left {
+        return Err(Error::format(
+            path,
+            format!(
+                "extended VLR at byte {start} announces {len} bytes, the file has {left} after it"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn info_of(path: &Path, header: &las::Header, extra: &ExtraBytes) -> Result<LasInfo> {
