@@ -100,15 +100,20 @@ fn main() {
         &ExtraBytes::row_column_u32().to_vlr().data,
     );
     let mixed = ExtraBytes {
-        fields: [ExtraType::U8, ExtraType::I16, ExtraType::F64, ExtraType::U64]
-            .into_iter()
-            .enumerate()
-            .map(|(i, kind)| ExtraField {
-                name: ["ring", "Row", "column", "x"][i].into(),
-                kind,
-                offset: 0,
-            })
-            .collect(),
+        fields: [
+            ExtraType::U8,
+            ExtraType::I16,
+            ExtraType::F64,
+            ExtraType::U64,
+        ]
+        .into_iter()
+        .enumerate()
+        .map(|(i, kind)| ExtraField {
+            name: ["ring", "Row", "column", "x"][i].into(),
+            kind,
+            offset: 0,
+        })
+        .collect(),
     };
     write(&eb_dir, "mixed", &mixed.to_vlr().data);
 

@@ -88,11 +88,7 @@ fn pointcloud2_zero_width_and_billions_of_rows_is_quick() {
     for opts in all_opts() {
         let _ = cloud_to_scan(&cloud, &opts);
     }
-    assert!(
-        t0.elapsed().as_secs_f64() < 1.0,
-        "took {:?}",
-        t0.elapsed()
-    );
+    assert!(t0.elapsed().as_secs_f64() < 1.0, "took {:?}", t0.elapsed());
 }
 
 // ---- LAS ----------------------------------------------------------------------------

@@ -5,7 +5,9 @@ use libfuzzer_sys::fuzz_target;
 use trunkline::params::Params;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
     if let Ok(p) = Params::from_toml_str(text) {
         let back = Params::from_toml_str(&p.to_toml_string()).expect("valid params round-trip");
         assert_eq!(back, p);

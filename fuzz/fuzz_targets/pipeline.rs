@@ -41,11 +41,23 @@ impl Coord {
 
 #[derive(Arbitrary, Debug)]
 enum FPoint {
-    Free { x: Coord, y: Coord, z: Coord },
+    Free {
+        x: Coord,
+        y: Coord,
+        z: Coord,
+    },
     /// On a vertical circle (a trunk), so the later stages get reached.
-    Circle { cx: i8, cy: i8, r: u8, angle: u8, noise: i8 },
+    Circle {
+        cx: i8,
+        cy: i8,
+        r: u8,
+        angle: u8,
+        noise: i8,
+    },
     /// Seen from the sensor: azimuth from the column, range in centimetres.
-    Ray { range_cm: u16 },
+    Ray {
+        range_cm: u16,
+    },
     /// Same coordinates as the previous point.
     Duplicate,
 }
@@ -77,7 +89,9 @@ fuzz_target!(|input: Input| {
     if input.radius_cm > 0 {
         params.max_trunk_radius_m = input.radius_cm as f64 / 100.0;
     }
-    let Ok(mut ex) = Extractor::new(params) else { return };
+    let Ok(mut ex) = Extractor::new(params) else {
+        return;
+    };
     ex.set_columns(input.columns);
     let mut index: u32 = if input.descending { 100_000 } else { 0 };
     let mut budget = 50_000usize;
@@ -102,10 +116,20 @@ fuzz_target!(|input: Input| {
             column = column.wrapping_add(*step as u32);
             let xyz = match fp {
                 FPoint::Free { x, y, z } => [x.value(), y.value(), z.value()],
-                FPoint::Circle { cx, cy, r, angle, noise } => {
+                FPoint::Circle {
+                    cx,
+                    cy,
+                    r,
+                    angle,
+                    noise,
+                } => {
                     let a = *angle as f32 / 256.0 * std::f32::consts::TAU;
                     let r = *r as f32 / 200.0 + *noise as f32 * 1e-4;
-                    [*cx as f32 / 10.0 + r * a.cos(), *cy as f32 / 10.0 + r * a.sin(), h]
+                    [
+                        *cx as f32 / 10.0 + r * a.cos(),
+                        *cy as f32 / 10.0 + r * a.sin(),
+                        h,
+                    ]
                 }
                 FPoint::Ray { range_cm } => {
                     let a = column as f32 * 0.0035;

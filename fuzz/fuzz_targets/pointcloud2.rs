@@ -5,7 +5,9 @@ use trunkline::io::pointcloud2::{cloud_to_scan, decode_pointcloud2};
 use trunkline::io::ReadOptions;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(cloud) = decode_pointcloud2(data) else { return };
+    let Ok(cloud) = decode_pointcloud2(data) else {
+        return;
+    };
     for force_virtual in [false, true] {
         let opts = ReadOptions {
             force_virtual,
