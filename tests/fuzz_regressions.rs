@@ -142,3 +142,18 @@ fn las_point_count_overflowing_the_file_size_is_a_clear_error() {
         .to_string();
     assert!(m.contains("more than any file can hold"), "{m}");
 }
+
+// ---- MCAP ---------------------------------------------------------------------------
+
+#[test]
+fn mcap_attachment_shorter_than_its_header_is_skipped() {
+    // Magic, then an attachment record (opcode 0x09) whose body ends inside its own
+    // header: `mcap::parse_record` panics on it; the reader must not parse it at all.
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/fuzz/mcap_short_attachment.mcap");
+    let opts = trunkline::io::mcap::McapReadOptions::default();
+    let mut r = trunkline::io::mcap::McapScanReader::open(&p, &opts).unwrap();
+    let items: Vec<_> = r.by_ref().collect();
+    assert!(items.iter().all(|i| i.is_err()), "no scan in this file");
+    assert_eq!(r.stats().scans, 0);
+}

@@ -173,6 +173,16 @@ impl State {
 
     /// Handles one record; `Some` when it yields an item.
     fn on_record(&mut self, opcode: u8, body: &[u8], in_chunk: bool) -> Option<Result<McapScan>> {
+        // Parse only the records used: the others are skipped unread, so a malformed one
+        // cannot stop the scan (`mcap` 0.26 panics on an attachment shorter than its
+        // header, for one).
+        use mcap::records::op;
+        if !matches!(
+            opcode,
+            op::SCHEMA | op::CHANNEL | op::MESSAGE | op::CHUNK | op::MESSAGE_INDEX | op::DATA_END
+        ) {
+            return None;
+        }
         let record = match mcap::parse_record(opcode, body) {
             Ok(r) => r,
             Err(e) => {
