@@ -157,3 +157,35 @@ fn mcap_attachment_shorter_than_its_header_is_skipped() {
     assert!(items.iter().all(|i| i.is_err()), "no scan in this file");
     assert_eq!(r.stats().scans, 0);
 }
+
+fn fuzz_file(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/fuzz")
+        .join(name)
+}
+
+fn las_errors(name: &str) -> Vec<String> {
+    let p = fuzz_file(name);
+    vec![
+        trunkline::io::read_las_info(&p).unwrap_err().to_string(),
+        trunkline::io::read_las(&p, &ReadOptions::default())
+            .unwrap_err()
+            .to_string(),
+    ]
+}
+
+#[test]
+fn laz_vlr_without_point_items_is_a_clear_error() {
+    // A laszip VLR whose item count is 0: `laz` panics building its decompressor.
+    for m in las_errors("laz_vlr_without_items.laz") {
+        assert!(m.contains("LAZ VLR describes no point items"), "{m}");
+    }
+}
+
+#[test]
+fn laz_chunk_table_announcing_billions_of_chunks_is_a_clear_error() {
+    // The chunk table count makes `laz` reserve ~39 GB before reading a byte of it.
+    for m in las_errors("laz_chunk_table_billions_of_chunks.laz") {
+        assert!(m.contains("chunks, more than the file can hold"), "{m}");
+    }
+}

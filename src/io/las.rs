@@ -100,6 +100,62 @@ fn open(path: &Path) -> Result<las::Reader> {
     las::Reader::new(std::io::BufReader::new(file)).map_err(|e| las_err(path, e))
 }
 
+/// Checks what the `laz` crate trusts in a LAZ file: the laszip VLR lists at least one
+/// point item (`laz` 0.13 panics otherwise), and the chunk table announces no more chunks
+/// than the file has bytes (`laz` allocates the table as announced).
+fn check_laz_vlr(
+    path: &Path,
+    file: &mut std::fs::File,
+    raw: &las::raw::Header,
+    file_len: u64,
+) -> Result<()> {
+    use std::io::{Read, SeekFrom};
+    let mut r = std::io::BufReader::new(&mut *file);
+    if r.seek(SeekFrom::Start(raw.header_size as u64)).is_err() {
+        return Ok(());
+    }
+    let mut laszip = None;
+    for _ in 0..raw.number_of_variable_length_records {
+        let Ok(vlr) = las::raw::Vlr::read_from(&mut r, false) else {
+            break;
+        };
+        if vlr.user_id.starts_with(b"laszip encoded") && vlr.record_id == 22204 {
+            laszip = Some(vlr.data);
+            break;
+        }
+    }
+    let mut table = [0u8; 16];
+    let table_read = r
+        .seek(SeekFrom::Start(raw.offset_to_point_data as u64))
+        .and_then(|_| r.read_exact(&mut table[..8]))
+        .and_then(|_| {
+            let at = i64::from_le_bytes(table[..8].try_into().expect("8 bytes"));
+            r.seek(SeekFrom::Start(u64::try_from(at).unwrap_or(u64::MAX)))?;
+            r.read_exact(&mut table[8..])
+        });
+    drop(r);
+    file.rewind().map_err(|e| Error::io(path, e))?;
+    let Some(data) = laszip else { return Ok(()) };
+    // Fixed part of the laszip VLR: 34 bytes, the item count (u16) at 32.
+    let items = data
+        .get(32..34)
+        .map_or(0, |b| u16::from_le_bytes([b[0], b[1]]));
+    if items == 0 {
+        return Err(Error::format(path, "LAZ VLR describes no point items"));
+    }
+    if table_read.is_ok() {
+        // Chunk table: version (u32), number of chunks (u32), entries.
+        let chunks = u32::from_le_bytes(table[12..16].try_into().expect("4 bytes"));
+        if chunks as u64 > file_len {
+            return Err(Error::format(
+                path,
+                format!("LAZ chunk table announces {chunks} chunks, more than the file can hold"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Checks the sizes the `las` crate trusts when it opens a file: the extended VLR it reads
 /// (a u64 length, allocated as announced) must fit in the file, and the point count times
 /// the record length must not overflow. Anything else wrong is left for `las` to report.
@@ -124,6 +180,7 @@ fn check_raw_header(path: &Path, file: &mut std::fs::File) -> Result<()> {
             format!("header promises {points} points, more than any file can hold"),
         ));
     }
+    check_laz_vlr(path, file, &raw, file_len)?;
     let Some(evlr) = raw.evlr else { return Ok(()) };
     // EVLR header: reserved u16, user id [u8; 16], record id u16, record length u64, …
     let mut head = [0u8; 60];
