@@ -189,3 +189,12 @@ fn laz_chunk_table_announcing_billions_of_chunks_is_a_clear_error() {
         assert!(m.contains("chunks, more than the file can hold"), "{m}");
     }
 }
+
+#[test]
+#[ignore = "open: laz 0.13 reserves a point-format-6 layer's announced size (4 GB here) before reading it"]
+fn laz_layer_announcing_gigabytes_allocates_no_more_than_the_file() {
+    // Not fixed yet (FUZZING.md, "Open"): the layer sizes sit inside each compressed
+    // chunk, read by `laz` itself. The file must give an error without the allocation.
+    let m = las_errors("laz_layer_announcing_4gb.laz");
+    assert!(!m.is_empty());
+}
