@@ -1,0 +1,200 @@
+//! Inputs found by fuzzing (`FUZZING.md`), each minimised and named after what it
+//! exercises: every one must give an error or a valid result, never a panic, a hang or a
+//! non-finite value handed on.
+
+use std::borrow::Cow;
+use trunkline::io::pointcloud2::{
+    cloud_to_scan, decode_pointcloud2, encode_pointcloud2, Datatype, PointCloud2, PointField,
+};
+use trunkline::io::ReadOptions;
+
+fn xyz_fields(dt: Datatype) -> Vec<PointField> {
+    let size = dt.size() as u32;
+    ["x", "y", "z"]
+        .iter()
+        .enumerate()
+        .map(|(i, n)| PointField {
+            name: n.to_string(),
+            offset: i as u32 * size,
+            datatype: dt.code(),
+            count: 1,
+        })
+        .collect()
+}
+
+/// A float64 cloud of `height` × `width` points from `xyz`.
+fn f64_cloud(height: u32, width: u32, xyz: &[[f64; 3]]) -> PointCloud2<'static> {
+    let data: Vec<u8> = xyz
+        .iter()
+        .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()))
+        .collect();
+    PointCloud2 {
+        stamp_sec: 0,
+        stamp_nanosec: 0,
+        frame_id: "lidar".into(),
+        height,
+        width,
+        fields: xyz_fields(Datatype::Float64),
+        is_bigendian: false,
+        point_step: 24,
+        row_step: 24 * width,
+        data: Cow::Owned(data),
+        is_dense: true,
+    }
+}
+
+fn all_opts() -> [ReadOptions; 2] {
+    [
+        ReadOptions::default(),
+        ReadOptions {
+            force_virtual: true,
+            ..ReadOptions::default()
+        },
+    ]
+}
+
+#[test]
+fn pointcloud2_float64_beyond_f32_range_is_rejected() {
+    // Finite as f64, infinite once stored as f32 sensor-frame coordinates.
+    let mut pts: Vec<[f64; 3]> = (0..24)
+        .map(|i| [5.0 + i as f64 * 0.01, i as f64 * 0.1, 1.0])
+        .collect();
+    pts[3] = [1e300, 0.0, 0.0];
+    for (h, w) in [(2, 12), (1, 24)] {
+        let cloud = f64_cloud(h, w, &pts);
+        // Through the wire format as well as directly.
+        let msg = encode_pointcloud2(&cloud, false);
+        let decoded = decode_pointcloud2(&msg).unwrap();
+        for c in [&cloud, &decoded] {
+            for opts in all_opts() {
+                match cloud_to_scan(c, &opts) {
+                    Ok(s) => panic!(
+                        "accepted a point 1e300 m away: {:?}",
+                        s.scan.points().find(|p| !p.is_finite())
+                    ),
+                    Err(e) => assert!(e.to_string().contains("from the sensor origin"), "{e}"),
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn pointcloud2_zero_width_and_billions_of_rows_is_quick() {
+    // width 0 makes row_step × height = 0 bytes, so the size check passes on an empty
+    // data array; the reader must not walk four billion empty rows.
+    let cloud = f64_cloud(u32::MAX, 0, &[]);
+    let t0 = std::time::Instant::now();
+    for opts in all_opts() {
+        let _ = cloud_to_scan(&cloud, &opts);
+    }
+    assert!(t0.elapsed().as_secs_f64() < 1.0, "took {:?}", t0.elapsed());
+}
+
+// ---- LAS ----------------------------------------------------------------------------
+
+fn small_las(dir: &std::path::Path) -> Vec<u8> {
+    use trunkline::scan::{Point, RowSource, Scan};
+    let pts = (0..20u32)
+        .map(|c| Point::new(4.0, c as f32 * 0.01, 0.5, c % 2, c))
+        .collect();
+    let scan = Scan::from_points(pts, RowSource::Real).unwrap();
+    let p = dir.join("small.las");
+    trunkline::io::write_las(&p, &scan).unwrap();
+    std::fs::read(&p).unwrap()
+}
+
+#[test]
+fn las_extended_vlr_announcing_a_terabyte_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = small_las(dir.path());
+    // LAS 1.4 header: start of first EVLR (u64) at 235, number of EVLRs (u32) at 243.
+    let start = bytes.len() as u64;
+    bytes[235..243].copy_from_slice(&start.to_le_bytes());
+    bytes[243..247].copy_from_slice(&1u32.to_le_bytes());
+    let mut evlr = [0u8; 60];
+    evlr[2..11].copy_from_slice(b"LASF_Spec");
+    evlr[20..28].copy_from_slice(&(1u64 << 40).to_le_bytes());
+    bytes.extend_from_slice(&evlr);
+    let p = dir.path().join("evlr.las");
+    std::fs::write(&p, &bytes).unwrap();
+    for e in [
+        trunkline::io::read_las(&p, &ReadOptions::default()).unwrap_err(),
+        trunkline::io::read_las_info(&p).unwrap_err(),
+    ] {
+        let m = e.to_string();
+        assert!(m.contains("extended VLR") && m.contains("evlr.las"), "{m}");
+    }
+}
+
+#[test]
+fn las_point_count_overflowing_the_file_size_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = small_las(dir.path());
+    // Legacy count (u32) at 107 zero, LAS 1.4 count (u64) at 247 so large that times the
+    // record length it overflows u64.
+    bytes[107..111].copy_from_slice(&0u32.to_le_bytes());
+    bytes[247..255].copy_from_slice(&u64::MAX.to_le_bytes());
+    let p = dir.path().join("count.las");
+    std::fs::write(&p, &bytes).unwrap();
+    let m = trunkline::io::read_las(&p, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(m.contains("more than any file can hold"), "{m}");
+}
+
+// ---- MCAP ---------------------------------------------------------------------------
+
+#[test]
+fn mcap_attachment_shorter_than_its_header_is_skipped() {
+    // Magic, then an attachment record (opcode 0x09) whose body ends inside its own
+    // header: `mcap::parse_record` panics on it; the reader must not parse it at all.
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/fuzz/mcap_short_attachment.mcap");
+    let opts = trunkline::io::mcap::McapReadOptions::default();
+    let mut r = trunkline::io::mcap::McapScanReader::open(&p, &opts).unwrap();
+    let items: Vec<_> = r.by_ref().collect();
+    assert!(items.iter().all(|i| i.is_err()), "no scan in this file");
+    assert_eq!(r.stats().scans, 0);
+}
+
+fn fuzz_file(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/fuzz")
+        .join(name)
+}
+
+fn las_errors(name: &str) -> Vec<String> {
+    let p = fuzz_file(name);
+    vec![
+        trunkline::io::read_las_info(&p).unwrap_err().to_string(),
+        trunkline::io::read_las(&p, &ReadOptions::default())
+            .unwrap_err()
+            .to_string(),
+    ]
+}
+
+#[test]
+fn laz_vlr_without_point_items_is_a_clear_error() {
+    // A laszip VLR whose item count is 0: `laz` panics building its decompressor.
+    for m in las_errors("laz_vlr_without_items.laz") {
+        assert!(m.contains("LAZ VLR describes no point items"), "{m}");
+    }
+}
+
+#[test]
+fn laz_chunk_table_announcing_billions_of_chunks_is_a_clear_error() {
+    // The chunk table count makes `laz` reserve ~39 GB before reading a byte of it.
+    for m in las_errors("laz_chunk_table_billions_of_chunks.laz") {
+        assert!(m.contains("chunks, more than the file can hold"), "{m}");
+    }
+}
+
+#[test]
+#[ignore = "open: laz 0.13 reserves a point-format-6 layer's announced size (4 GB here) before reading it"]
+fn laz_layer_announcing_gigabytes_allocates_no_more_than_the_file() {
+    // Not fixed yet (FUZZING.md, "Open"): the layer sizes sit inside each compressed
+    // chunk, read by `laz` itself. The file must give an error without the allocation.
+    let m = las_errors("laz_layer_announcing_4gb.laz");
+    assert!(!m.is_empty());
+}
