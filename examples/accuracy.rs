@@ -4,7 +4,9 @@
 //! (any point) and over trees hit on >= 12 rows with >= 3 points (a circle needs 3),
 //! precision, radius RMSE, median axis error, mean |e_k| and the share of |e_k| < 5 mm.
 use rayon::prelude::*;
-use trunkline::eval::{evaluate_detectable, rows_with_points, Evaluation, DETECTABLE_MIN_ROWS};
+use trunkline::eval::{
+    detectable_any_point, detectable_usable_rows, evaluate_detectable, Evaluation,
+};
 use trunkline::scan::{NoddingSensor, Sensor, SpinningSensor};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
 
@@ -41,16 +43,8 @@ fn main() -> anyhow::Result<()> {
                 }
                 let sim = simulate(&scene, &sensor, &pose, &opts, seed).unwrap();
                 let ex = trunkline::trunk::extract(&sim.scan, &params).unwrap();
-                let any: Vec<bool> = sim
-                    .truth
-                    .trees
-                    .iter()
-                    .map(|t| t.rows_hit >= DETECTABLE_MIN_ROWS)
-                    .collect();
-                let usable: Vec<bool> = rows_with_points(&sim.scan, &sim.truth, 3)
-                    .iter()
-                    .map(|&r| r >= DETECTABLE_MIN_ROWS)
-                    .collect();
+                let any = detectable_any_point(&sim.truth);
+                let usable = detectable_usable_rows(&sim.scan, &sim.truth);
                 let ek = ex.trunks.iter().map(|t| t.fitting_error_m).collect();
                 (
                     evaluate_detectable(&ex.trunks, &sim.truth, &any),

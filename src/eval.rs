@@ -130,6 +130,29 @@ pub fn rows_with_points(scan: &Scan, truth: &Truth, min_points: usize) -> Vec<u3
     rows
 }
 
+/// Detectable flag per tree id: hit on ≥ [`DETECTABLE_MIN_ROWS`] rows with any point.
+pub fn detectable_any_point(truth: &Truth) -> Vec<bool> {
+    truth
+        .trees
+        .iter()
+        .map(|t| t.rows_hit >= DETECTABLE_MIN_ROWS)
+        .collect()
+}
+
+/// Detectable flag per tree id: hit on ≥ [`DETECTABLE_MIN_ROWS`] rows with ≥ 3 points
+/// each (a circle needs 3). Needs `truth.hit_ids` aligned with `scan.points()`; when they
+/// are not (a scan not read back from the simulator's file), falls back to
+/// [`detectable_any_point`].
+pub fn detectable_usable_rows(scan: &Scan, truth: &Truth) -> Vec<bool> {
+    if truth.hit_ids.len() != scan.point_count() {
+        return detectable_any_point(truth);
+    }
+    rows_with_points(scan, truth, 3)
+        .iter()
+        .map(|&r| r >= DETECTABLE_MIN_ROWS)
+        .collect()
+}
+
 /// Matches `trunks` (sensor frame) against `truth`; trees hit on ≥ `min_rows` rows are
 /// detectable.
 pub fn evaluate(trunks: &[Trunk], truth: &Truth, min_rows: u32) -> Evaluation {

@@ -8,9 +8,7 @@
 //! the measured values are printed.
 
 use rayon::prelude::*;
-use trunkline::eval::{
-    evaluate_detectable, rows_with_points, AccuracySummary, Evaluation, DETECTABLE_MIN_ROWS,
-};
+use trunkline::eval::{detectable_usable_rows, evaluate_detectable, AccuracySummary, Evaluation};
 use trunkline::params::Params;
 use trunkline::scan::{NoddingSensor, Sensor};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
@@ -24,10 +22,7 @@ fn summary(kind: SceneKind, seeds: u64) -> AccuracySummary {
             let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
             let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), seed).unwrap();
             let ex = trunkline::trunk::extract(&sim.scan, &Params::default()).unwrap();
-            let usable: Vec<bool> = rows_with_points(&sim.scan, &sim.truth, 3)
-                .iter()
-                .map(|&r| r >= DETECTABLE_MIN_ROWS)
-                .collect();
+            let usable = detectable_usable_rows(&sim.scan, &sim.truth);
             let ev = evaluate_detectable(&ex.trunks, &sim.truth, &usable);
             (ev, ex.trunks.iter().map(|t| t.fitting_error_m).collect())
         })

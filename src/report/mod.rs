@@ -50,7 +50,7 @@ pub use run::{run, Progress};
 pub use source::{collect_inputs, open_source, InputProblem, ScanItem, ScanSource};
 pub use stats::{SetSummary, TruthTotals};
 
-use crate::eval::{evaluate_detectable, rows_with_points, DETECTABLE_MIN_ROWS};
+use crate::eval::{detectable_any_point, detectable_usable_rows, evaluate_detectable};
 use crate::scan::Scan;
 use crate::sim::Truth;
 use crate::trunk::Extraction;
@@ -268,21 +268,8 @@ pub fn summarize_scan(
         })
         .collect();
     let truth = truth.map(|truth| {
-        let any: Vec<bool> = truth
-            .trees
-            .iter()
-            .map(|t| t.rows_hit >= DETECTABLE_MIN_ROWS)
-            .collect();
-        // The ≥ 3-points definition needs the hit ids aligned with the points; a scan
-        // read back from the simulator's own file is, anything else falls back to `any`.
-        let usable: Vec<bool> = if truth.hit_ids.len() == scan.point_count() {
-            rows_with_points(scan, truth, 3)
-                .iter()
-                .map(|&r| r >= DETECTABLE_MIN_ROWS)
-                .collect()
-        } else {
-            any.clone()
-        };
+        let any = detectable_any_point(truth);
+        let usable = detectable_usable_rows(scan, truth);
         let e_any = evaluate_detectable(&ex.trunks, truth, &any);
         let e = evaluate_detectable(&ex.trunks, truth, &usable);
         for m in &e.matches {
