@@ -191,10 +191,44 @@ fn laz_chunk_table_announcing_billions_of_chunks_is_a_clear_error() {
 }
 
 #[test]
-#[ignore = "open: laz 0.13 reserves a point-format-6 layer's announced size (4 GB here) before reading it"]
 fn laz_layer_announcing_gigabytes_allocates_no_more_than_the_file() {
-    // Not fixed yet (FUZZING.md, "Open"): the layer sizes sit inside each compressed
-    // chunk, read by `laz` itself. The file must give an error without the allocation.
-    let m = las_errors("laz_layer_announcing_4gb.laz");
-    assert!(!m.is_empty());
+    // Point format 6 keeps per-layer byte counts inside each compressed chunk; `laz` 0.13
+    // reserves each as announced (4 GiB here) before reading it. The reader walks the
+    // chunks first and names the chunk whose layers the file cannot hold.
+    LARGEST_ALLOC.with(|m| m.set(0));
+    for m in las_errors("laz_layer_announcing_4gb.laz") {
+        assert!(
+            m.contains("announces") && m.contains("bytes of layers"),
+            "{m}"
+        );
+    }
+    let largest = LARGEST_ALLOC.with(|m| m.get());
+    assert!(
+        largest < 1 << 20,
+        "largest allocation {largest} bytes for a 1.4 kB file"
+    );
+}
+
+/// Largest single allocation made by this thread: what a hostile size would show up as.
+#[global_allocator]
+static ALLOC: LargestAlloc = LargestAlloc;
+
+thread_local! {
+    static LARGEST_ALLOC: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+struct LargestAlloc;
+
+unsafe impl std::alloc::GlobalAlloc for LargestAlloc {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        let _ = LARGEST_ALLOC.try_with(|m| m.set(m.get().max(layout.size())));
+        std::alloc::System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        std::alloc::System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new: usize) -> *mut u8 {
+        let _ = LARGEST_ALLOC.try_with(|m| m.set(m.get().max(new)));
+        std::alloc::System.realloc(ptr, layout, new)
+    }
 }

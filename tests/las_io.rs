@@ -288,3 +288,43 @@ fn info_reports_rows_and_format() {
     assert!(text.contains("LAS 1.4 point format 6 (LAZ)"), "{text}");
     assert!(text.contains("rows        7 (real"), "{text}");
 }
+
+#[test]
+fn laz_formats_6_to_10_with_many_chunks_pass_the_layer_check() {
+    // The reader walks every layered chunk before `laz` decodes (FUZZING.md); valid files
+    // of each layered format, with extra bytes and more than one chunk, must still read.
+    let dir = tmp();
+    for id in 6..=10u8 {
+        let path = dir.path().join(format!("f{id}.laz"));
+        let mut builder = las::Builder::from((1, 4));
+        let mut format = las::point::Format::new(id).unwrap();
+        format.extra_bytes = 3;
+        format.is_compressed = true;
+        builder.point_format = format;
+        let header = builder.into_header().unwrap();
+        let mut w = las::Writer::from_path(&path, header).unwrap();
+        let n = 120_000u32; // three chunks of 50,000
+        for i in 0..n {
+            // A 300 × 400 grid of directions on a wall 10 m away: one point per beam.
+            w.write_point(las::Point {
+                x: 10.0,
+                y: (i % 400) as f64 * 0.02 - 4.0,
+                z: (i / 400) as f64 * 0.02 - 3.0,
+                gps_time: Some(i as f64 * 1e-5),
+                color: format.has_color.then_some(las::Color::new(1, 2, 3)),
+                nir: format.has_nir.then_some(7),
+                waveform: format.has_waveform.then(Default::default),
+                extra_bytes: vec![i as u8, 1, 2],
+                ..Default::default()
+            })
+            .unwrap();
+        }
+        w.close().unwrap();
+        drop(w);
+        let scan =
+            read_las(&path, &ReadOptions::default()).unwrap_or_else(|e| panic!("format {id}: {e}"));
+        // Every point decoded (a short read is an error); virtual rows merge a few beams.
+        assert_eq!(scan.info.points, n as u64, "format {id}");
+        assert!(scan.scan.point_count() > n as usize * 9 / 10, "format {id}");
+    }
+}

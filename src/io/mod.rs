@@ -12,6 +12,7 @@ pub use atomic::write_atomic;
 pub mod extra_bytes;
 pub mod landmarks;
 pub mod las;
+mod las_guard;
 pub mod truth;
 
 pub use self::las::{read_las, read_las_info, write_las, LasInfo, LasScan, ReadOptions};

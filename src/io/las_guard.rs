@@ -1,0 +1,182 @@
+//! Checks of the sizes that the `las` 0.11 and `laz` 0.13 crates trust before they read:
+//! each is an allocation made as announced, so a hostile header could ask for gigabytes.
+//! Everything here runs before `las` opens the file; anything else wrong is left for
+//! `las` to report (FUZZING.md lists the inputs that found each).
+
+use crate::{Error, Result};
+use laz::{LazItemType, LazVlr};
+use std::io::{Read, Seek, SeekFrom};
+use std::path::Path;
+
+/// Checks the sizes the `las` crate trusts when it opens a file: the extended VLR it reads
+/// (a u64 length, allocated as announced) must fit in the file, and the point count times
+/// the record length must not overflow; for LAZ, see [`check_laz`].
+pub(crate) fn check_raw_header(path: &Path, file: &mut std::fs::File) -> Result<()> {
+    let file_len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    let raw = las::raw::Header::read_from(&mut *file);
+    file.rewind().map_err(|e| Error::io(path, e))?;
+    let Ok(raw) = raw else { return Ok(()) };
+    // The count `las` uses: the legacy field unless it is zero.
+    let points = match raw.number_of_point_records {
+        0 => raw.large_file.map_or(0, |l| l.number_of_point_records),
+        legacy => legacy as u64,
+    };
+    if points
+        .checked_mul(raw.point_data_record_length as u64)
+        .and_then(|n| n.checked_add(raw.offset_to_point_data as u64))
+        .is_none()
+    {
+        return Err(Error::format(
+            path,
+            format!("header promises {points} points, more than any file can hold"),
+        ));
+    }
+    let laz = check_laz(path, file, &raw, points, file_len);
+    file.rewind().map_err(|e| Error::io(path, e))?;
+    laz?;
+    let Some(evlr) = raw.evlr else { return Ok(()) };
+    // EVLR header: reserved u16, user id [u8; 16], record id u16, record length u64, …
+    let mut head = [0u8; 60];
+    let start = evlr.start_of_first_evlr;
+    let read = file
+        .seek(SeekFrom::Start(start))
+        .and_then(|_| file.read_exact(&mut head));
+    file.rewind().map_err(|e| Error::io(path, e))?;
+    if read.is_err() {
+        return Ok(()); // past the end: `las` reports the truncation
+    }
+    let len = u64::from_le_bytes(head[20..28].try_into().expect("8 bytes"));
+    let left = file_len.saturating_sub(start + 60);
+    if len > left {
+        return Err(Error::format(
+            path,
+            format!(
+                "extended VLR at byte {start} announces {len} bytes, the file has {left} after it"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks what the `laz` crate trusts in a LAZ file: the laszip VLR lists at least one
+/// point item (`laz` panics otherwise), the chunk table announces no more chunks than
+/// the file has bytes (`laz` allocates the table as announced), and every layer of a
+/// layered chunk (point formats 6–10) fits in the file (`laz` reserves each as announced).
+fn check_laz(
+    path: &Path,
+    file: &mut std::fs::File,
+    raw: &las::raw::Header,
+    points: u64,
+    file_len: u64,
+) -> Result<()> {
+    let mut r = std::io::BufReader::new(&mut *file);
+    if r.seek(SeekFrom::Start(raw.header_size as u64)).is_err() {
+        return Ok(());
+    }
+    let mut laszip = None;
+    for _ in 0..raw.number_of_variable_length_records {
+        let Ok(vlr) = las::raw::Vlr::read_from(&mut r, false) else {
+            break;
+        };
+        if vlr.user_id.starts_with(b"laszip encoded") && vlr.record_id == 22204 {
+            laszip = Some(vlr.data);
+            break;
+        }
+    }
+    let Some(data) = laszip else { return Ok(()) };
+    // Fixed part of the laszip VLR: 34 bytes, the item count (u16) at 32.
+    let items = data
+        .get(32..34)
+        .map_or(0, |b| u16::from_le_bytes([b[0], b[1]]));
+    if items == 0 {
+        return Err(Error::format(path, "LAZ VLR describes no point items"));
+    }
+    let data_start = raw.offset_to_point_data as u64;
+    let mut table_at = [0u8; 8];
+    let mut head = [0u8; 8];
+    let table_start = r
+        .seek(SeekFrom::Start(data_start))
+        .and_then(|_| r.read_exact(&mut table_at))
+        .map(|_| u64::try_from(i64::from_le_bytes(table_at)).unwrap_or(u64::MAX));
+    // Chunk table: version (u32), number of chunks (u32), entries.
+    let mut chunks = None;
+    if let Ok(at) = table_start {
+        if r.seek(SeekFrom::Start(at))
+            .and_then(|_| r.read_exact(&mut head))
+            .is_ok()
+        {
+            let n = u32::from_le_bytes(head[4..8].try_into().expect("4 bytes"));
+            if n as u64 > file_len {
+                return Err(Error::format(
+                    path,
+                    format!("LAZ chunk table announces {n} chunks, more than the file can hold"),
+                ));
+            }
+            chunks = Some(n as u64);
+        }
+    }
+    let Ok(vlr) = LazVlr::from_buffer(&data) else {
+        return Ok(()); // `laz` reports what it cannot parse
+    };
+    let Some(layers) = layer_count(&vlr) else {
+        return Ok(()); // point formats 0–5: no layers, nothing allocated as announced
+    };
+    // How many chunks `laz` will read: the table's count, or the points over the chunk size.
+    let chunks = match (vlr.uses_variable_size_chunks(), chunks) {
+        (true, Some(n)) => n,
+        (true, None) => return Ok(()), // `laz` needs the table and reports its absence
+        (false, _) => points.div_ceil(u64::from(vlr.chunk_size().max(1))),
+    };
+    // The chunks lie back to back from `data_start + 8`; each holds its first point raw,
+    // a point count (u32), one u32 size per layer, then the layers.
+    let end = match table_start {
+        Ok(at) if at > data_start && at <= file_len => at,
+        _ => file_len,
+    };
+    let first_point = vlr.items_size();
+    let mut pos = data_start + 8;
+    let mut sizes = vec![0u8; 4 * layers];
+    for chunk in 0..chunks {
+        let sizes_at = pos + first_point + 4;
+        if r.seek(SeekFrom::Start(sizes_at))
+            .and_then(|_| r.read_exact(&mut sizes))
+            .is_err()
+        {
+            break; // truncated: `laz` stops here too, before any layer is reserved
+        }
+        let announced: u64 = sizes
+            .chunks_exact(4)
+            .map(|b| u64::from(u32::from_le_bytes(b.try_into().expect("4 bytes"))))
+            .sum();
+        let layers_at = sizes_at + sizes.len() as u64;
+        let left = end.saturating_sub(layers_at);
+        if announced > left {
+            return Err(Error::format(
+                path,
+                format!(
+                    "LAZ chunk {chunk} at byte {pos} announces {announced} bytes of layers, \
+                     the file has {left} after them"
+                ),
+            ));
+        }
+        pos = layers_at + announced;
+    }
+    Ok(())
+}
+
+/// Number of layer sizes in a layered (point formats 6–10) chunk, `None` if not layered.
+fn layer_count(vlr: &LazVlr) -> Option<usize> {
+    let mut n = 0;
+    let mut layered = false;
+    for item in vlr.items() {
+        n += match item.item_type() {
+            LazItemType::Point14 => 9,
+            LazItemType::RGB14 | LazItemType::WavePacket14 => 1,
+            LazItemType::RGBNIR14 => 2,
+            LazItemType::Byte14(bytes) => usize::from(bytes),
+            _ => return None,
+        };
+        layered = true;
+    }
+    layered.then_some(n)
+}
