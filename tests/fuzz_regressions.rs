@@ -195,8 +195,19 @@ fn laz_layer_announcing_gigabytes_allocates_no_more_than_the_file() {
     // Point format 6 keeps per-layer byte counts inside each compressed chunk; `laz` 0.13
     // reserves each as announced (4 GiB here) before reading it. The reader walks the
     // chunks first and names the chunk whose layers the file cannot hold.
+    assert_layer_check_stops("laz_layer_announcing_4gb.laz");
+}
+
+#[test]
+fn laz_item_size_lying_about_point14_is_walked_with_the_decoders_sizes() {
+    // The laszip VLR gives the Point14 item 1054 bytes; `laz` reads its own 30 regardless,
+    // so the layer sizes sit where the decoder looks, not where the VLR says (3.9 GB).
+    assert_layer_check_stops("laz_item_size_lying_about_point14.laz");
+}
+
+fn assert_layer_check_stops(name: &str) {
     LARGEST_ALLOC.with(|m| m.set(0));
-    for m in las_errors("laz_layer_announcing_4gb.laz") {
+    for m in las_errors(name) {
         assert!(
             m.contains("announces") && m.contains("bytes of layers"),
             "{m}"
@@ -205,7 +216,7 @@ fn laz_layer_announcing_gigabytes_allocates_no_more_than_the_file() {
     let largest = LARGEST_ALLOC.with(|m| m.get());
     assert!(
         largest < 1 << 20,
-        "largest allocation {largest} bytes for a 1.4 kB file"
+        "largest allocation {largest} bytes for {name}"
     );
 }
 

@@ -118,7 +118,7 @@ fn check_laz(
     let Ok(vlr) = LazVlr::from_buffer(&data) else {
         return Ok(()); // `laz` reports what it cannot parse
     };
-    let Some(layers) = layer_count(&vlr) else {
+    let Some(head) = chunk_head(&vlr) else {
         return Ok(()); // point formats 0–5: no layers, nothing allocated as announced
     };
     // How many chunks `laz` will read: the table's count, or the points over the chunk size.
@@ -133,11 +133,10 @@ fn check_laz(
         Ok(at) if at > data_start && at <= file_len => at,
         _ => file_len,
     };
-    let first_point = vlr.items_size();
     let mut pos = data_start + 8;
-    let mut sizes = vec![0u8; 4 * layers];
+    let mut sizes = vec![0u8; 4 * head.layers];
     for chunk in 0..chunks {
-        let sizes_at = pos + first_point + 4;
+        let sizes_at = pos + head.first_point_bytes + 4;
         if r.seek(SeekFrom::Start(sizes_at))
             .and_then(|_| r.read_exact(&mut sizes))
             .is_err()
@@ -164,19 +163,36 @@ fn check_laz(
     Ok(())
 }
 
-/// Number of layer sizes in a layered (point formats 6–10) chunk, `None` if not layered.
-fn layer_count(vlr: &LazVlr) -> Option<usize> {
-    let mut n = 0;
-    let mut layered = false;
-    for item in vlr.items() {
-        n += match item.item_type() {
-            LazItemType::Point14 => 9,
-            LazItemType::RGB14 | LazItemType::WavePacket14 => 1,
-            LazItemType::RGBNIR14 => 2,
-            LazItemType::Byte14(bytes) => usize::from(bytes),
-            _ => return None,
-        };
-        layered = true;
+/// What `laz` reads at the start of a layered chunk before its layers.
+struct ChunkHead {
+    /// Bytes of the first point, stored raw.
+    first_point_bytes: u64,
+    /// Number of u32 layer sizes that follow the point count.
+    layers: usize,
+}
+
+/// The head of a layered chunk as `laz` 0.13 reads it (items of version 3 or 4, the
+/// first item's version decides); `None` for the point-by-point formats 0–5. The sizes
+/// are the decoders' own (`size_of_field`), not the VLR's item sizes, which may lie.
+fn chunk_head(vlr: &LazVlr) -> Option<ChunkHead> {
+    if !matches!(vlr.items().first()?.version(), 3 | 4) {
+        return None;
     }
-    layered.then_some(n)
+    let mut head = ChunkHead {
+        first_point_bytes: 0,
+        layers: 0,
+    };
+    for item in vlr.items() {
+        let (bytes, layers) = match item.item_type() {
+            LazItemType::Point14 => (30, 9),
+            LazItemType::RGB14 => (6, 1),
+            LazItemType::RGBNIR14 => (8, 2), // an RGB and a NIR decoder
+            LazItemType::WavePacket14 => (29, 1),
+            LazItemType::Byte14(n) => (u64::from(n), usize::from(n)),
+            _ => return None, // `laz` rejects the mix before reading a chunk
+        };
+        head.first_point_bytes += bytes;
+        head.layers += layers;
+    }
+    Some(head)
 }
