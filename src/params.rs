@@ -74,6 +74,13 @@ pub struct AxisParams {
     /// A section whose circle centres turn by more than this is split at the kink
     /// (the paper assumes a bent tree gives two sections), radians. Default 10° = 0.1745.
     pub kink_min_turn_rad: f64,
+    /// The valid centres give the axis direction only if the second eigenvalue of their
+    /// scatter is below this fraction of the largest; above it they are a clump, not a
+    /// line, and the section keeps the direction it was projected along (initially
+    /// vertical). A nodding scanner slices a trunk at ±90° azimuth, near its nod axis,
+    /// with planes through one line, so every row cuts it at the same height. Paper
+    /// silent; default 0.05 (trunk sections measure 1e-4–2e-3, such clumps 0.09–0.8).
+    pub max_centre_flatness: f64,
 }
 
 /// Stage 5 (§V-A): clustering of sections into trees.
@@ -134,6 +141,7 @@ impl Default for AxisParams {
             min_valid_circles: 3,
             max_tilt_rad: 60f64.to_radians(),
             kink_min_turn_rad: 10f64.to_radians(),
+            max_centre_flatness: 0.05,
         }
     }
 }
@@ -197,6 +205,12 @@ impl Params {
         }
         positive("axis.max_tilt_rad", self.axis.max_tilt_rad)?;
         positive("axis.kink_min_turn_rad", self.axis.kink_min_turn_rad)?;
+        if !(self.axis.max_centre_flatness > 0.0 && self.axis.max_centre_flatness <= 1.0) {
+            return Err(Error::param(
+                "axis.max_centre_flatness",
+                format!("must be in (0, 1], got {}", self.axis.max_centre_flatness),
+            ));
+        }
         if self.axis.min_valid_circles < 2 {
             return Err(Error::param(
                 "axis.min_valid_circles",

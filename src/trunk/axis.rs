@@ -197,7 +197,16 @@ fn fit_straight(section: &Section, params: &Params) -> SectionOutcome {
                 invalid: circles.len() as u32 - valid,
             };
         };
-        line = fit.line;
+        // Centres in a clump carry no direction: keep the projection direction.
+        let clump = fit.flatness > params.axis.max_centre_flatness;
+        line = if clump {
+            Line3 {
+                point_m: fit.line.point_m,
+                direction,
+            }
+        } else {
+            fit.line
+        };
         if line.direction.z.clamp(-1.0, 1.0).acos() > params.axis.max_tilt_rad {
             return SectionOutcome::Rejected {
                 id: section.id,
@@ -207,7 +216,7 @@ fn fit_straight(section: &Section, params: &Params) -> SectionOutcome {
         }
         let turn = direction.dot(&line.direction).clamp(-1.0, 1.0).acos();
         direction = line.direction;
-        if turn < params.axis.convergence_rad || iterations >= params.axis.max_iterations {
+        if clump || turn < params.axis.convergence_rad || iterations >= params.axis.max_iterations {
             break;
         }
     }
