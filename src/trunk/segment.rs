@@ -68,23 +68,37 @@ pub fn occlusion_distance_m(
 /// The symmetric form keeps the test independent of scan direction.
 #[inline]
 pub fn same_surface(a: [f64; 2], b: [f64; 2], r_max_m: f64) -> bool {
-    let ra2 = a[0] * a[0] + a[1] * a[1];
-    let rb2 = b[0] * b[0] + b[1] * b[1];
-    if ra2 < 1e-18 || rb2 < 1e-18 {
+    let ra = (a[0] * a[0] + a[1] * a[1]).sqrt();
+    let rb = (b[0] * b[0] + b[1] * b[1]).sqrt();
+    same_surface_at(a, ra, b, rb, r_max_m)
+}
+
+/// [`same_surface`] with the ranges |O a| = `ra`, |O b| = `rb` already known (each point's
+/// range is computed once per row). Bounds on t = r²/(b + √(b² − r²)) settle most pairs
+/// without the exact D_t: with r the larger range,
+/// - t ≥ r²/(2b) and b ≤ r + R give D_t² ≥ R sin δ r²/(r + R): accept below it;
+/// - t ≤ r²/b and b ≥ r cos δ give D_t² ≤ 2 R r tan δ: split above it.
+#[inline]
+fn same_surface_at(a: [f64; 2], ra: f64, b: [f64; 2], rb: f64, r_max_m: f64) -> bool {
+    if ra < 1e-9 || rb < 1e-9 {
         return false;
     }
     let gap2 = (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
-    let inv = 1.0 / (ra2 * rb2).sqrt();
-    let cos_d = ((a[0] * b[0] + a[1] * b[1]) * inv).clamp(-1.0, 1.0);
-    let sin_d = ((a[0] * b[1] - a[1] * b[0]) * inv).abs().min(1.0);
-    // Quick accept: t = r²/(b + √(b² − r²)) ≥ r²/(2b) and b ≤ r + R give
-    // D_t² ≥ R sin δ r²/(r + R), for either point as the tangent point.
-    let r2 = ra2.max(rb2);
-    let r = r2.sqrt();
-    if gap2 * (r + r_max_m) <= r_max_m * sin_d * r2 {
+    // ra rb cos δ and ra rb sin δ.
+    let dot = a[0] * b[0] + a[1] * b[1];
+    let cross = (a[0] * b[1] - a[1] * b[0]).abs();
+    let r = ra.max(rb);
+    let rr = ra * rb;
+    if gap2 * (r + r_max_m) * rr <= r_max_m * cross * r * r {
         return true;
     }
-    let dt = [ra2.sqrt(), rb2.sqrt()]
+    if dot > 0.0 && gap2 * dot > 2.0 * r_max_m * r * cross {
+        return false;
+    }
+    let inv = 1.0 / rr;
+    let cos_d = (dot * inv).clamp(-1.0, 1.0);
+    let sin_d = (cross * inv).min(1.0);
+    let dt = [ra, rb]
         .into_iter()
         .filter_map(|r| occlusion_distance_m(r, cos_d, sin_d, r_max_m))
         .fold(f64::NEG_INFINITY, f64::max);
@@ -93,14 +107,14 @@ pub fn same_surface(a: [f64; 2], b: [f64; 2], r_max_m: f64) -> bool {
 
 /// Splits a row (points in ascending column order) into segments, appending to `out`.
 ///
-/// Allocation-free apart from `out`'s growth; one pass, no trigonometry.
+/// Allocation-free apart from `out`'s growth; one pass, one square root per point, no
+/// trigonometry.
 pub fn segment_row(points: &[Point], r_max_m: f64, out: &mut Vec<Segment>) {
-    if points.is_empty() {
+    let Some(first) = points.first() else {
         return;
-    }
+    };
     let xy = |p: &Point| [p.x as f64, p.y as f64];
-    let mut start = 0usize;
-    let (mut sx, mut sy) = (0.0f64, 0.0f64);
+    let range = |p: [f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
     let close = |start: usize, end: usize, sx: f64, sy: f64, out: &mut Vec<Segment>| {
         let (a, b) = (xy(&points[start]), xy(&points[end - 1]));
         let n = (end - start) as f64;
@@ -111,20 +125,24 @@ pub fn segment_row(points: &[Point], r_max_m: f64, out: &mut Vec<Segment>) {
             center_xy_m: [sx / n, sy / n],
         });
     };
-    for j in 0..points.len() {
-        let p = xy(&points[j]);
-        if j > start {
-            let q = &points[j - 1];
-            let gap = points[j].column.saturating_sub(q.column) > 1;
-            if gap || !same_surface(xy(q), p, r_max_m) {
-                close(start, j, sx, sy, out);
-                start = j;
-                sx = 0.0;
-                sy = 0.0;
-            }
+    let mut start = 0usize;
+    let mut prev = xy(first);
+    let mut prev_r = range(prev);
+    let mut prev_col = first.column;
+    let (mut sx, mut sy) = (prev[0], prev[1]);
+    for (j, q) in points.iter().enumerate().skip(1) {
+        let p = xy(q);
+        let r = range(p);
+        let gap = q.column.saturating_sub(prev_col) > 1;
+        if gap || !same_surface_at(prev, prev_r, p, r, r_max_m) {
+            close(start, j, sx, sy, out);
+            start = j;
+            sx = 0.0;
+            sy = 0.0;
         }
         sx += p[0];
         sy += p[1];
+        (prev, prev_r, prev_col) = (p, r, q.column);
     }
     close(start, points.len(), sx, sy, out);
 }
@@ -207,9 +225,9 @@ mod tests {
     }
 
     #[test]
-    fn quick_accept_agrees_with_the_exact_test() {
-        // Random pairs around the decision boundary: the fast path never accepts a pair
-        // the exact D_t test rejects.
+    fn quick_bounds_agree_with_the_exact_test() {
+        // Random pairs around the decision boundary: the fast paths never accept a pair
+        // the exact D_t test rejects, nor split a pair it accepts.
         let mut seed = 12345u64;
         let mut rnd = || {
             seed = seed
@@ -217,6 +235,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
+        let (mut accepted, mut split) = (0, 0);
         for _ in 0..200_000 {
             let (r, a, d) = (
                 0.5 + 29.0 * rnd(),
@@ -226,19 +245,23 @@ mod tests {
             let r2 = r * (0.7 + 0.6 * rnd());
             let p = [r * a.cos(), r * a.sin()];
             let q = [r2 * (a + d).cos(), r2 * (a + d).sin()];
-            let exact = {
-                let (ra, rb) = (r, r2);
-                let dt = [ra, rb]
+            let exact = |slack: f64| {
+                let dt = [r, r2]
                     .into_iter()
                     .filter_map(|x| occlusion_distance_m(x, d.cos(), d.sin(), 0.5))
                     .fold(f64::NEG_INFINITY, f64::max);
                 let gap2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
-                dt >= 0.0 && gap2 <= dt * dt * (1.0 + 1e-9)
+                dt >= 0.0 && gap2 <= dt * dt * (1.0 + slack)
             };
             if same_surface(p, q, 0.5) {
-                assert!(exact, "r={r} r2={r2} δ={d}");
+                assert!(exact(1e-9), "accepted: r={r} r2={r2} δ={d}");
+                accepted += 1;
+            } else {
+                assert!(!exact(-1e-9), "split: r={r} r2={r2} δ={d}");
+                split += 1;
             }
         }
+        assert!(accepted > 10_000 && split > 10_000, "{accepted} / {split}");
     }
 
     #[test]
