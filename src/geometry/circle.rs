@@ -52,7 +52,8 @@ pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) ->
             if n < 1e-12 {
                 continue;
             }
-            let (jx, jy) = (-dx / n, -dy / n);
+            let inv = 1.0 / n;
+            let (jx, jy) = (-dx * inv, -dy * inv);
             let r = n - radius_m;
             a += jx * jx;
             b += jx * jy;

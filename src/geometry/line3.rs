@@ -157,6 +157,110 @@ where
     })
 }
 
+/// First and second moments of 3D points, so that the PCA line of a prefix, or of what
+/// lies between two prefixes, follows in O(1) instead of a pass over the points. Points
+/// are best given relative to a nearby origin (the moments lose precision far from it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineMoments {
+    n: f64,
+    sum: Vec3,
+    outer: nalgebra::Matrix3<f64>,
+}
+
+/// The PCA line of a [`LineMoments`]: direction and residual.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MomentLine {
+    /// Unit direction, pointing up (z ≥ 0).
+    pub direction: Vec3,
+    /// Sum of squared distances of the points to the line, m².
+    pub ss_m2: f64,
+}
+
+impl Default for LineMoments {
+    fn default() -> Self {
+        LineMoments {
+            n: 0.0,
+            sum: Vec3::zeros(),
+            outer: nalgebra::Matrix3::zeros(),
+        }
+    }
+}
+
+impl LineMoments {
+    /// Adds one point.
+    pub fn add(&mut self, p: &Vec3) {
+        self.n += 1.0;
+        self.sum += p;
+        self.outer += p * p.transpose();
+    }
+
+    /// The moments of the points in `self` but not in `prefix` (a prefix of them).
+    pub fn minus(&self, prefix: &LineMoments) -> LineMoments {
+        LineMoments {
+            n: self.n - prefix.n,
+            sum: self.sum - prefix.sum,
+            outer: self.outer - prefix.outer,
+        }
+    }
+
+    /// The least-squares line (largest eigenvector of the scatter) and its residual, the
+    /// scatter's trace minus the largest eigenvalue; `None` for fewer than 2 points.
+    pub fn fit(&self) -> Option<MomentLine> {
+        if self.n < 2.0 {
+            return None;
+        }
+        let c = self.sum / self.n;
+        let cov = self.outer - c * self.sum.transpose();
+        let (lmax, mut direction) = largest_eigen_sym3(&cov)?;
+        if direction.z < 0.0 {
+            direction = -direction;
+        }
+        Some(MomentLine {
+            direction,
+            ss_m2: (cov.trace() - lmax).max(0.0),
+        })
+    }
+}
+
+/// Largest eigenvalue and its unit eigenvector of a symmetric 3×3 matrix, in closed
+/// form (the trigonometric solution of the characteristic cubic, then the eigenvector
+/// as the largest cross product of two rows of A − λI); `None` if it is not positive or
+/// not finite. About ten times cheaper than the iterative `symmetric_eigen`.
+pub fn largest_eigen_sym3(a: &nalgebra::Matrix3<f64>) -> Option<(f64, Vec3)> {
+    let p1 = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
+    let q = a.trace() / 3.0;
+    let p2 = (a[(0, 0)] - q).powi(2) + (a[(1, 1)] - q).powi(2) + (a[(2, 2)] - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    let lmax = if p <= f64::EPSILON * q.abs().max(f64::MIN_POSITIVE) {
+        q // a multiple of the identity
+    } else {
+        let b = (a - nalgebra::Matrix3::identity() * q) / p;
+        let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+        q + 2.0 * p * (r.acos() / 3.0).cos()
+    };
+    if !(lmax.is_finite() && lmax > 0.0) {
+        return None;
+    }
+    let m = a - nalgebra::Matrix3::identity() * lmax;
+    let (r0, r1, r2): (Vec3, Vec3, Vec3) = (
+        m.row(0).transpose(),
+        m.row(1).transpose(),
+        m.row(2).transpose(),
+    );
+    let v = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)]
+        .into_iter()
+        .max_by(|x, y| x.norm_squared().total_cmp(&y.norm_squared()))?;
+    let n = v.norm();
+    if n > 1e-300 && n.is_finite() {
+        return Some((lmax, v / n));
+    }
+    // A repeated largest eigenvalue (every cross product vanishes): any vector of the
+    // eigenspace will do; fall back to the iterative solver.
+    let eig = a.symmetric_eigen();
+    let i = eig.eigenvalues.imax();
+    Some((eig.eigenvalues[i], eig.eigenvectors.column(i).into_owned()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -193,5 +297,78 @@ mod tests {
         }
         assert!((a.distance_to_line(&b) - best).abs() < 2e-3);
         assert!(a.distance_to_line(&b) <= best + 1e-12);
+    }
+
+    #[test]
+    fn moments_give_the_same_line_as_the_point_fit() {
+        let pts: Vec<Vec3> = (0..40)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                let wobble = ((i * 7919) % 13) as f64 * 1e-3;
+                Vec3::new(0.1 * t + wobble, -0.05 * t, t) + Vec3::new(0.3, 0.2, 0.0)
+            })
+            .collect();
+        let mut prefix = vec![LineMoments::default()];
+        for p in &pts {
+            let mut m = *prefix.last().unwrap();
+            m.add(p);
+            prefix.push(m);
+        }
+        for k in [2usize, 17, 38] {
+            for (part, m) in [
+                (&pts[..k], prefix[k]),
+                (&pts[k..], prefix[40].minus(&prefix[k])),
+            ] {
+                let a = fit_line3(part).unwrap();
+                let b = m.fit().unwrap();
+                assert!((a.line.direction - b.direction).norm() < 1e-9, "k={k}");
+                let ss = a.rms_m.powi(2) * part.len() as f64;
+                assert!(
+                    (ss - b.ss_m2).abs() < 1e-9 * (1.0 + ss),
+                    "k={k}: {ss} vs {}",
+                    b.ss_m2
+                );
+            }
+        }
+        assert!(LineMoments::default().fit().is_none());
+    }
+
+    #[test]
+    fn closed_form_eigen_matches_the_iterative_solver() {
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for case in 0..2000 {
+            // Scatter of points along a random line with random noise (lines, blobs).
+            let dir = Vec3::new(rnd(), rnd(), rnd()).normalize();
+            let noise = [1e-4, 1e-2, 0.3, 1.0][case % 4];
+            let mut m = nalgebra::Matrix3::zeros();
+            for _ in 0..20 {
+                let p = dir * (4.0 * rnd()) + Vec3::new(rnd(), rnd(), rnd()) * noise;
+                m += p * p.transpose();
+            }
+            let (l, v) = largest_eigen_sym3(&m).unwrap();
+            let eig = m.symmetric_eigen();
+            let i = eig.eigenvalues.imax();
+            let e = eig.eigenvalues[i];
+            assert!((l - e).abs() < 1e-9 * e, "case {case}: {l} vs {e}");
+            let u = eig.eigenvectors.column(i).into_owned();
+            let gap = e
+                - (0..3)
+                    .filter(|&k| k != i)
+                    .map(|k| eig.eigenvalues[k])
+                    .fold(f64::MIN, f64::max);
+            if gap > 1e-6 * e {
+                assert!(v.dot(&u).abs() > 1.0 - 1e-9, "case {case}: {v} vs {u}");
+            }
+        }
+        let id = nalgebra::Matrix3::identity() * 2.0;
+        let (l, v) = largest_eigen_sym3(&id).unwrap();
+        assert!((l - 2.0).abs() < 1e-12 && (v.norm() - 1.0).abs() < 1e-12);
+        assert!(largest_eigen_sym3(&nalgebra::Matrix3::zeros()).is_none());
     }
 }

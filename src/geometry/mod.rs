@@ -13,7 +13,7 @@ pub mod polyline;
 pub use circle::{fit_circle_fixed_radius, CircleFit};
 pub use frame::{orthonormal_basis, rotation_y_to, Basis};
 pub use homography::{fit_homography_dlt, mean_registration_error, Homography};
-pub use line3::{fit_line3, fit_line3_iter, Line3, LineFit};
+pub use line3::{fit_line3, fit_line3_iter, Line3, LineFit, LineMoments, MomentLine};
 pub use mesh::{frustum, TriMesh};
 
 /// 3D vector in metres (f64).

@@ -7,7 +7,7 @@
 
 use super::circle::{fit_segment_circle, SegmentCircle, SegmentContext};
 use super::section::Section;
-use crate::geometry::{fit_line3_iter, orthonormal_basis, Line3, Vec3};
+use crate::geometry::{fit_line3_iter, orthonormal_basis, Line3, LineMoments, Vec3};
 use crate::params::Params;
 
 /// A section with its circles and axis.
@@ -123,19 +123,21 @@ fn kink_index(f: &SectionFit, params: &Params) -> Option<usize> {
     }
     let one = fit_line3_iter(valid.iter().map(|v| v.1))?;
     let n = valid.len() as f64;
+    // Prefix moments about the first centre: each split's two lines in O(1).
+    let origin = valid[0].1;
+    let mut prefix = Vec::with_capacity(valid.len() + 1);
+    prefix.push(LineMoments::default());
+    for (_, c) in &valid {
+        let mut m = prefix[prefix.len() - 1];
+        m.add(&(c - origin));
+        prefix.push(m);
+    }
+    let all = prefix[valid.len()];
     let mut best: Option<(f64, usize)> = None;
-    for k in min..=valid.len() - min {
-        let (a, b) = (
-            fit_line3_iter(valid[..k].iter().map(|v| v.1))?,
-            fit_line3_iter(valid[k..].iter().map(|v| v.1))?,
-        );
-        let turn = a
-            .line
-            .direction
-            .dot(&b.line.direction)
-            .clamp(-1.0, 1.0)
-            .acos();
-        let ss = a.rms_m.powi(2) * k as f64 + b.rms_m.powi(2) * (n - k as f64);
+    for (k, head) in prefix.iter().enumerate().take(valid.len() - min + 1).skip(min) {
+        let (a, b) = (head.fit()?, all.minus(head).fit()?);
+        let turn = a.direction.dot(&b.direction).clamp(-1.0, 1.0).acos();
+        let ss = a.ss_m2 + b.ss_m2;
         if turn > params.axis.kink_min_turn_rad && best.is_none_or(|(s, _)| ss < s) {
             best = Some((ss, k));
         }

@@ -78,7 +78,7 @@ pub fn same_surface(a: [f64; 2], b: [f64; 2], r_max_m: f64) -> bool {
 /// without the exact D_t: with r the larger range,
 /// - t ≥ r²/(2b) and b ≤ r + R give D_t² ≥ R sin δ r²/(r + R): accept below it;
 /// - t ≤ r²/b and b ≥ r cos δ give D_t² ≤ 2 R r tan δ: split above it.
-#[inline]
+#[inline(always)]
 fn same_surface_at(a: [f64; 2], ra: f64, b: [f64; 2], rb: f64, r_max_m: f64) -> bool {
     if ra < 1e-9 || rb < 1e-9 {
         return false;
