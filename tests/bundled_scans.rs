@@ -78,3 +78,29 @@ fn extract_json_and_csv_agree() {
         assert!(t["bottom"][2].as_f64().unwrap() <= t["top"][2].as_f64().unwrap());
     }
 }
+
+#[test]
+fn print_params_needs_no_input_and_merges_the_params_file() {
+    let bin = env!("CARGO_BIN_EXE_trunkline");
+    let out = std::process::Command::new(bin)
+        .args(["extract", "--print-params"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let defaults = String::from_utf8(out.stdout).unwrap();
+    let parsed = trunkline::params::Params::from_toml_str(&defaults).unwrap();
+    assert_eq!(parsed, trunkline::params::Params::default());
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("p.toml");
+    std::fs::write(&file, "[section]\nmin_height_m = 0.5\n").unwrap();
+    let out = std::process::Command::new(bin)
+        .args(["extract", "--print-params", "--params"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let merged =
+        trunkline::params::Params::from_toml_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
+    assert_eq!(merged.section.min_height_m, 0.5);
+    assert_eq!(merged.max_trunk_radius_m, parsed.max_trunk_radius_m);
+}

@@ -16,7 +16,7 @@ use trunkline::params::Params;
 pub struct ExtractArgs {
     /// LAS/LAZ scans (several run in parallel) or MCAP files of ROS 2 PointCloud2
     /// messages (one scan per message, streamed).
-    #[arg(required = true)]
+    #[arg(required_unless_present = "print_params")]
     pub files: Vec<PathBuf>,
     /// Output format: `json` (one document per input; JSON Lines for several inputs),
     /// `csv` (one row per trunk), `table` (readable) or `ply` (trunks as 12-sided frustum
@@ -30,7 +30,8 @@ pub struct ExtractArgs {
     /// `--print-params`.
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
-    /// Print the default parameters as TOML and exit.
+    /// Print the parameters as TOML and exit: the defaults, or those of `--params`
+    /// merged over them.
     #[arg(long)]
     pub print_params: bool,
     /// MCAP topic to read (repeatable) [default: every PointCloud2 topic].
@@ -57,7 +58,7 @@ pub fn load_params(path: Option<&Path>) -> Result<Params> {
 
 pub fn run(args: ExtractArgs) -> Result<()> {
     if args.print_params {
-        print!("{}", Params::default().to_toml_string());
+        print!("{}", load_params(args.params.as_deref())?.to_toml_string());
         return Ok(());
     }
     let format = match (args.format.as_deref(), &args.output) {

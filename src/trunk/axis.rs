@@ -134,7 +134,12 @@ fn kink_index(f: &SectionFit, params: &Params) -> Option<usize> {
     }
     let all = prefix[valid.len()];
     let mut best: Option<(f64, usize)> = None;
-    for (k, head) in prefix.iter().enumerate().take(valid.len() - min + 1).skip(min) {
+    for (k, head) in prefix
+        .iter()
+        .enumerate()
+        .take(valid.len() - min + 1)
+        .skip(min)
+    {
         let (a, b) = (head.fit()?, all.minus(head).fit()?);
         let turn = a.direction.dot(&b.direction).clamp(-1.0, 1.0).acos();
         let ss = a.ss_m2 + b.ss_m2;
