@@ -3,9 +3,10 @@
 //!
 //! A tree is detectable when the scan hits it on ≥ 12 rows with ≥ 3 points each (a
 //! circle needs 3 points). The bounds asserted are those of issue 3 where the pipeline
-//! meets them (precision, axis error, mean |e_k|), and regression floors slightly below
-//! the issue's targets where it does not yet (recall, radius RMSE, share of |e_k| < 5 mm);
-//! the measured values are printed.
+//! meets them (precision, radius RMSE, axis error, mean |e_k|; recall on cluttered and
+//! sloped; the share of |e_k| < 5 mm on normal and sloped), and regression floors just
+//! below the issue's targets where it does not (recall on normal: 0.945 of 0.95; the
+//! share on cluttered: 88.7 % of 88.96 %); the measured values are printed.
 
 use rayon::prelude::*;
 use trunkline::eval::{detectable_usable_rows, evaluate_detectable, AccuracySummary, Evaluation};
@@ -38,10 +39,11 @@ fn summary(kind: SceneKind, seeds: u64) -> AccuracySummary {
 #[test]
 fn accuracy_on_simulated_nodding_scans() {
     println!("| scene | detectable | recall | precision | radius RMSE mm | median |dR| mm | median axis ° | mean |e_k| mm | |e_k| < 5 mm |");
-    for (kind, recall_floor) in [
-        (SceneKind::Normal, 0.90),
-        (SceneKind::Cluttered, 0.88),
-        (SceneKind::Sloped, 0.90),
+    // (scene, recall bound, bound on the share of |e_k| < 5 mm)
+    for (kind, recall_min, share_min) in [
+        (SceneKind::Normal, 0.93, 0.8896),
+        (SceneKind::Cluttered, 0.90, 0.86),
+        (SceneKind::Sloped, 0.95, 0.8896),
     ] {
         let s = summary(kind, 10);
         println!(
@@ -70,9 +72,9 @@ fn accuracy_on_simulated_nodding_scans() {
             "{kind}: mean |e_k| {}",
             s.mean_abs_fitting_error_m
         );
-        assert!(s.recall >= recall_floor, "{kind}: recall {}", s.recall);
+        assert!(s.recall >= recall_min, "{kind}: recall {}", s.recall);
         assert!(
-            s.radius_rmse_m <= 0.015,
+            s.radius_rmse_m <= 0.010,
             "{kind}: radius RMSE {}",
             s.radius_rmse_m
         );
@@ -82,7 +84,7 @@ fn accuracy_on_simulated_nodding_scans() {
             s.radius_median_abs_m
         );
         assert!(
-            s.share_fitting_error_below_5mm >= 0.80,
+            s.share_fitting_error_below_5mm >= share_min,
             "{kind}: share {}",
             s.share_fitting_error_below_5mm
         );

@@ -23,8 +23,13 @@ pub struct SegmentCircle {
     pub r_sub_m: f64,
     /// Upper bound R_sup (eq. 5), metres.
     pub r_sup_m: f64,
-    /// Whether the circle passed the validity checks.
+    /// Whether the circle passed the validity checks (its centre supports the axis).
     pub valid: bool,
+    /// Whether its radius is a measurement: both ends silhouettes, a convex contour, at
+    /// least two points. A two-point segment bounds the radius as well as a longer one
+    /// but gives no reliable centre; leaving it out would bias far, thin trees, seen
+    /// with two or three points per row, towards the rows that happened to show three.
+    pub radius_valid: bool,
 }
 
 /// R_sub = r_sub tan α (eq. 3), α half the angular span of the segment, r_sub the mean
@@ -75,6 +80,8 @@ pub struct SegmentContext<'a> {
     pub min_points: usize,
     /// Occlusion margin, metres (see `CircleParams::occlusion_margin_m`).
     pub occlusion_margin_m: f64,
+    /// Radius to fit the centre with (eq. 7), metres; `None`: the segment's own R (eq. 6).
+    pub centre_radius_m: Option<f64>,
 }
 
 /// Fits the circle of one segment. Never panics; degenerate input gives an invalid
@@ -91,6 +98,7 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
         r_sub_m: 0.0,
         r_sup_m: 0.0,
         valid: false,
+        radius_valid: false,
     };
     if points.len() < 2 {
         return invalid;
@@ -175,10 +183,11 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
     // the convexity check below accepts only centres behind the segment.
     let bulge: f64 = proj_pts.as_slice().iter().map(|&q| side(q)).sum();
     let start_side = if bulge * o_side >= 0.0 { 1.0 } else { -1.0 };
+    let fit_radius = ctx.centre_radius_m.unwrap_or(radius);
     let Some(fit) = fit_circle_fixed_radius(
         proj_pts.as_slice(),
-        radius,
-        mean + out * (start_side * radius),
+        fit_radius,
+        mean + out * (start_side * fit_radius),
     ) else {
         return invalid;
     };
@@ -193,19 +202,17 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
         mean_n
     };
     let center_m = base + b.n * t;
-    let valid = convex
-        && ends_visible
-        && points.len() >= ctx.min_points
-        && radius.is_finite()
-        && radius > 0.0
-        && radius <= ctx.max_radius_m
-        && center_m.iter().all(|v| v.is_finite());
+    let radius_valid =
+        convex && ends_visible && radius.is_finite() && radius > 0.0 && radius <= ctx.max_radius_m;
+    let valid =
+        radius_valid && points.len() >= ctx.min_points && center_m.iter().all(|v| v.is_finite());
     SegmentCircle {
         center_m,
         radius_m: radius,
         r_sub_m: r_sub,
         r_sup_m: r_sup,
         valid,
+        radius_valid,
     }
 }
 
@@ -289,6 +296,7 @@ mod tests {
             max_radius_m: 0.5,
             min_points: 3,
             occlusion_margin_m: 0.05,
+            centre_radius_m: None,
         };
         fit_segment_circle(&pts, &ctx)
     }
@@ -360,6 +368,7 @@ mod tests {
             max_radius_m: 0.5,
             min_points: 3,
             occlusion_margin_m: 0.05,
+            centre_radius_m: None,
         };
         // The far side of a circle centred at (4.7, 0): concave as seen from O.
         let pts: Vec<[f32; 3]> = [-0.4f64, -0.2, 0.0, 0.2, 0.4]

@@ -21,7 +21,8 @@ pub struct Trunk {
     pub top_m: Vec3,
     /// Unit axis direction, pointing up.
     pub direction: Vec3,
-    /// Radius R_k: mean of the merged valid circles, metres.
+    /// Radius R_k: mean R of the merged sections' silhouette segments (see
+    /// [`super::axis`]), metres.
     pub radius_m: f64,
     /// Fitting error e_k (eq. 13): mean signed distance of the points to the surface, m.
     pub fitting_error_m: f64,
@@ -106,7 +107,7 @@ pub fn integrate_cluster(
     };
     let (mut rsum, mut circles) = (0.0, 0u32);
     for &k in &merged {
-        for c in fits[k].circles.iter().filter(|c| c.valid) {
+        for c in fits[k].circles.iter().filter(|c| c.radius_valid) {
             rsum += c.radius_m;
             circles += 1;
         }
@@ -159,6 +160,7 @@ mod tests {
                 r_sub_m: f.radius_m,
                 r_sup_m: f.radius_m,
                 valid: true,
+                radius_valid: true,
             })
             .collect();
         f.points = f
