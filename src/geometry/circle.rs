@@ -3,7 +3,7 @@
 use super::Vec2;
 
 /// Gauss–Newton stops when the centre moves less than this, metres.
-const STEP_TOLERANCE_M: f64 = 1e-9;
+const STEP_TOLERANCE_M: f64 = 1e-7;
 /// Gauss–Newton iteration cap.
 const MAX_ITERATIONS: u32 = 30;
 
