@@ -18,17 +18,17 @@ fn tiny_scan() -> Scan {
             let a = (c as f32 * 0.5 - 3.0).to_radians();
             let e = (r as f32 * 2.0 - 3.0).to_radians();
             let range = 4.0 + 0.3 * (1.0 - (c as f32 - 6.0).abs() / 6.0);
-            pts.push(Point {
-                intensity: Some(10.0 * c as f32),
-                time_s: Some(r as f64 * 0.01),
-                ..Point::new(
+            pts.push(
+                Point::new(
                     range * e.cos() * a.cos(),
                     range * e.cos() * a.sin(),
                     range * e.sin(),
                     r,
                     c,
                 )
-            });
+                .with_intensity(Some(10.0 * c as f32))
+                .with_time_s(Some(r as f64 * 0.01)),
+            );
         }
     }
     Scan::from_points(pts, RowSource::Real).unwrap()

@@ -3,5 +3,13 @@
 mod cli;
 
 fn main() {
+    // The LAS reader catches the panics of the `laz` decoder on corrupt compressed data
+    // and reports an error naming the file; keep their default message off the terminal.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !info.location().is_some_and(|l| l.file().contains("/laz-")) {
+            default_hook(info);
+        }
+    }));
     std::process::exit(cli::main());
 }

@@ -206,12 +206,14 @@ fn laz_item_size_lying_about_point14_is_walked_with_the_decoders_sizes() {
 }
 
 fn assert_layer_check_stops(name: &str) {
+    assert_layer_check_stops_with(name, "bytes of layers");
+}
+
+/// Both readers fail with `cause`, and no allocation on the way reaches 1 MiB.
+fn assert_layer_check_stops_with(name: &str, cause: &str) {
     LARGEST_ALLOC.with(|m| m.set(0));
     for m in las_errors(name) {
-        assert!(
-            m.contains("announces") && m.contains("bytes of layers"),
-            "{m}"
-        );
+        assert!(m.contains("announces") && m.contains(cause), "{m}");
     }
     let largest = LARGEST_ALLOC.with(|m| m.get());
     assert!(
@@ -242,4 +244,29 @@ unsafe impl std::alloc::GlobalAlloc for LargestAlloc {
         let _ = LARGEST_ALLOC.try_with(|m| m.set(m.get().max(new)));
         std::alloc::System.realloc(ptr, layout, new)
     }
+}
+
+#[test]
+fn laz_corrupt_arithmetic_stream_is_a_clear_error() {
+    // `laz` 0.13 indexes a decoding table with a value from a corrupt stream and panics;
+    // the reader catches it where it calls the decoder (the stream cannot be checked
+    // short of decoding it) and names the file. Its header is fine, so `info` works.
+    let p = fuzz_file("laz_corrupt_arithmetic_stream.laz");
+    assert!(trunkline::io::read_las_info(&p).is_ok());
+    for opts in all_opts() {
+        let m = trunkline::io::read_las(&p, &opts).unwrap_err().to_string();
+        assert!(m.contains("corrupt compressed LAZ data"), "{m}");
+        assert!(m.contains("laz_corrupt_arithmetic_stream.laz"), "{m}");
+    }
+}
+
+#[test]
+fn laz_header_size_shorter_than_its_version_is_checked_like_las_reads_it() {
+    // `header_size` 374 in a LAS 1.4 file: `las` reads the VLRs after its own 375-byte
+    // header, so the checks must look there too, or they miss the laszip VLR and `laz`
+    // reserves a chunk table of 3.5 billion entries (57 GB).
+    assert_layer_check_stops_with(
+        "laz_header_size_shorter_than_its_version.laz",
+        "LAZ chunk table announces",
+    );
 }

@@ -18,8 +18,8 @@ fn sample_scan() -> Scan {
                 row,
                 col,
             );
-            p.intensity = Some((row * 100 + col) as f32);
-            p.time_s = Some(1.5 + row as f64 * 0.01);
+            p.set_intensity(Some((row * 100 + col) as f32));
+            p.set_time_s(Some(1.5 + row as f64 * 0.01));
             pts.push(p);
         }
     }
@@ -57,8 +57,8 @@ fn las_and_laz_round_trip_keep_coordinates_rows_and_columns() {
             for (x, y) in [(a.x, b.x), (a.y, b.y), (a.z, b.z)] {
                 assert!((x - y).abs() <= 1e-4, "{x} vs {y}"); // scale 0.1 mm
             }
-            assert_eq!(a.intensity, b.intensity);
-            assert!((a.time_s.unwrap() - b.time_s.unwrap()).abs() < 1e-9);
+            assert_eq!(a.intensity(), b.intensity());
+            assert!((a.time_s().unwrap() - b.time_s().unwrap()).abs() < 1e-9);
         }
     }
 }

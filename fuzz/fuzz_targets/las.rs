@@ -6,6 +6,18 @@ use std::io::Write;
 use trunkline::io::{read_las, read_las_info, ReadOptions};
 
 fuzz_target!(|data: &[u8]| {
+    // The reader catches the `laz` decoder's panics on corrupt compressed data (it cannot
+    // check the stream short of decoding it) and returns an error; any other panic is a
+    // crash. libFuzzer's hook aborts on every panic, so replace it once.
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        std::panic::set_hook(Box::new(|info| {
+            if !info.location().is_some_and(|l| l.file().contains("/laz-")) {
+                eprintln!("{info}");
+                std::process::abort();
+            }
+        }));
+    });
     let path = std::env::temp_dir().join(format!("trunkline-fuzz-las-{}.las", std::process::id()));
     {
         let mut f = std::fs::File::create(&path).unwrap();

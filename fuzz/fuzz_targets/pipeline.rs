@@ -140,8 +140,8 @@ fuzz_target!(|input: Input| {
             };
             prev = xyz;
             let mut p = Point::new(xyz[0], xyz[1], xyz[2], index, column);
-            p.intensity = fr.intensity;
-            p.time_s = Some(index as f64 * 0.1);
+            p.set_intensity(fr.intensity);
+            p.set_time_s(Some(index as f64 * 0.1));
             row.points.push(p);
         }
         let _ = ex.push_row(&row);

@@ -23,7 +23,7 @@ use std::path::Path;
 pub(crate) const MAX_OFFSET_M: f64 = 10_000.0;
 
 /// Points decoded per batch.
-const BATCH: u64 = 16_384;
+const BATCH: u64 = 4_096;
 
 /// How to get rows from a file without row/column dimensions.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -97,7 +97,20 @@ fn open(path: &Path) -> Result<las::Reader> {
     // Open the file ourselves first so that a missing file is an I/O error, not a format one.
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     super::las_guard::check_raw_header(path, &mut file)?;
-    las::Reader::new(std::io::BufReader::new(file)).map_err(|e| las_err(path, e))
+    let opened = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        las::Reader::new(std::io::BufReader::new(file))
+    }));
+    opened
+        .map_err(|_| corrupt_laz(path))?
+        .map_err(|e| las_err(path, e))
+}
+
+/// `laz` 0.13 indexes its decoding tables with values read from the compressed stream
+/// and panics on some corrupt streams; such a file cannot be checked short of decoding
+/// it, so its panics are caught where the reader calls it and become this error (the
+/// binary keeps them off the terminal, see `main`).
+fn corrupt_laz(path: &Path) -> Error {
+    Error::format(path, "corrupt compressed LAZ data (the decoder failed)")
 }
 
 fn info_of(path: &Path, header: &las::Header, extra: &ExtraBytes) -> Result<LasInfo> {
@@ -189,9 +202,11 @@ pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
     let mut pd = las::PointDataBuilder::new().for_header(&header).build();
     let mut read_total = 0u64;
     loop {
-        let n = reader
-            .fill_points(BATCH, &mut pd)
-            .map_err(|e| las_err(path, e))?;
+        let n = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            reader.fill_points(BATCH, &mut pd)
+        }))
+        .map_err(|_| corrupt_laz(path))?
+        .map_err(|e| las_err(path, e))?;
         if n == 0 {
             break;
         }
@@ -245,8 +260,8 @@ pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
                 };
                 let (row, column) = (index(row_field, "row")?, index(col_field, "column")?);
                 let mut p = Point::new(x as f32, y as f32, z as f32, row, column);
-                p.intensity = Some(intensity as f32);
-                p.time_s = times.get(i).copied();
+                p.set_intensity(Some(intensity as f32));
+                p.set_time_s(times.get(i).copied());
                 if ring_only {
                     points.push(p);
                 } else {
@@ -386,10 +401,10 @@ pub fn write_las(path: &Path, scan: &Scan) -> Result<()> {
                 y: p.y as f64 + oy,
                 z: p.z as f64 + oz,
                 intensity: p
-                    .intensity
+                    .intensity()
                     .map(|v| v.clamp(0.0, 65535.0) as u16)
                     .unwrap_or(0),
-                gps_time: Some(p.time_s.unwrap_or(0.0)),
+                gps_time: Some(p.time_s().unwrap_or(0.0)),
                 extra_bytes,
                 return_number: 1,
                 number_of_returns: 1,

@@ -14,6 +14,9 @@ use std::path::Path;
 pub(crate) fn check_raw_header(path: &Path, file: &mut std::fs::File) -> Result<()> {
     let file_len = file.metadata().map_err(|e| Error::io(path, e))?.len();
     let raw = las::raw::Header::read_from(&mut *file);
+    // `las` reads the VLRs from where the raw header ends (not from `header_size` when
+    // that is shorter than the version's header).
+    let vlr_start = file.stream_position().map_err(|e| Error::io(path, e))?;
     file.rewind().map_err(|e| Error::io(path, e))?;
     let Ok(raw) = raw else { return Ok(()) };
     // The count `las` uses: the legacy field unless it is zero.
@@ -31,7 +34,7 @@ pub(crate) fn check_raw_header(path: &Path, file: &mut std::fs::File) -> Result<
             format!("header promises {points} points, more than any file can hold"),
         ));
     }
-    let laz = check_laz(path, file, &raw, points, file_len);
+    let laz = check_laz(path, file, &raw, vlr_start, points, file_len);
     file.rewind().map_err(|e| Error::io(path, e))?;
     laz?;
     let Some(evlr) = raw.evlr else { return Ok(()) };
@@ -66,11 +69,12 @@ fn check_laz(
     path: &Path,
     file: &mut std::fs::File,
     raw: &las::raw::Header,
+    vlr_start: u64,
     points: u64,
     file_len: u64,
 ) -> Result<()> {
     let mut r = std::io::BufReader::new(&mut *file);
-    if r.seek(SeekFrom::Start(raw.header_size as u64)).is_err() {
+    if r.seek(SeekFrom::Start(vlr_start)).is_err() {
         return Ok(());
     }
     let mut laszip = None;
@@ -92,12 +96,19 @@ fn check_laz(
         return Err(Error::format(path, "LAZ VLR describes no point items"));
     }
     let data_start = raw.offset_to_point_data as u64;
-    let mut table_at = [0u8; 8];
     let mut head = [0u8; 8];
-    let table_start = r
-        .seek(SeekFrom::Start(data_start))
-        .and_then(|_| r.read_exact(&mut table_at))
-        .map(|_| u64::try_from(i64::from_le_bytes(table_at)).unwrap_or(u64::MAX));
+    // Where `laz` looks for the chunk table: the offset at the start of the point data,
+    // or, when that is not past the start (a writer that could not seek back), the
+    // last 8 bytes of the file.
+    let mut offset_at = |at: SeekFrom| -> Option<u64> {
+        let mut b = [0u8; 8];
+        r.seek(at).and_then(|_| r.read_exact(&mut b)).ok()?;
+        let v = i64::from_le_bytes(b);
+        (v > data_start as i64).then_some(v as u64)
+    };
+    let table_start = offset_at(SeekFrom::Start(data_start))
+        .or_else(|| offset_at(SeekFrom::End(-8)))
+        .ok_or(());
     // Chunk table: version (u32), number of chunks (u32), entries.
     let mut chunks = None;
     if let Ok(at) = table_start {

@@ -515,7 +515,7 @@ pub fn pointcloud2_from_scan(scan: &Scan, enc: &CloudEncoding) -> PointCloud2<'s
                 rec[at..at + 4].copy_from_slice(&b);
             }
         }
-        let i = q.intensity.unwrap_or(0.0);
+        let i = q.intensity().unwrap_or(0.0);
         let ib = if be { i.to_be_bytes() } else { i.to_le_bytes() };
         let ia = intensity_at as usize;
         rec[ia..ia + 4].copy_from_slice(&ib);
@@ -799,7 +799,7 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
                 r as u32
             };
             let mut p = Point::new(x as f32, y as f32, z as f32, r, u as u32);
-            p.intensity = lay.intensity.map(|f| f.read(rec, be) as f32);
+            p.set_intensity(lay.intensity.map(|f| f.read(rec, be) as f32));
             points.push(p);
         }
     }
@@ -887,7 +887,7 @@ mod tests {
                     r,
                     c,
                 );
-                p.intensity = Some((r * 100 + c) as f32);
+                p.set_intensity(Some((r * 100 + c) as f32));
                 pts.push(p);
             }
         }

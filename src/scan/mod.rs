@@ -21,6 +21,10 @@ pub use virtual_rows::{
 use crate::{Error, Result};
 
 /// One return in the sensor frame L (X = heading, Z = up), metres.
+///
+/// 32 bytes: intensity and time are stored with NaN for "not recorded" (see
+/// [`Point::intensity`], [`Point::time_s`]) rather than as `Option`s, which would make
+/// it 48, since scans are held whole in memory.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Point {
     /// X in the sensor frame, metres.
@@ -33,10 +37,10 @@ pub struct Point {
     pub row: u32,
     /// Column index (beam within the row).
     pub column: u32,
-    /// Return intensity, sensor units, if recorded.
-    pub intensity: Option<f32>,
-    /// Acquisition time, seconds, if recorded.
-    pub time_s: Option<f64>,
+    /// Return intensity, sensor units; NaN if not recorded.
+    intensity: f32,
+    /// Acquisition time, seconds; NaN if not recorded.
+    time_s: f64,
 }
 
 impl Point {
@@ -48,9 +52,43 @@ impl Point {
             z,
             row,
             column,
-            intensity: None,
-            time_s: None,
+            intensity: f32::NAN,
+            time_s: f64::NAN,
         }
+    }
+
+    /// Return intensity, sensor units, if recorded.
+    #[inline]
+    pub fn intensity(&self) -> Option<f32> {
+        (!self.intensity.is_nan()).then_some(self.intensity)
+    }
+
+    /// Acquisition time, seconds, if recorded.
+    #[inline]
+    pub fn time_s(&self) -> Option<f64> {
+        (!self.time_s.is_nan()).then_some(self.time_s)
+    }
+
+    /// Sets the intensity (`None` or NaN: not recorded).
+    pub fn set_intensity(&mut self, intensity: Option<f32>) {
+        self.intensity = intensity.unwrap_or(f32::NAN);
+    }
+
+    /// Sets the time (`None` or NaN: not recorded).
+    pub fn set_time_s(&mut self, time_s: Option<f64>) {
+        self.time_s = time_s.unwrap_or(f64::NAN);
+    }
+
+    /// The point with this intensity.
+    pub fn with_intensity(mut self, intensity: Option<f32>) -> Self {
+        self.set_intensity(intensity);
+        self
+    }
+
+    /// The point with this time.
+    pub fn with_time_s(mut self, time_s: Option<f64>) -> Self {
+        self.set_time_s(time_s);
+        self
     }
 
     /// True when x, y and z are finite.
@@ -104,6 +142,9 @@ pub struct Scan {
 #[derive(Debug, Default)]
 pub struct ScanBuilder {
     rows: std::collections::BTreeMap<u32, Vec<Point>>,
+    /// Row that received the last point: a new row reserves as much as it holds, since
+    /// neighbouring rows are alike and files come row by row (less doubling waste).
+    last_row: Option<u32>,
 }
 
 impl ScanBuilder {
@@ -120,7 +161,16 @@ impl ScanBuilder {
                 p.row, p.column, p.x, p.y, p.z
             )));
         }
-        self.rows.entry(p.row).or_default().push(p);
+        let hint = self
+            .last_row
+            .filter(|&r| r != p.row)
+            .and_then(|r| self.rows.get(&r))
+            .map_or(0, |v| v.len() + v.len() / 8);
+        self.rows
+            .entry(p.row)
+            .or_insert_with(|| Vec::with_capacity(hint))
+            .push(p);
+        self.last_row = Some(p.row);
         Ok(())
     }
 

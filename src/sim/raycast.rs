@@ -241,15 +241,11 @@ fn simulate_row(
             continue;
         }
         let p = d_l * range_m;
-        points.push(Point {
-            x: p.x as f32,
-            y: p.y as f32,
-            z: p.z as f32,
-            row,
-            column,
-            intensity: Some(intensity as f32),
-            time_s: Some(opts.scan_start_s + beam_time_s(sensor, row, column)),
-        });
+        points.push(
+            Point::new(p.x as f32, p.y as f32, p.z as f32, row, column)
+                .with_intensity(Some(intensity as f32))
+                .with_time_s(Some(opts.scan_start_s + beam_time_s(sensor, row, column))),
+        );
         ids.push(target);
     }
     (Row { index: row, points }, ids)
