@@ -25,7 +25,7 @@ use crate::{Error, Result};
 /// 32 bytes: intensity and time are stored with NaN for "not recorded" (see
 /// [`Point::intensity`], [`Point::time_s`]) rather than as `Option`s, which would make
 /// it 48, since scans are held whole in memory.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 pub struct Point {
     /// X in the sensor frame, metres.
     pub x: f32,
@@ -41,6 +41,19 @@ pub struct Point {
     intensity: f32,
     /// Acquisition time, seconds; NaN if not recorded.
     time_s: f64,
+}
+
+/// Field by field, an unrecorded intensity or time equal to an unrecorded one.
+impl PartialEq for Point {
+    fn eq(&self, o: &Self) -> bool {
+        self.x == o.x
+            && self.y == o.y
+            && self.z == o.z
+            && self.row == o.row
+            && self.column == o.column
+            && self.intensity() == o.intensity()
+            && self.time_s() == o.time_s()
+    }
 }
 
 impl Point {
