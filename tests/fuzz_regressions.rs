@@ -213,7 +213,7 @@ fn assert_layer_check_stops(name: &str) {
 fn assert_layer_check_stops_with(name: &str, cause: &str) {
     LARGEST_ALLOC.with(|m| m.set(0));
     for m in las_errors(name) {
-        assert!(m.contains("announces") && m.contains(cause), "{m}");
+        assert!(m.contains(cause), "{m}");
     }
     let largest = LARGEST_ALLOC.with(|m| m.get());
     assert!(
@@ -268,5 +268,17 @@ fn laz_header_size_shorter_than_its_version_is_checked_like_las_reads_it() {
     assert_layer_check_stops_with(
         "laz_header_size_shorter_than_its_version.laz",
         "LAZ chunk table announces",
+    );
+}
+
+#[test]
+fn laz_layered_chunk_table_unreadable_is_a_clear_error() {
+    // The chunk table offset points beyond any file: `laz` fails to read the table, then
+    // skips 8 more bytes and decodes from there, so the layer sizes it trusts (4 GB) sit
+    // 8 bytes later than a well-formed file's. A layered file whose table cannot be read
+    // is refused before `laz` decodes.
+    assert_layer_check_stops_with(
+        "laz_layered_chunk_table_unreadable.laz",
+        "chunk table missing or unreadable",
     );
 }

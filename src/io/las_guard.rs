@@ -117,7 +117,8 @@ fn check_laz(
             .is_ok()
         {
             let n = u32::from_le_bytes(head[4..8].try_into().expect("4 bytes"));
-            if n as u64 > file_len {
+            // `laz` reserves 16 bytes per entry; a chunk takes more than 16 bytes.
+            if n as u64 > file_len / 16 {
                 return Err(Error::format(
                     path,
                     format!("LAZ chunk table announces {n} chunks, more than the file can hold"),
@@ -132,19 +133,38 @@ fn check_laz(
     let Some(head) = chunk_head(&vlr) else {
         return Ok(()); // point formats 0–5: no layers, nothing allocated as announced
     };
-    // How many chunks `laz` will read: the table's count, or the points over the chunk size.
-    let chunks = match (vlr.uses_variable_size_chunks(), chunks) {
-        (true, Some(n)) => n,
-        (true, None) => return Ok(()), // `laz` needs the table and reports its absence
-        (false, _) => points.div_ceil(u64::from(vlr.chunk_size().max(1))),
+    // Where the first chunk starts and how many `laz` reads. Point-wise compression (1)
+    // is one chunk right at the data start. Chunked compression (2, 3) starts after the
+    // 8-byte table offset when `laz` can read the table; when it cannot, `laz` skips 8
+    // more bytes from wherever the failed read left it and decodes from there, so a
+    // layered file whose table `laz` cannot read is refused.
+    let compressor = u16::from_le_bytes([data[0], data[1]]);
+    let (mut pos, chunks) = if compressor == 1 {
+        (data_start, 1)
+    } else {
+        let table = r
+            .seek(SeekFrom::Start(data_start))
+            .map_err(laz::LasZipError::from)
+            .and_then(|_| laz::laszip::ChunkTable::read_from(&mut r, &vlr));
+        if table.is_err() {
+            return Err(Error::format(
+                path,
+                "LAZ chunk table missing or unreadable (the file may be truncated)",
+            ));
+        }
+        let n = match (vlr.uses_variable_size_chunks(), chunks) {
+            (true, Some(n)) => n,
+            (true, None) => return Ok(()), // `laz` needs the table and reports its absence
+            (false, _) => points.div_ceil(u64::from(vlr.chunk_size().max(1))),
+        };
+        (data_start + 8, n)
     };
-    // The chunks lie back to back from `data_start + 8`; each holds its first point raw,
-    // a point count (u32), one u32 size per layer, then the layers.
+    // The chunks lie back to back; each holds its first point raw, a point count (u32),
+    // one u32 size per layer, then the layers.
     let end = match table_start {
         Ok(at) if at > data_start && at <= file_len => at,
         _ => file_len,
     };
-    let mut pos = data_start + 8;
     let mut sizes = vec![0u8; 4 * head.layers];
     for chunk in 0..chunks {
         let sizes_at = pos + head.first_point_bytes + 4;
