@@ -282,3 +282,22 @@ fn laz_layered_chunk_table_unreadable_is_a_clear_error() {
         "chunk table missing or unreadable",
     );
 }
+
+#[test]
+fn laz_gps_time_recursion_on_corrupt_streams_does_not_overflow_the_stack() {
+    // `laz` decodes GPS times recursively; these corrupt streams recurse 12–40 MB deep,
+    // past a main thread's 8 MB (a stack overflow aborts the process). The reader decodes
+    // on a thread with a large stack; each input reads or gives an error.
+    for name in [
+        "laz_gps_time_recursing_40mb_deep.laz",
+        "laz_gps_time_recursing_decodes.laz",
+    ] {
+        let p = fuzz_file(name);
+        let _ = trunkline::io::read_las_info(&p);
+        for opts in all_opts() {
+            if let Ok(s) = trunkline::io::read_las(&p, &opts) {
+                assert!(s.scan.points().all(|p| p.is_finite()));
+            }
+        }
+    }
+}

@@ -142,6 +142,10 @@ fn info_of(path: &Path, header: &las::Header, extra: &ExtraBytes) -> Result<LasI
 
 /// Reads only the header of a LAS/LAZ file.
 pub fn read_las_info(path: &Path) -> Result<LasInfo> {
+    on_decoder_stack(path, || read_las_info_here(path))
+}
+
+fn read_las_info_here(path: &Path) -> Result<LasInfo> {
     let reader = open(path)?;
     let extra = ExtraBytes::from_header(reader.header()).map_err(|m| Error::format(path, m))?;
     info_of(path, reader.header(), &extra)
@@ -153,6 +157,31 @@ pub fn read_las_info(path: &Path) -> Result<LasInfo> {
 /// points than present, non-finite coordinates, a `row`/`column` extra dimension that is
 /// not an integer, or no usable point for virtual rows.
 pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
+    on_decoder_stack(path, || read_las_here(path, opts))
+}
+
+/// Stack of the thread that decodes a file. `laz` decodes GPS times recursively, as
+/// LASzip does, one level per sequence switch; a corrupt stream switches on and on and
+/// went 12–40 MB deep on 1.4–2 kB fuzzer inputs, past the 8 MB of a main thread (a
+/// stack overflow cannot be caught). The reservation is virtual: only the depth reached
+/// becomes resident.
+const DECODER_STACK_BYTES: usize = 512 << 20;
+
+/// Runs `f` (the decoding of `path`) on a thread with [`DECODER_STACK_BYTES`] of stack.
+fn on_decoder_stack<T: Send>(path: &Path, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
+    std::thread::scope(|s| {
+        let worker = std::thread::Builder::new()
+            .name("las-decode".into())
+            .stack_size(DECODER_STACK_BYTES)
+            .spawn_scoped(s, f)
+            .map_err(|e| Error::io(path, e))?;
+        worker
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })
+}
+
+fn read_las_here(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
     let mut reader = open(path)?;
     let header = reader.header().clone();
     let extra = ExtraBytes::from_header(&header).map_err(|m| Error::format(path, m))?;
