@@ -301,3 +301,10 @@ fn laz_gps_time_recursion_on_corrupt_streams_does_not_overflow_the_stack() {
         }
     }
 }
+
+#[test]
+fn laz_variable_chunks_with_an_empty_table_still_checks_the_first_chunk() {
+    // Variable-size chunks and a chunk table of 0 entries: `laz` decodes the first
+    // chunk anyway, whose layers announce 4 GB.
+    assert_layer_check_stops("laz_variable_chunks_with_an_empty_table.laz");
+}

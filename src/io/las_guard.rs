@@ -157,7 +157,8 @@ fn check_laz(
             (true, None) => return Ok(()), // `laz` needs the table and reports its absence
             (false, _) => points.div_ceil(u64::from(vlr.chunk_size().max(1))),
         };
-        (data_start + 8, n)
+        // `laz` decodes the first chunk whatever the table says.
+        (data_start + 8, n.max(u64::from(points > 0)))
     };
     // The chunks lie back to back; each holds its first point raw, a point count (u32),
     // one u32 size per layer, then the layers.
