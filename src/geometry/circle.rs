@@ -14,7 +14,9 @@ pub struct CircleFit {
     pub center_m: Vec2,
     /// Radius, metres.
     pub radius_m: f64,
-    /// Root-mean-square of `|p − c| − R` over the points, metres.
+    /// Root-mean-square of `|p − c| − R` over the points, metres, evaluated at the last
+    /// iterate before the final step (which moved the centre less than the step
+    /// tolerance, 1e-7 m, so the value is exact to that amount; saves a pass).
     pub rms_m: f64,
     /// Gauss–Newton iterations used.
     pub iterations: u32,
@@ -42,14 +44,17 @@ pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) ->
     }
     let mut c = start_m;
     let mut iterations = 0;
+    let mut ss = 0.0;
     while iterations < MAX_ITERATIONS {
         iterations += 1;
         // Residual r_i = |p_i − c| − R; Jacobian row j_i = −(p_i − c)/|p_i − c|.
         let (mut a, mut b, mut d, mut gx, mut gy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        ss = 0.0;
         for p in points {
             let (dx, dy) = (p.x - c.x, p.y - c.y);
             let n = (dx * dx + dy * dy).sqrt();
             if n < 1e-12 {
+                ss += radius_m * radius_m;
                 continue;
             }
             let inv = 1.0 / n;
@@ -60,6 +65,7 @@ pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) ->
             d += jy * jy;
             gx += jx * r;
             gy += jy * r;
+            ss += r * r;
         }
         // Solve [a b; b d] · step = −g.
         let det = a * d - b * b;
@@ -75,10 +81,6 @@ pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) ->
             break;
         }
     }
-    let ss: f64 = points
-        .iter()
-        .map(|p| ((p - c).norm() - radius_m).powi(2))
-        .sum();
     Some(CircleFit {
         center_m: c,
         radius_m,
@@ -102,7 +104,27 @@ mod tests {
             .collect();
         let fit = fit_circle_fixed_radius(&pts, 0.35, c + Vec2::new(0.2, -0.1)).unwrap();
         assert!((fit.center_m - c).norm() < 1e-9, "{:?}", fit);
-        assert!(fit.rms_m < 1e-9);
+        assert!(fit.rms_m < 1e-7, "{fit:?}");
+    }
+
+    #[test]
+    fn rms_matches_the_residuals_at_the_returned_centre() {
+        let c = Vec2::new(8.0, -2.0);
+        let pts: Vec<Vec2> = (0..12)
+            .map(|i| {
+                let a = 2.0 + i as f64 * 0.1;
+                let noise = if i % 2 == 0 { 0.004 } else { -0.003 };
+                c + Vec2::new(a.cos(), a.sin()) * (0.3 + noise)
+            })
+            .collect();
+        let fit = fit_circle_fixed_radius(&pts, 0.3, c + Vec2::new(-0.1, 0.1)).unwrap();
+        let ss: f64 = pts
+            .iter()
+            .map(|p| ((p - fit.center_m).norm() - 0.3).powi(2))
+            .sum();
+        let rms = (ss / pts.len() as f64).sqrt();
+        assert!(rms > 1e-3, "noisy arc: {rms}");
+        assert!((fit.rms_m - rms).abs() < 1e-7, "{} vs {rms}", fit.rms_m);
     }
 
     #[test]

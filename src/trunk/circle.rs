@@ -11,6 +11,7 @@
 
 use super::segment::same_surface;
 use crate::geometry::{fit_circle_fixed_radius, Basis, Vec2, Vec3};
+use smallvec::SmallVec;
 
 /// Circle of one segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -160,7 +161,8 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
     let mut mean = Vec2::zeros();
     let mut mean_n = 0.0;
     let mut mean_z = 0.0;
-    let mut proj_pts: smallvec_like::Buf = smallvec_like::Buf::new();
+    // Segments rarely exceed 64 points: the projections stay on the stack.
+    let mut proj_pts: SmallVec<[Vec2; 64]> = SmallVec::new();
     for p in points {
         let q = proj(p);
         mean += q;
@@ -181,11 +183,11 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
     // the segment for a contour bulging towards O (convex), in front for one bulging
     // away (concave). Gauss–Newton then finds the least-squares centre of that side, and
     // the convexity check below accepts only centres behind the segment.
-    let bulge: f64 = proj_pts.as_slice().iter().map(|&q| side(q)).sum();
+    let bulge: f64 = proj_pts.iter().map(|&q| side(q)).sum();
     let start_side = if bulge * o_side >= 0.0 { 1.0 } else { -1.0 };
     let fit_radius = ctx.centre_radius_m.unwrap_or(radius);
     let Some(fit) = fit_circle_fixed_radius(
-        proj_pts.as_slice(),
+        &proj_pts[..],
         fit_radius,
         mean + out * (start_side * fit_radius),
     ) else {
@@ -213,47 +215,6 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
         r_sup_m: r_sup,
         valid,
         radius_valid,
-    }
-}
-
-/// A small on-stack buffer for projected points (segments rarely exceed 64 points).
-mod smallvec_like {
-    use crate::geometry::Vec2;
-
-    pub struct Buf {
-        inline: [Vec2; 64],
-        len: usize,
-        heap: Vec<Vec2>,
-    }
-
-    impl Buf {
-        pub fn new() -> Self {
-            Buf {
-                inline: [Vec2::zeros(); 64],
-                len: 0,
-                heap: Vec::new(),
-            }
-        }
-
-        pub fn push(&mut self, v: Vec2) {
-            if self.len < 64 {
-                self.inline[self.len] = v;
-            } else {
-                if self.heap.is_empty() {
-                    self.heap.extend_from_slice(&self.inline);
-                }
-                self.heap.push(v);
-            }
-            self.len += 1;
-        }
-
-        pub fn as_slice(&self) -> &[Vec2] {
-            if self.len <= 64 {
-                &self.inline[..self.len]
-            } else {
-                &self.heap
-            }
-        }
     }
 }
 
