@@ -4,9 +4,12 @@
 //! A tree is detectable when the scan hits it on ≥ 12 rows with ≥ 3 points each (a
 //! circle needs 3 points). The bounds asserted are those of issue 3 where the pipeline
 //! meets them (precision, radius RMSE, axis error, mean |e_k|; recall on cluttered and
-//! sloped; the share of |e_k| < 5 mm on normal and sloped), and regression floors just
-//! below the issue's targets where it does not (recall on normal: 0.945 of 0.95; the
-//! share on cluttered: 88.7 % of 88.96 %); the measured values are printed.
+//! sloped; the share of |e_k| < 5 mm on every scene), and a regression floor just below
+//! the issue's target where it does not: recall on normal, 0.945 of 0.95 (9 of 163
+//! trees missed: 4 cut by the ±135° edge of the field of view, so one silhouette is
+//! never seen; 3 within 7° of the nodding axis, where rows run steeply along the trunk
+//! and most show 1–2 points; 2 far trunks hidden at their sides by nearer ones, 1–4
+//! points a row). The measured values are printed.
 
 use rayon::prelude::*;
 use trunkline::eval::{detectable_usable_rows, evaluate_detectable, AccuracySummary, Evaluation};
@@ -42,7 +45,7 @@ fn accuracy_on_simulated_nodding_scans() {
     // (scene, recall bound, bound on the share of |e_k| < 5 mm)
     for (kind, recall_min, share_min) in [
         (SceneKind::Normal, 0.93, 0.8896),
-        (SceneKind::Cluttered, 0.90, 0.86),
+        (SceneKind::Cluttered, 0.90, 0.8896),
         (SceneKind::Sloped, 0.95, 0.8896),
     ] {
         let s = summary(kind, 10);
