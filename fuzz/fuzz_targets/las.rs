@@ -1,9 +1,10 @@
 //! LAS/LAZ reader end to end (header, VLRs, extra bytes, point records, rows or virtual
-//! rows). The reader takes a path, so each input is written to one temp file per process.
+//! rows), and the row stream that `extract` uses. The reader takes a path, so each input
+//! is written to one temp file per process.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use std::io::Write;
-use trunkline::io::{read_las, read_las_info, ReadOptions};
+use trunkline::io::{read_las, read_las_info, stream_las_rows, ReadOptions};
 
 fuzz_target!(|data: &[u8]| {
     // The reader catches the `laz` decoder's panics on corrupt compressed data (it cannot
@@ -30,9 +31,23 @@ fuzz_target!(|data: &[u8]| {
         force_virtual,
         ..ReadOptions::default()
     };
-    if let Ok(s) = read_las(&path, &opts) {
+    let whole = read_las(&path, &opts);
+    if let Ok(s) = &whole {
         for p in s.scan.points() {
             assert!(p.is_finite(), "reader handed out a non-finite point {p:?}");
         }
+    }
+    // Streamed rows: finite points in ascending columns, rows in one order, and when the
+    // stream completes it holds the same points as the whole read.
+    let mut rows = Vec::new();
+    let streamed = stream_las_rows(&path, &opts, &mut |row| {
+        assert!(row.points.iter().all(|p| p.is_finite()));
+        assert!(row.points.windows(2).all(|w| w[0].column < w[1].column));
+        rows.push(row.clone());
+        Ok(())
+    });
+    if let (Ok(Some(_)), Ok(s)) = (&streamed, &whole) {
+        rows.sort_by_key(|r| r.index);
+        assert_eq!(rows, s.scan.rows, "streamed rows differ from the whole read");
     }
 });

@@ -107,6 +107,31 @@ pub fn extract_las(
     Ok((record, read, ex))
 }
 
+/// Extracts one LAS/LAZ file whose points come row by row straight from the decoder,
+/// without holding the scan ([`trunkline::io::stream_las_rows`]); files that cannot be
+/// streamed (virtual rows, rings, rows out of order) are read whole by [`extract_las`].
+/// Both give the same record.
+pub fn extract_las_streamed(
+    path: &Path,
+    input: &ScanInput,
+    params: &Params,
+) -> Result<SourceRecord> {
+    let opts = input.read_options()?;
+    let mut ex = trunkline::trunk::Extractor::new(params.clone())?;
+    let streamed = trunkline::io::stream_las_rows(path, &opts, &mut |row| ex.push_row(row))
+        .with_context(|| format!("{}", path.display()))?;
+    if streamed.is_none() {
+        return extract_las(path, input, params).map(|r| r.0);
+    }
+    let ex = ex.finish();
+    let t = ex.stats.timings;
+    let elapsed = t.segment_assemble_s + t.circle_axis_s + t.cluster_integrate_s;
+    Ok(SourceRecord {
+        source: path.display().to_string(),
+        scans: vec![ScanRecord::new(0, None, opts.origin_m, &ex, elapsed)],
+    })
+}
+
 /// Runs every input; MCAP files stream, LAS files run in parallel unless `--mcap-out`
 /// needs them in order.
 pub fn extract_inputs(
@@ -127,7 +152,7 @@ pub fn extract_inputs(
     if writer.is_none() && !files.iter().any(|f| is_mcap(f)) {
         let results: Vec<Result<SourceRecord>> = files
             .par_iter()
-            .map(|f| extract_las(f, input, params).map(|r| r.0))
+            .map(|f| extract_las_streamed(f, input, params))
             .collect();
         for r in results {
             run.records.push(r?);

@@ -11,8 +11,8 @@
 
 use super::extra_bytes::{ExtraBytes, ExtraType};
 use crate::scan::{
-    build_virtual_rows, estimate_angular_step, rows_from_rings, Point, Projection, RowSource, Scan,
-    ScanBuilder, VirtualGrid,
+    build_virtual_rows, estimate_angular_step, rows_from_rings, tidy_row, Point, Projection, Row,
+    RowSource, Scan, ScanBuilder, VirtualGrid,
 };
 use crate::{Error, Result};
 use std::io::{BufWriter, Seek};
@@ -157,7 +157,78 @@ fn read_las_info_here(path: &Path) -> Result<LasInfo> {
 /// points than present, non-finite coordinates, a `row`/`column` extra dimension that is
 /// not an integer, or no usable point for virtual rows.
 pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
-    on_decoder_stack(path, || read_las_here(path, opts))
+    match on_decoder_stack(path, || decode(path, opts, None))? {
+        Decoded::Scan(s) => Ok(s),
+        Decoded::Streamed(_) | Decoded::NotStreamable => unreachable!("no row sink given"),
+    }
+}
+
+/// Receives the rows of [`stream_las_rows`], one at a time.
+pub type RowSink<'a> = dyn FnMut(&Row) -> Result<()> + Send + 'a;
+
+/// Decodes a file with `row` and `column` dimensions row by row, handing each row to
+/// `on_row` as soon as the next one starts (points sorted by column, the nearest kept
+/// per column, as [`read_las`] gives them), without holding the scan.
+///
+/// Returns `Ok(None)` when the file cannot be streamed: rows would be virtual or built
+/// from rings, or its points are not grouped row by row in one monotonic order. Rows may
+/// already have been handed over then; start again with [`read_las`]. Errors are those of
+/// [`read_las`] and those `on_row` returns.
+pub fn stream_las_rows(
+    path: &Path,
+    opts: &ReadOptions,
+    on_row: &mut RowSink<'_>,
+) -> Result<Option<LasInfo>> {
+    match on_decoder_stack(path, || decode(path, opts, Some(on_row)))? {
+        Decoded::Streamed(info) => Ok(Some(info)),
+        Decoded::NotStreamable => Ok(None),
+        Decoded::Scan(_) => unreachable!("a row sink was given"),
+    }
+}
+
+/// What [`decode`] produced.
+enum Decoded {
+    /// The whole scan (no row sink).
+    Scan(LasScan),
+    /// Every row went to the sink.
+    Streamed(LasInfo),
+    /// The file cannot be streamed.
+    NotStreamable,
+}
+
+/// The row being gathered while streaming.
+struct RowStream<'s, 'a> {
+    sink: &'s mut RowSink<'a>,
+    row: Row,
+    started: bool,
+    ascending: Option<bool>,
+}
+
+impl RowStream<'_, '_> {
+    /// Adds a point; `Ok(false)` when rows stop coming in one monotonic order.
+    fn push(&mut self, p: Point) -> Result<bool> {
+        if !self.started {
+            self.started = true;
+            self.row.index = p.row;
+        } else if p.row != self.row.index {
+            let up = p.row > self.row.index;
+            if self.ascending.is_some_and(|a| a != up) {
+                return Ok(false);
+            }
+            self.ascending = Some(up);
+            self.emit()?;
+            self.row.index = p.row;
+        }
+        self.row.points.push(p);
+        Ok(true)
+    }
+
+    fn emit(&mut self) -> Result<()> {
+        tidy_row(&mut self.row.points);
+        (self.sink)(&self.row)?;
+        self.row.points.clear();
+        Ok(())
+    }
 }
 
 /// Stack of the thread that decodes a file. `laz` decodes GPS times recursively, as
@@ -181,7 +252,7 @@ fn on_decoder_stack<T: Send>(path: &Path, f: impl FnOnce() -> Result<T> + Send) 
     })
 }
 
-fn read_las_here(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
+fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSink<'_>>) -> Result<Decoded> {
     let mut reader = open(path)?;
     let header = reader.header().clone();
     let extra = ExtraBytes::from_header(&header).map_err(|m| Error::format(path, m))?;
@@ -215,6 +286,16 @@ fn read_las_here(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
         int_field("column", extra.find("column"))?
     } else {
         None
+    };
+    let mut stream = match sink {
+        Some(_) if !use_rows || ring_only => return Ok(Decoded::NotStreamable),
+        Some(sink) => Some(RowStream {
+            sink,
+            row: Row::default(),
+            started: false,
+            ascending: None,
+        }),
+        None => None,
     };
 
     let file_len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
@@ -293,6 +374,10 @@ fn read_las_here(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
                 p.set_time_s(times.get(i).copied());
                 if ring_only {
                     points.push(p);
+                } else if let Some(stream) = stream.as_mut() {
+                    if !stream.push(p)? {
+                        return Ok(Decoded::NotStreamable);
+                    }
                 } else {
                     builder
                         .push(p)
@@ -313,6 +398,12 @@ fn read_las_here(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
             ),
         ));
     }
+    if let Some(mut stream) = stream {
+        if stream.started {
+            stream.emit()?;
+        }
+        return Ok(Decoded::Streamed(info));
+    }
     if ring_only {
         let (mut scan, col_step_rad) = rows_from_rings(points, opts.col_step_rad)
             .map_err(|e| Error::format(path, e.to_string()))?;
@@ -323,20 +414,20 @@ fn read_las_here(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
             row_step_rad: 0.0,
             col_step_rad,
         };
-        return Ok(LasScan {
+        return Ok(Decoded::Scan(LasScan {
             scan,
             info,
             grid: Some(grid),
-        });
+        }));
     }
     if use_rows {
         let mut scan = builder.finish(RowSource::Real);
         scan.origin_m = opts.origin_m;
-        return Ok(LasScan {
+        return Ok(Decoded::Scan(LasScan {
             scan,
             info,
             grid: None,
-        });
+        }));
     }
     // Virtual rows: points are already relative to the origin.
     let steps = match (opts.row_step_rad, opts.col_step_rad) {
@@ -360,11 +451,11 @@ fn read_las_here(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
         origin_m: opts.origin_m,
         ..grid
     };
-    Ok(LasScan {
+    Ok(Decoded::Scan(LasScan {
         scan,
         info,
         grid: Some(grid),
-    })
+    }))
 }
 
 /// Writes `scan` as LAS 1.4 (LAZ when `path` ends in `.laz`), with extra bytes `row` and

@@ -15,7 +15,9 @@ pub mod las;
 mod las_guard;
 pub mod truth;
 
-pub use self::las::{read_las, read_las_info, write_las, LasInfo, LasScan, ReadOptions};
+pub use self::las::{
+    read_las, read_las_info, stream_las_rows, write_las, LasInfo, LasScan, ReadOptions, RowSink,
+};
 pub mod foxglove;
 pub mod mcap;
 pub mod pointcloud2;

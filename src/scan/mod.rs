@@ -193,12 +193,7 @@ impl ScanBuilder {
             .rows
             .into_iter()
             .map(|(index, mut points)| {
-                points.sort_unstable_by(|a, b| {
-                    a.column
-                        .cmp(&b.column)
-                        .then(a.range_sq().total_cmp(&b.range_sq()))
-                });
-                points.dedup_by(|later, kept| later.column == kept.column);
+                tidy_row(&mut points);
                 points.shrink_to_fit();
                 Row { index, points }
             })
@@ -210,6 +205,16 @@ impl ScanBuilder {
             origin_m: [0.0; 3],
         }
     }
+}
+
+/// Sorts the points of one row by column and keeps the nearest point per column.
+pub(crate) fn tidy_row(points: &mut Vec<Point>) {
+    points.sort_unstable_by(|a, b| {
+        a.column
+            .cmp(&b.column)
+            .then(a.range_sq().total_cmp(&b.range_sq()))
+    });
+    points.dedup_by(|later, kept| later.column == kept.column);
 }
 
 impl Scan {

@@ -85,6 +85,13 @@ pub struct Extractor {
     last_row: Option<u32>,
     ascending: Option<bool>,
     clean: Row,
+    /// Whether [`Extractor::set_columns`] gave the beam count.
+    columns_known: bool,
+    /// Highest column pushed so far (the beam count is learnt from it when not given).
+    max_column: Option<u32>,
+    /// Closed sections touching the highest column seen when they closed: whether that
+    /// is the field-of-view edge is known only at the end of the scan.
+    deferred: Vec<Section>,
 }
 
 impl Extractor {
@@ -101,12 +108,21 @@ impl Extractor {
             last_row: None,
             ascending: None,
             clean: Row::default(),
+            columns_known: false,
+            max_column: None,
+            deferred: Vec::new(),
         })
     }
 
     /// Tells the extractor how many beams a row has (columns `0..n`), so that segments
     /// cut by the field-of-view edges give no circle. [`extract`] sets it from the scan.
+    ///
+    /// Without it the extractor learns the count from the rows: a closed section whose
+    /// segments end on the highest column seen so far waits for [`Extractor::finish`],
+    /// when that column is known to be the edge or not; the others are fitted at once.
+    /// Both ways give the same trunks.
     pub fn set_columns(&mut self, columns: Option<u32>) {
+        self.columns_known = columns.is_some();
         self.assembler.set_columns(columns);
     }
 
@@ -139,6 +155,9 @@ impl Extractor {
             all_finite &= p.is_finite();
         }
         self.last_row = Some(row.index);
+        if let Some(p) = row.points.last() {
+            self.max_column = self.max_column.max(Some(p.column));
+        }
         self.stats.rows += 1;
         self.stats.points += row.points.len() as u64;
         let row = if all_finite {
@@ -171,7 +190,26 @@ impl Extractor {
     fn fit_closed(&mut self) {
         let t0 = Instant::now();
         let params = &self.params;
-        let tall: Vec<Section> = std::mem::take(&mut self.closed);
+        let mut tall: Vec<Section> = std::mem::take(&mut self.closed);
+        if !self.columns_known {
+            // Field-of-view edges from the columns seen so far: the first column is an
+            // edge; a segment ending below the highest column seen is not at the other.
+            let max = self.max_column.unwrap_or(0);
+            let mut now = Vec::with_capacity(tall.len());
+            for mut s in tall {
+                let mut pending = false;
+                for g in &mut s.segments {
+                    pending |= g.last_column >= max;
+                    g.at_fov_edge = g.first_column == 0;
+                }
+                if pending {
+                    self.deferred.push(s);
+                } else {
+                    now.push(s);
+                }
+            }
+            tall = now;
+        }
         self.stats.sections_kept += tall.len() as u64;
         let outcomes: Vec<SectionOutcome> = tall
             .into_par_iter()
@@ -198,6 +236,17 @@ impl Extractor {
     /// Closes the scan: fits the remaining sections, clusters and integrates.
     pub fn finish(mut self) -> Extraction {
         self.assembler.finish(&mut self.closed);
+        if !self.columns_known {
+            // The scan is complete: its highest column is the field-of-view edge.
+            let max = self.max_column.unwrap_or(0);
+            self.closed.append(&mut self.deferred);
+            for s in &mut self.closed {
+                for g in &mut s.segments {
+                    g.at_fov_edge = g.first_column == 0 || g.last_column >= max;
+                }
+            }
+            self.columns_known = true;
+        }
         self.fit_closed();
         let t0 = Instant::now();
         let counts = self.assembler.counts();

@@ -1,0 +1,176 @@
+//! Streaming without the beam count gives the same trunks as extraction over a whole
+//! scan: the extractor learns the field-of-view edge from the rows (DESIGN.md §2), and
+//! LAS/LAZ rows handed over straight from the decoder give the same extraction.
+
+use trunkline::io::{read_las, stream_las_rows, write_las, ReadOptions};
+use trunkline::params::Params;
+use trunkline::scan::{NoddingSensor, Point, Row, Sensor};
+use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
+use trunkline::trunk::{extract, Extraction, Extractor};
+
+fn run<'a>(rows: impl Iterator<Item = &'a Row>, columns: Option<u32>) -> Extraction {
+    let mut ex = Extractor::new(Params::default()).unwrap();
+    ex.set_columns(columns);
+    for row in rows {
+        ex.push_row(row).unwrap();
+    }
+    let mut e = ex.finish();
+    e.stats.timings = Default::default();
+    e
+}
+
+#[test]
+fn learning_the_column_count_gives_the_same_trunks_as_knowing_it() {
+    let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
+    for kind in [SceneKind::Normal, SceneKind::Cluttered, SceneKind::Sloped] {
+        // Seeds 2, 5 and 10 of the normal scene hold trees cut by the field of view.
+        for seed in [2, 5, 10] {
+            let scene = generate_scene(kind, seed);
+            let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
+            let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), seed).unwrap();
+            let n = sim.scan.points().map(|p| p.column + 1).max();
+            let known = run(sim.scan.rows.iter(), n);
+            let learnt = run(sim.scan.rows.iter(), None);
+            assert!(!known.trunks.is_empty());
+            assert_eq!(known, learnt, "{kind} seed {seed}");
+            let known = run(sim.scan.rows.iter().rev(), n);
+            let learnt = run(sim.scan.rows.iter().rev(), None);
+            assert_eq!(known, learnt, "{kind} seed {seed}, rows descending");
+        }
+    }
+}
+
+/// Rows of a vertical trunk of radius 0.2 m at 5 m, beams 0.25° apart, columns from
+/// 1000 at the trunk's centre line, hits beyond column `cut` left out.
+fn trunk_rows(cut: u32) -> Vec<Row> {
+    let (c, radius, step) = ([5.0f64, 0.0], 0.2f64, 0.25f64.to_radians());
+    (0..60u32)
+        .map(|i| {
+            let z = 0.05 * i as f32;
+            let points = (900u32..=1100)
+                .filter(|&col| col <= cut)
+                .filter_map(|col| {
+                    let a = (col as f64 - 1000.0) * step;
+                    let d = [a.cos(), a.sin()];
+                    let b = d[0] * c[0] + d[1] * c[1];
+                    let disc = b * b - (c[0] * c[0] + c[1] * c[1] - radius * radius);
+                    (disc >= 0.0).then(|| {
+                        let t = b - disc.sqrt();
+                        Point::new((t * d[0]) as f32, (t * d[1]) as f32, z, i, col)
+                    })
+                })
+                .collect();
+            Row { index: i, points }
+        })
+        .collect()
+}
+
+#[test]
+fn a_section_on_the_highest_column_waits_until_the_edge_is_known() {
+    // The trunk cut at column 1002 on every row: the field-of-view edge, no trunk.
+    let cut = trunk_rows(1002);
+    let n = Some(1003);
+    let known = run(cut.iter(), n);
+    assert!(known.trunks.is_empty(), "{:?}", known.trunks);
+    assert_eq!(run(cut.iter(), None), known);
+    // The same rows, but a last row reaches column 1100: column 1002 is no edge and the
+    // sections that touched it (closed before that row came) are fitted as such.
+    let mut longer = cut.clone();
+    longer.push(Row {
+        index: 60,
+        points: vec![Point::new(20.0, 20.0, 3.0, 60, 1100)],
+    });
+    let known = run(longer.iter(), Some(1101));
+    assert_eq!(known.trunks.len(), 1, "{:?}", known.trunks);
+    assert_eq!(run(longer.iter(), None), known);
+}
+
+fn sim_scan(kind: SceneKind, seed: u64) -> trunkline::scan::Scan {
+    let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
+    let scene = generate_scene(kind, seed);
+    let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
+    simulate(&scene, &sensor, &pose, &SimOptions::default(), seed)
+        .unwrap()
+        .scan
+}
+
+/// Streams `path` into an extractor; `None` when the file cannot be streamed.
+fn streamed(path: &std::path::Path) -> Option<Extraction> {
+    let mut ex = Extractor::new(Params::default()).unwrap();
+    let info = stream_las_rows(path, &ReadOptions::default(), &mut |row| ex.push_row(row)).unwrap();
+    info.map(|_| {
+        let mut e = ex.finish();
+        e.stats.timings = Default::default();
+        e
+    })
+}
+
+fn whole(path: &std::path::Path) -> Extraction {
+    let read = read_las(path, &ReadOptions::default()).unwrap();
+    let mut e = extract(&read.scan, &Params::default()).unwrap();
+    e.stats.timings = Default::default();
+    e
+}
+
+#[test]
+fn las_rows_streamed_from_the_decoder_give_the_same_extraction_as_the_whole_scan() {
+    let dir = tempfile::tempdir().unwrap();
+    for (kind, seed, ext) in [
+        (SceneKind::Normal, 10, "laz"),
+        (SceneKind::Cluttered, 3, "las"),
+    ] {
+        let scan = sim_scan(kind, seed);
+        let path = dir.path().join(format!("{kind}.{ext}"));
+        write_las(&path, &scan).unwrap();
+        let s = streamed(&path).expect("rows in order stream");
+        assert!(!s.trunks.is_empty());
+        assert_eq!(s, whole(&path), "{kind} {ext}");
+
+        // Rows written last to first stream as well (descending order).
+        let mut rev = scan.clone();
+        rev.rows.reverse();
+        let path = dir.path().join(format!("{kind}-reversed.{ext}"));
+        write_las(&path, &rev).unwrap();
+        let s = streamed(&path).expect("descending rows stream");
+        let read = read_las(&path, &ReadOptions::default()).unwrap();
+        let mut e = Extractor::new(Params::default()).unwrap();
+        e.set_columns(read.scan.points().map(|p| p.column + 1).max());
+        for row in read.scan.rows.iter().rev() {
+            e.push_row(row).unwrap();
+        }
+        let mut e = e.finish();
+        e.stats.timings = Default::default();
+        assert_eq!(s, e, "{kind} {ext} descending");
+    }
+}
+
+#[test]
+fn las_rows_out_of_order_are_not_streamed() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut scan = sim_scan(SceneKind::Normal, 1);
+    // Half of row 0 written again after row 1: the file's rows are not grouped.
+    let half = scan.rows[0].points.len() / 2;
+    let tail: Vec<Point> = scan.rows[0].points.split_off(half);
+    scan.rows.insert(
+        2,
+        Row {
+            index: scan.rows[0].index,
+            points: tail,
+        },
+    );
+    let path = dir.path().join("interleaved.laz");
+    write_las(&path, &scan).unwrap();
+    assert!(streamed(&path).is_none());
+    assert!(!whole(&path).trunks.is_empty());
+    // No row/column dimensions (virtual rows): not streamed either.
+    let path = dir.path().join("virtual.laz");
+    let mut flat = sim_scan(SceneKind::Normal, 1);
+    flat.row_source = trunkline::scan::RowSource::Virtual;
+    write_las(&path, &flat).unwrap();
+    let opts = ReadOptions {
+        force_virtual: true,
+        ..ReadOptions::default()
+    };
+    let got = stream_las_rows(&path, &opts, &mut |_| Ok(())).unwrap();
+    assert!(got.is_none());
+}
