@@ -174,3 +174,55 @@ fn las_rows_out_of_order_are_not_streamed() {
     let got = stream_las_rows(&path, &opts, &mut |_| Ok(())).unwrap();
     assert!(got.is_none());
 }
+
+#[test]
+fn rows_are_handed_over_on_the_callers_thread_so_a_rayon_worker_can_use_rayon() {
+    // A one-thread pool: if `on_row` ran on the decoder thread while the pool's only
+    // worker waited for it, the rayon call inside would never be served.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("normal.laz");
+    write_las(&path, &sim_scan(SceneKind::Normal, 1)).unwrap();
+    let (done_tx, done_rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let rows = pool.install(|| {
+            let mut rows = 0u32;
+            stream_las_rows(&path, &ReadOptions::default(), &mut |row| {
+                let (a, b) = rayon::join(|| row.points.len(), || 1u32);
+                rows += b;
+                assert!(a > 0);
+                Ok(())
+            })
+            .unwrap()
+            .expect("streamed");
+            rows
+        });
+        done_tx.send(rows).unwrap();
+    });
+    let rows = done_rx
+        .recv_timeout(std::time::Duration::from_secs(60))
+        .expect("deadlock: the row stream blocked the pool");
+    assert!(rows > 100);
+}
+
+#[test]
+fn an_error_from_the_row_consumer_stops_the_stream_and_is_returned() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("normal.laz");
+    write_las(&path, &sim_scan(SceneKind::Normal, 1)).unwrap();
+    let mut seen = 0;
+    let err = stream_las_rows(&path, &ReadOptions::default(), &mut |_| {
+        seen += 1;
+        if seen == 3 {
+            Err(trunkline::Error::Input("stop here".into()))
+        } else {
+            Ok(())
+        }
+    })
+    .unwrap_err();
+    assert_eq!(seen, 3);
+    assert!(err.to_string().contains("stop here"), "{err}");
+}

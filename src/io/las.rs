@@ -4,7 +4,8 @@
 //! `column` (`ring` accepted for `row`, any integer type, names case-insensitive);
 //! without them, virtual rows are built from an origin ([`crate::scan::virtual_rows`]).
 //! Points are decoded in batches, so a header that promises more points than the file
-//! holds costs no more memory than the file can back.
+//! holds costs no more memory than the file can back. [`stream_las_rows`] hands rows
+//! over as they are decoded, without holding the scan (what `extract` uses).
 //!
 //! Writing: LAS 1.4, point format 6, scale 0.1 mm, extra bytes `row` and `column`
 //! (uint32), compressed when the path ends in `.laz`; atomic (temp file + rename).
@@ -164,7 +165,13 @@ pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
 }
 
 /// Receives the rows of [`stream_las_rows`], one at a time.
-pub type RowSink<'a> = dyn FnMut(&Row) -> Result<()> + Send + 'a;
+pub type RowSink<'a> = dyn FnMut(&Row) -> Result<()> + 'a;
+
+/// Where the decoder thread hands its rows.
+type RowSender<'a> = dyn FnMut(Row) -> Result<()> + Send + 'a;
+
+/// Rows in flight between the decoder thread and the caller of [`stream_las_rows`].
+const STREAM_ROWS_IN_FLIGHT: usize = 4;
 
 /// Decodes a file with `row` and `column` dimensions row by row, handing each row to
 /// `on_row` as soon as the next one starts (points sorted by column, the nearest kept
@@ -174,16 +181,47 @@ pub type RowSink<'a> = dyn FnMut(&Row) -> Result<()> + Send + 'a;
 /// from rings, or its points are not grouped row by row in one monotonic order. Rows may
 /// already have been handed over then; start again with [`read_las`]. Errors are those of
 /// [`read_las`] and those `on_row` returns.
+///
+/// The file is decoded on a thread of its own (see [`DECODER_STACK_BYTES`]) while
+/// `on_row` runs on the caller's, a few rows behind: `on_row` may use rayon even when
+/// the caller is a rayon worker (a worker blocked on a thread that waits for the pool
+/// would deadlock it).
 pub fn stream_las_rows(
     path: &Path,
     opts: &ReadOptions,
     on_row: &mut RowSink<'_>,
 ) -> Result<Option<LasInfo>> {
-    match on_decoder_stack(path, || decode(path, opts, Some(on_row)))? {
-        Decoded::Streamed(info) => Ok(Some(info)),
-        Decoded::NotStreamable => Ok(None),
-        Decoded::Scan(_) => unreachable!("a row sink was given"),
-    }
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Row>(STREAM_ROWS_IN_FLIGHT);
+    std::thread::scope(|s| {
+        let worker = std::thread::Builder::new()
+            .name("las-decode".into())
+            .stack_size(DECODER_STACK_BYTES)
+            .spawn_scoped(s, move || {
+                let mut send = |row: Row| {
+                    tx.send(row)
+                        .map_err(|_| Error::Input("the row consumer stopped".into()))
+                };
+                decode(path, opts, Some(&mut send))
+            })
+            .map_err(|e| Error::io(path, e))?;
+        let mut consumer = Ok(());
+        while let Ok(row) = rx.recv() {
+            consumer = on_row(&row);
+            if consumer.is_err() {
+                break;
+            }
+        }
+        drop(rx); // a stopped consumer stops the decoder at its next row
+        let decoded = worker
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        consumer?;
+        match decoded? {
+            Decoded::Streamed(info) => Ok(Some(info)),
+            Decoded::NotStreamable => Ok(None),
+            Decoded::Scan(_) => unreachable!("a row sink was given"),
+        }
+    })
 }
 
 /// What [`decode`] produced.
@@ -198,7 +236,7 @@ enum Decoded {
 
 /// The row being gathered while streaming.
 struct RowStream<'s, 'a> {
-    sink: &'s mut RowSink<'a>,
+    sink: &'s mut RowSender<'a>,
     row: Row,
     started: bool,
     ascending: Option<bool>,
@@ -224,10 +262,13 @@ impl RowStream<'_, '_> {
     }
 
     fn emit(&mut self) -> Result<()> {
-        tidy_row(&mut self.row.points);
-        (self.sink)(&self.row)?;
-        self.row.points.clear();
-        Ok(())
+        let hint = self.row.points.len();
+        let mut points = std::mem::replace(&mut self.row.points, Vec::with_capacity(hint));
+        tidy_row(&mut points);
+        (self.sink)(Row {
+            index: self.row.index,
+            points,
+        })
     }
 }
 
@@ -252,7 +293,7 @@ fn on_decoder_stack<T: Send>(path: &Path, f: impl FnOnce() -> Result<T> + Send) 
     })
 }
 
-fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSink<'_>>) -> Result<Decoded> {
+fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> Result<Decoded> {
     let mut reader = open(path)?;
     let header = reader.header().clone();
     let extra = ExtraBytes::from_header(&header).map_err(|m| Error::format(path, m))?;
