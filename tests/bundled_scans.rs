@@ -104,3 +104,20 @@ fn print_params_needs_no_input_and_merges_the_params_file() {
     assert_eq!(merged.section.min_height_m, 0.5);
     assert_eq!(merged.max_trunk_radius_m, parsed.max_trunk_radius_m);
 }
+
+#[test]
+fn a_bad_file_among_good_ones_is_named_once_and_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let cut = dir.path().join("cut.laz");
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/scans/normal.laz")).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() / 3]).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .args(["extract", "scans/normal.laz"])
+        .arg(&cut)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("cut.laz").count(), 1, "{err}");
+}

@@ -118,8 +118,11 @@ pub fn extract_las_streamed(
 ) -> Result<SourceRecord> {
     let opts = input.read_options()?;
     let mut ex = trunkline::trunk::Extractor::new(params.clone())?;
-    let streamed = trunkline::io::stream_las_rows(path, &opts, &mut |row| ex.push_row(row))
-        .with_context(|| format!("{}", path.display()))?;
+    // Reader errors name the file; so do the extractor's.
+    let streamed = trunkline::io::stream_las_rows(path, &opts, &mut |row| {
+        ex.push_row(row)
+            .map_err(|e| trunkline::Error::format(path, e.to_string()))
+    })?;
     if streamed.is_none() {
         return extract_las(path, input, params).map(|r| r.0);
     }
