@@ -192,36 +192,28 @@ pub fn stream_las_rows(
     on_row: &mut RowSink<'_>,
 ) -> Result<Option<LasInfo>> {
     let (tx, rx) = std::sync::mpsc::sync_channel::<Row>(STREAM_ROWS_IN_FLIGHT);
-    std::thread::scope(|s| {
-        let worker = std::thread::Builder::new()
-            .name("las-decode".into())
-            .stack_size(DECODER_STACK_BYTES)
-            .spawn_scoped(s, move || {
-                let mut send = |row: Row| {
-                    tx.send(row)
-                        .map_err(|_| Error::Input("the row consumer stopped".into()))
-                };
-                decode(path, opts, Some(&mut send))
-            })
-            .map_err(|e| Error::io(path, e))?;
-        let mut consumer = Ok(());
+    let decoding = move || {
+        let mut send = |row: Row| {
+            tx.send(row)
+                .map_err(|_| Error::Input("the row consumer stopped".into()))
+        };
+        decode(path, opts, Some(&mut send))
+    };
+    // `rx` is dropped when the loop ends, so a stopped consumer stops the decoder at
+    // its next row.
+    let consuming = move || {
         while let Ok(row) = rx.recv() {
-            consumer = on_row(&row);
-            if consumer.is_err() {
-                break;
-            }
+            on_row(&row)?;
         }
-        drop(rx); // a stopped consumer stops the decoder at its next row
-        let decoded = worker
-            .join()
-            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        consumer?;
-        match decoded? {
-            Decoded::Streamed(info) => Ok(Some(info)),
-            Decoded::NotStreamable => Ok(None),
-            Decoded::Scan(_) => unreachable!("a row sink was given"),
-        }
-    })
+        Ok(())
+    };
+    let (decoded, consumed) = on_decoder_stack_beside(path, decoding, consuming)?;
+    consumed?;
+    match decoded? {
+        Decoded::Streamed(info) => Ok(Some(info)),
+        Decoded::NotStreamable => Ok(None),
+        Decoded::Scan(_) => unreachable!("a row sink was given"),
+    }
 }
 
 /// What [`decode`] produced.
@@ -281,15 +273,27 @@ const DECODER_STACK_BYTES: usize = 512 << 20;
 
 /// Runs `f` (the decoding of `path`) on a thread with [`DECODER_STACK_BYTES`] of stack.
 fn on_decoder_stack<T: Send>(path: &Path, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
+    on_decoder_stack_beside(path, f, || ())?.0
+}
+
+/// [`on_decoder_stack`], running `meanwhile` on the calling thread until both are done.
+/// A panic of the decoder is resumed here.
+fn on_decoder_stack_beside<T: Send, R>(
+    path: &Path,
+    f: impl FnOnce() -> Result<T> + Send,
+    meanwhile: impl FnOnce() -> R,
+) -> Result<(Result<T>, R)> {
     std::thread::scope(|s| {
         let worker = std::thread::Builder::new()
             .name("las-decode".into())
             .stack_size(DECODER_STACK_BYTES)
             .spawn_scoped(s, f)
             .map_err(|e| Error::io(path, e))?;
-        worker
+        let r = meanwhile();
+        let t = worker
             .join()
-            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        Ok((t, r))
     })
 }
 

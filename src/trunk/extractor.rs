@@ -85,8 +85,6 @@ pub struct Extractor {
     last_row: Option<u32>,
     ascending: Option<bool>,
     clean: Row,
-    /// Whether [`Extractor::set_columns`] gave the beam count.
-    columns_known: bool,
     /// Highest column pushed so far (the beam count is learnt from it when not given).
     max_column: Option<u32>,
     /// Closed sections touching the highest column seen when they closed: whether that
@@ -108,7 +106,6 @@ impl Extractor {
             last_row: None,
             ascending: None,
             clean: Row::default(),
-            columns_known: false,
             max_column: None,
             deferred: Vec::new(),
         })
@@ -122,7 +119,6 @@ impl Extractor {
     /// when that column is known to be the edge or not; the others are fitted at once.
     /// Both ways give the same trunks.
     pub fn set_columns(&mut self, columns: Option<u32>) {
-        self.columns_known = columns.is_some();
         self.assembler.set_columns(columns);
     }
 
@@ -191,23 +187,14 @@ impl Extractor {
         let t0 = Instant::now();
         let params = &self.params;
         let mut tall: Vec<Section> = std::mem::take(&mut self.closed);
-        if !self.columns_known {
-            // Field-of-view edges from the columns seen so far: the first column is an
-            // edge; a segment ending below the highest column seen is not at the other.
-            let max = self.max_column.unwrap_or(0);
-            let mut now = Vec::with_capacity(tall.len());
-            for mut s in tall {
-                let mut pending = false;
-                for g in &mut s.segments {
-                    pending |= g.last_column >= max;
-                    g.at_fov_edge = g.first_column == 0;
-                }
-                if pending {
-                    self.deferred.push(s);
-                } else {
-                    now.push(s);
-                }
-            }
+        if let (None, Some(max)) = (self.assembler.columns(), self.max_column) {
+            // Beam count unknown: a segment ending below the highest column seen is not
+            // at the last edge (the assembler marked column 0 only); one ending on it may
+            // be, which only the end of the scan tells.
+            let (pending, now): (Vec<Section>, Vec<Section>) = tall
+                .into_iter()
+                .partition(|s| s.segments.iter().any(|g| g.last_column >= max));
+            self.deferred.extend(pending);
             tall = now;
         }
         self.stats.sections_kept += tall.len() as u64;
@@ -236,16 +223,14 @@ impl Extractor {
     /// Closes the scan: fits the remaining sections, clusters and integrates.
     pub fn finish(mut self) -> Extraction {
         self.assembler.finish(&mut self.closed);
-        if !self.columns_known {
+        if self.assembler.columns().is_none() {
             // The scan is complete: its highest column is the field-of-view edge.
-            let max = self.max_column.unwrap_or(0);
+            let columns = self.max_column.map(|m| m + 1);
+            self.assembler.set_columns(columns);
             self.closed.append(&mut self.deferred);
             for s in &mut self.closed {
-                for g in &mut s.segments {
-                    g.at_fov_edge = g.first_column == 0 || g.last_column >= max;
-                }
+                s.mark_fov_edges(columns);
             }
-            self.columns_known = true;
         }
         self.fit_closed();
         let t0 = Instant::now();

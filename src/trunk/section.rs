@@ -58,7 +58,22 @@ pub struct Section {
     pub segments: Vec<SectionSegment>,
 }
 
+impl SectionSegment {
+    /// Whether an end lies on a field-of-view edge: column 0, or the last of `columns`
+    /// beams when the count is known.
+    pub fn touches_fov_edge(&self, columns: Option<u32>) -> bool {
+        self.first_column == 0 || columns.is_some_and(|n| self.last_column + 1 >= n)
+    }
+}
+
 impl Section {
+    /// Sets every segment's `at_fov_edge` for rows of `columns` beams.
+    pub fn mark_fov_edges(&mut self, columns: Option<u32>) {
+        for g in &mut self.segments {
+            g.at_fov_edge = g.touches_fov_edge(columns);
+        }
+    }
+
     /// Points of segment `k`.
     pub fn segment_points(&self, k: usize) -> &[[f32; 3]] {
         let s = &self.segments[k];
@@ -160,6 +175,11 @@ impl SectionAssembler {
     /// field-of-view edges are marked. Without it only column 0 is known to be an edge.
     pub fn set_columns(&mut self, columns: Option<u32>) {
         self.columns = columns;
+    }
+
+    /// The number of beams per row, if set.
+    pub fn columns(&self) -> Option<u32> {
+        self.columns
     }
 
     /// Adds the segments of `row` (from [`super::segment::segment_row`]) and moves every
@@ -336,7 +356,7 @@ fn append_segment(section: &mut Section, row: &Row, s: &Segment, columns: Option
     let after = pts.get(s.end);
     let prev_m = neighbour(before, first.column.checked_sub(1));
     let next_m = neighbour(after, last.column.checked_add(1));
-    section.segments.push(SectionSegment {
+    let mut segment = SectionSegment {
         row: row.index,
         start,
         end: section.points.len() as u32,
@@ -344,7 +364,7 @@ fn append_segment(section: &mut Section, row: &Row, s: &Segment, columns: Option
         last_column: last.column,
         prev_m,
         next_m,
-        at_fov_edge: first.column == 0 || columns.is_some_and(|n| last.column + 1 >= n),
+        at_fov_edge: false,
         prev_beyond_m: if prev_m.is_none() {
             neighbour(before, first.column.checked_sub(2))
         } else {
@@ -355,7 +375,9 @@ fn append_segment(section: &mut Section, row: &Row, s: &Segment, columns: Option
         } else {
             None
         },
-    });
+    };
+    segment.at_fov_edge = segment.touches_fov_edge(columns);
+    section.segments.push(segment);
 }
 
 #[cfg(test)]
