@@ -261,6 +261,23 @@ fn laz_corrupt_arithmetic_stream_is_a_clear_error() {
 }
 
 #[test]
+fn laz_chunk_table_with_a_corrupt_arithmetic_stream_is_a_clear_error() {
+    // The chunk table is arithmetic-coded too: `laz` panicked decoding it inside the
+    // reader's own size checks, before the reader opened the file (las run 10).
+    let name = "laz_chunk_table_corrupt_arithmetic_stream.laz";
+    let p = fuzz_file(name);
+    let mut errors = las_errors(name);
+    for opts in all_opts() {
+        let streamed = trunkline::io::stream_las_rows(&p, &opts, &mut |_| Ok(()));
+        errors.push(streamed.unwrap_err().to_string());
+    }
+    for m in errors {
+        assert!(m.contains("corrupt compressed LAZ data"), "{m}");
+        assert!(m.contains(name), "{m}");
+    }
+}
+
+#[test]
 fn laz_header_size_shorter_than_its_version_is_checked_like_las_reads_it() {
     // `header_size` 374 in a LAS 1.4 file: `las` reads the VLRs after its own 375-byte
     // header, so the checks must look there too, or they miss the laszip VLR and `laz`

@@ -97,13 +97,12 @@ fn las_err(path: &Path, e: las::Error) -> Error {
 fn open(path: &Path) -> Result<las::Reader> {
     // Open the file ourselves first so that a missing file is an I/O error, not a format one.
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    super::las_guard::check_raw_header(path, &mut file)?;
+    // The guard decodes the LAZ chunk table with `laz`, which can panic as well.
     let opened = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        las::Reader::new(std::io::BufReader::new(file))
+        super::las_guard::check_raw_header(path, &mut file)?;
+        las::Reader::new(std::io::BufReader::new(file)).map_err(|e| las_err(path, e))
     }));
-    opened
-        .map_err(|_| corrupt_laz(path))?
-        .map_err(|e| las_err(path, e))
+    opened.map_err(|_| corrupt_laz(path))?
 }
 
 /// `laz` 0.13 indexes its decoding tables with values read from the compressed stream
