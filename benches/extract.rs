@@ -2,6 +2,8 @@
 //!
 //! - `extract/normal`: the whole pipeline over rows already in memory, one thread
 //!   (a local one-thread rayon pool), points per second;
+//! - `extract/normal_cross_lines`: the same with the cross lines on (`[cross]`, our
+//!   addition for nodding scanners; off by default);
 //! - `las_decode/normal`: reading the same points from an uncompressed LAS 1.4 file in
 //!   the page cache (`read_las`, rows included), points per second.
 //!
@@ -28,6 +30,11 @@ fn bench(c: &mut Criterion) {
     g.throughput(Throughput::Elements(points));
     g.bench_function("normal", |b| {
         b.iter(|| pool.install(|| trunkline::trunk::extract(&scan, &params).unwrap()))
+    });
+    let mut cross = params.clone();
+    cross.cross.enabled = true;
+    g.bench_function("normal_cross_lines", |b| {
+        b.iter(|| pool.install(|| trunkline::trunk::extract(&scan, &cross).unwrap()))
     });
     g.finish();
 

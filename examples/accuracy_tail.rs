@@ -10,7 +10,10 @@ fn main() -> anyhow::Result<()> {
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
     let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
-    let params = trunkline::params::Params::default();
+    let params = match std::env::var("PARAMS") {
+        Ok(p) => trunkline::params::Params::from_toml_str(&std::fs::read_to_string(p)?)?,
+        Err(_) => trunkline::params::Params::default(),
+    };
     for kind in [SceneKind::Normal, SceneKind::Cluttered, SceneKind::Sloped] {
         for seed in 1..=seeds {
             let scene = generate_scene(kind, seed);

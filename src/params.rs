@@ -31,6 +31,8 @@ pub struct Params {
     pub cluster: ClusterParams,
     /// Stage 6, integration.
     pub integrate: IntegrateParams,
+    /// Cross lines for nodding scanners (stages 1–4 along columns; our addition).
+    pub cross: CrossParams,
 }
 
 /// Stage 2 (§III-B): which closed sections are tall enough to be trunks.
@@ -102,6 +104,15 @@ pub struct IntegrateParams {
     pub max_turn_rad: f64,
 }
 
+/// Cross lines (`trunk::cross`, our addition): where a nodding scanner's rows cross
+/// trunks steeply, near its nod axis, its columns are run through stages 1–4 as well.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CrossParams {
+    /// Run the cross-line pass. Default false (paper 003 uses rows only).
+    pub enabled: bool,
+}
+
 impl Default for Params {
     fn default() -> Self {
         Params {
@@ -111,6 +122,7 @@ impl Default for Params {
             axis: AxisParams::default(),
             cluster: ClusterParams::default(),
             integrate: IntegrateParams::default(),
+            cross: CrossParams::default(),
         }
     }
 }

@@ -10,6 +10,10 @@
 //! never seen; 3 within 7° of the nodding axis, where rows run steeply along the trunk
 //! and most show 1–2 points; 2 far trunks hidden at their sides by nearer ones, 1–4
 //! points a row). The measured values are printed.
+//!
+//! With the cross lines on (`[cross] enabled = true`, our addition for the nodding
+//! scanner's blind cone around its nod axis) every bound of issue 3 holds, recall on
+//! normal included, and every trunk of the row pass comes out unchanged.
 
 use rayon::prelude::*;
 use trunkline::eval::{detectable_usable_rows, evaluate_detectable, AccuracySummary, Evaluation};
@@ -17,7 +21,7 @@ use trunkline::params::Params;
 use trunkline::scan::{NoddingSensor, Sensor};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
 
-fn summary(kind: SceneKind, seeds: u64) -> AccuracySummary {
+fn summary(kind: SceneKind, seeds: u64, params: &Params) -> AccuracySummary {
     let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
     let per: Vec<(Evaluation, Vec<f64>)> = (1..=seeds)
         .into_par_iter()
@@ -25,7 +29,22 @@ fn summary(kind: SceneKind, seeds: u64) -> AccuracySummary {
             let scene = generate_scene(kind, seed);
             let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
             let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), seed).unwrap();
-            let ex = trunkline::trunk::extract(&sim.scan, &Params::default()).unwrap();
+            let ex = trunkline::trunk::extract(&sim.scan, params).unwrap();
+            if params.cross.enabled {
+                // Rows keep precedence: the row pass's trunks come out unchanged.
+                let rows = trunkline::trunk::extract(&sim.scan, &Params::default()).unwrap();
+                for t in &rows.trunks {
+                    assert!(
+                        ex.trunks.iter().any(|c| c.section_ids == t.section_ids
+                            && c.bottom_m == t.bottom_m
+                            && c.top_m == t.top_m
+                            && c.radius_m == t.radius_m
+                            && c.label == t.label),
+                        "{kind} seed {seed}: row trunk {t:?} changed"
+                    );
+                }
+                assert!(ex.trunks.len() >= rows.trunks.len());
+            }
             let usable = detectable_usable_rows(&sim.scan, &sim.truth);
             let ev = evaluate_detectable(&ex.trunks, &sim.truth, &usable);
             (ev, ex.trunks.iter().map(|t| t.fitting_error_m).collect())
@@ -41,14 +60,38 @@ fn summary(kind: SceneKind, seeds: u64) -> AccuracySummary {
 
 #[test]
 fn accuracy_on_simulated_nodding_scans() {
+    check(
+        &Params::default(),
+        [
+            (SceneKind::Normal, 0.93, 0.8896),
+            (SceneKind::Cluttered, 0.90, 0.8896),
+            (SceneKind::Sloped, 0.95, 0.8896),
+        ],
+    );
+}
+
+#[test]
+fn accuracy_with_cross_lines_meets_every_bound() {
+    let mut params = Params::default();
+    params.cross.enabled = true;
+    check(
+        &params,
+        [
+            (SceneKind::Normal, 0.95, 0.8896),
+            (SceneKind::Cluttered, 0.90, 0.8896),
+            (SceneKind::Sloped, 0.95, 0.8896),
+        ],
+    );
+}
+
+/// Runs 10 seeds per scene and asserts issue 3's bounds, with the given recall and
+/// |e_k| share bounds per scene.
+fn check(params: &Params, bounds: [(SceneKind, f64, f64); 3]) {
+    println!("cross lines: {}", params.cross.enabled);
     println!("| scene | detectable | recall | precision | radius RMSE mm | median |dR| mm | median axis ° | mean |e_k| mm | |e_k| < 5 mm |");
     // (scene, recall bound, bound on the share of |e_k| < 5 mm)
-    for (kind, recall_min, share_min) in [
-        (SceneKind::Normal, 0.93, 0.8896),
-        (SceneKind::Cluttered, 0.90, 0.8896),
-        (SceneKind::Sloped, 0.95, 0.8896),
-    ] {
-        let s = summary(kind, 10);
+    for (kind, recall_min, share_min) in bounds {
+        let s = summary(kind, 10, params);
         println!(
             "| {kind} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} % |",
             s.detectable,

@@ -132,3 +132,54 @@ fn parameters_out_of_range_are_errors() {
     p.integrate.max_turn_rad = f64::NAN;
     assert!(Extractor::new(p).is_err());
 }
+
+#[test]
+fn bad_input_with_cross_lines_on_gives_the_same_answers() {
+    let mut p = Params::default();
+    p.cross.enabled = true;
+    let scan = Scan::from_points(Vec::new(), RowSource::Real).unwrap();
+    let ex = extract(&scan, &p).unwrap();
+    assert!(ex.trunks.is_empty());
+    assert_eq!(ex.stats.cross.points, 0);
+    // One row; one point per row; NaN, infinite and extreme points; repeated points.
+    let mut e = Extractor::new(p.clone()).unwrap();
+    e.push_row(&row(0, &[(3.0, 0.0, 0.0, 5)])).unwrap();
+    assert!(e.finish().trunks.is_empty());
+    let mut e = Extractor::new(p.clone()).unwrap();
+    let vals = [
+        0.0f32,
+        -0.0,
+        1e-40,
+        f32::MIN_POSITIVE,
+        3e38,
+        -3e38,
+        f32::NAN,
+    ];
+    for i in 0..20u32 {
+        let pts: Vec<(f32, f32, f32, u32)> = (0..vals.len() as u32)
+            .map(|c| {
+                let v = vals[(c as usize + i as usize) % vals.len()];
+                (v, vals[c as usize], i as f32 * 0.1, c)
+            })
+            .collect();
+        e.push_row(&row(i, &pts)).unwrap();
+    }
+    for i in 20..40u32 {
+        let z = if i % 2 == 0 { 0.0 } else { 1.0 };
+        e.push_row(&row(
+            i,
+            &[(2.0, 2.0, 0.0, 0), (2.0, 2.0, z, 1), (2.0, 2.0, z, 2)],
+        ))
+        .unwrap();
+    }
+    let ex = e.finish();
+    assert!(ex.stats.points_nonfinite > 0);
+    // Rows out of order are still an error.
+    let mut e = Extractor::new(p).unwrap();
+    e.push_row(&row(5, &[(1.0, 0.0, 0.0, 0)])).unwrap();
+    e.push_row(&row(4, &[(1.0, 0.0, 0.1, 0)])).unwrap();
+    assert!(matches!(
+        e.push_row(&row(6, &[])).unwrap_err(),
+        Error::RowOrder { last: 4, got: 6 }
+    ));
+}

@@ -9,7 +9,15 @@ use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOpt
 use trunkline::trunk::{extract, Extraction, Extractor};
 
 fn run<'a>(rows: impl Iterator<Item = &'a Row>, columns: Option<u32>) -> Extraction {
-    let mut ex = Extractor::new(Params::default()).unwrap();
+    run_with(rows, columns, &Params::default())
+}
+
+fn run_with<'a>(
+    rows: impl Iterator<Item = &'a Row>,
+    columns: Option<u32>,
+    params: &Params,
+) -> Extraction {
+    let mut ex = Extractor::new(params.clone()).unwrap();
     ex.set_columns(columns);
     for row in rows {
         ex.push_row(row).unwrap();
@@ -36,6 +44,13 @@ fn learning_the_column_count_gives_the_same_trunks_as_knowing_it() {
             let known = run(sim.scan.rows.iter().rev(), n);
             let learnt = run(sim.scan.rows.iter().rev(), None);
             assert_eq!(known, learnt, "{kind} seed {seed}, rows descending");
+            // The cross lines run at `finish`, after the edges are known.
+            let mut cross = Params::default();
+            cross.cross.enabled = true;
+            let known = run_with(sim.scan.rows.iter(), n, &cross);
+            let learnt = run_with(sim.scan.rows.iter(), None, &cross);
+            assert!(known.stats.cross.points > 0);
+            assert_eq!(known, learnt, "{kind} seed {seed}, cross lines");
         }
     }
 }

@@ -11,7 +11,7 @@ use trunkline::params::Params;
 /// Extract tree-trunk landmarks (axis + radius + fitting error) from scans.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Examples:\n  trunkline extract scans/normal.laz\n  trunkline extract drive.mcap --topic /ouster/points --mcap-out trunks.mcap\n  trunkline extract scans/normal.laz --format ply -o trunks.ply\n  trunkline extract scans/*.laz --format csv -o trunks.csv\n  trunkline extract plot.laz --origin 5,5,1.3 --params my.toml --format json"
+    after_help = "Examples:\n  trunkline extract scans/normal.laz\n  trunkline extract drive.mcap --topic /ouster/points --mcap-out trunks.mcap\n  trunkline extract scans/normal.laz --format ply -o trunks.ply\n  trunkline extract scans/*.laz --format csv -o trunks.csv\n  trunkline extract plot.laz --origin 5,5,1.3 --params my.toml --format json\n  trunkline extract scans/normal.laz --cross-lines"
 )]
 pub struct ExtractArgs {
     /// LAS/LAZ scans (several run in parallel) or MCAP files of ROS 2 PointCloud2
@@ -34,6 +34,11 @@ pub struct ExtractArgs {
     /// merged over them.
     #[arg(long)]
     pub print_params: bool,
+    /// Also run the cross lines: for nodding scanners, stages 1–4 along the columns where
+    /// rows cross trunks steeply, beside the nod axis (our addition; about twice the
+    /// time). Same as `[cross] enabled = true` in `--params`.
+    #[arg(long)]
+    pub cross_lines: bool,
     /// MCAP topic to read (repeatable) [default: every PointCloud2 topic].
     #[arg(long = "topic", value_name = "TOPIC")]
     pub topics: Vec<String>,
@@ -57,8 +62,10 @@ pub fn load_params(path: Option<&Path>) -> Result<Params> {
 }
 
 pub fn run(args: ExtractArgs) -> Result<()> {
+    let mut params = load_params(args.params.as_deref())?;
+    params.cross.enabled |= args.cross_lines;
     if args.print_params {
-        print!("{}", load_params(args.params.as_deref())?.to_toml_string());
+        print!("{}", params.to_toml_string());
         return Ok(());
     }
     let format = match (args.format.as_deref(), &args.output) {
@@ -67,7 +74,6 @@ pub fn run(args: ExtractArgs) -> Result<()> {
         (None, Some(_)) => "json",
         (None, None) => "table",
     };
-    let params = load_params(args.params.as_deref())?;
     if format == "ply" && args.output.is_none() {
         bail!("--format ply needs -o FILE.ply");
     }
@@ -180,6 +186,13 @@ fn write_table(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<(
                 st.circles_invalid,
                 st.clusters
             )?;
+            if st.cross.points > 0 {
+                writeln!(
+                    w,
+                    "cross lines: {} points, {} sections fitted ({} of trees the rows found)",
+                    st.cross.points, st.cross.sections_fitted, st.cross.sections_duplicate
+                )?;
+            }
         }
     }
     Ok(())

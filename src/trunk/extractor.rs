@@ -6,6 +6,7 @@
 
 use super::axis::{fit_section, SectionFit, SectionOutcome};
 use super::cluster::cluster_sections;
+use super::cross::{fit_cross_lines, CrossCounts, CrossLines};
 use super::integrate::{integrate_cluster, Trunk};
 use super::section::{Section, SectionAssembler};
 use super::segment::{segment_row, Segment};
@@ -25,6 +26,8 @@ pub struct StageTimings {
     pub segment_assemble_s: f64,
     /// Stages 3–4: circles and axes.
     pub circle_axis_s: f64,
+    /// The cross-line pass: stages 1–4 along the columns.
+    pub cross_s: f64,
     /// Stages 5–6: clustering and integration.
     pub cluster_integrate_s: f64,
 }
@@ -58,6 +61,8 @@ pub struct Stats {
     pub clusters: u64,
     /// Trunks from stage 6.
     pub trunks: u64,
+    /// The cross-line pass (zero when it is off).
+    pub cross: CrossCounts,
     /// Timings.
     pub timings: StageTimings,
 }
@@ -90,13 +95,17 @@ pub struct Extractor {
     /// Closed sections touching the highest column seen when they closed: whether that
     /// is the field-of-view edge is known only at the end of the scan.
     deferred: Vec<Section>,
+    /// Steep points for the cross-line pass, when it is on.
+    cross: Option<CrossLines>,
 }
 
 impl Extractor {
     /// An extractor with validated parameters.
     pub fn new(params: Params) -> Result<Self> {
         params.validate()?;
+        let cross = params.cross.enabled.then(CrossLines::new);
         Ok(Extractor {
+            cross,
             assembler: SectionAssembler::new(params.max_trunk_radius_m, params.section.clone()),
             params,
             segments: Vec::new(),
@@ -173,6 +182,9 @@ impl Extractor {
             self.params.max_trunk_radius_m,
             &mut self.segments,
         );
+        if let Some(cross) = &mut self.cross {
+            cross.push_row(row);
+        }
         self.assembler
             .push_row(row, &self.segments, &mut self.closed);
         self.stats.timings.segment_assemble_s += t0.elapsed().as_secs_f64();
@@ -233,6 +245,13 @@ impl Extractor {
             }
         }
         self.fit_closed();
+        if let Some(cross) = self.cross.take() {
+            let t0 = Instant::now();
+            let cross = fit_cross_lines(cross, &self.fits, &self.params);
+            self.fits.extend(cross.fits);
+            self.stats.cross = cross.counts;
+            self.stats.timings.cross_s = t0.elapsed().as_secs_f64();
+        }
         let t0 = Instant::now();
         let counts = self.assembler.counts();
         self.stats.segments = counts.segments;

@@ -12,7 +12,8 @@
 //! 4. [`axis`] — a 3D line through the valid centres, iterated with step 3 until the
 //!    direction settles.
 //!
-//! At the end of the scan:
+//! At the end of the scan, optionally, [`cross`] runs stages 1–4 along the columns
+//! where a nodding scanner's rows cross trunks steeply (our addition); then:
 //! 5. [`cluster`] — group sections of one tree by axis distance (eqs. 8–12) and label
 //!    the clusters WHOLE, NON_BRANCHED or BRANCHED;
 //! 6. [`integrate`] — drop branch sections, merge bottom-up while the orientation holds,
@@ -23,6 +24,7 @@
 pub mod axis;
 pub mod circle;
 pub mod cluster;
+pub mod cross;
 pub mod extractor;
 pub mod integrate;
 pub mod section;
