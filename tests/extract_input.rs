@@ -183,3 +183,32 @@ fn bad_input_with_cross_lines_on_gives_the_same_answers() {
         Error::RowOrder { last: 4, got: 6 }
     ));
 }
+
+#[test]
+fn a_stray_point_at_the_largest_row_and_column_hides_no_trunk() {
+    use trunkline::scan::{NoddingSensor, Sensor};
+    use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
+    let scene = generate_scene(SceneKind::Normal, 1);
+    let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
+    let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), 1).unwrap();
+    let mut p = Params::default();
+    p.cross.enabled = true;
+    let clean = extract(&sim.scan, &p).unwrap();
+    // Column u32::MAX in the last row and a last row u32::MAX: the beam counts
+    // (index + 1) must not wrap to 0, which would put every segment on an edge.
+    let mut scan = sim.scan.clone();
+    let last = scan.rows.last_mut().unwrap();
+    last.points.push(Point::new(40.0, 0.0, 0.0, last.index, u32::MAX));
+    scan.rows.push(row(u32::MAX, &[(0.0, 40.0, 0.0, 0)]));
+    let stray = extract(&scan, &p).unwrap();
+    assert!(!clean.trunks.is_empty());
+    assert_eq!(stray.trunks.len(), clean.trunks.len());
+    assert_eq!(stray.stats.cross.sections_fitted, clean.stats.cross.sections_fitted);
+    // Streaming without the beam count learns it from the rows, u32::MAX included.
+    let mut e = Extractor::new(p).unwrap();
+    for r in &scan.rows {
+        e.push_row(r).unwrap();
+    }
+    assert_eq!(e.finish().trunks.len(), clean.trunks.len());
+}

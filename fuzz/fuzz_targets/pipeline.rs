@@ -1,6 +1,7 @@
 //! The streaming extraction pipeline fed with arbitrary rows: any float (NaN, ±inf, huge,
 //! denormal), duplicate points and columns, empty rows, rows out of order. `push_row` may
-//! return `Err`, never panic; `finish` returns only finite trunks.
+//! return `Err`, never panic; `finish` returns only finite trunks. With `cross`, the
+//! cross lines run too, fed by steep rows (`Steep` points: rows running up a surface).
 #![no_main]
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
@@ -58,6 +59,11 @@ enum FPoint {
     Ray {
         range_cm: u16,
     },
+    /// Seen from the sensor with the row running upwards: elevation from the column,
+    /// azimuth from the row index, range in centimetres (what cross lines take).
+    Steep {
+        range_cm: u16,
+    },
     /// Same coordinates as the previous point.
     Duplicate,
 }
@@ -81,6 +87,7 @@ struct Input {
     radius_cm: u8,
     columns: Option<u32>,
     descending: bool,
+    cross: bool,
     rows: Vec<FRow>,
 }
 
@@ -89,6 +96,7 @@ fuzz_target!(|input: Input| {
     if input.radius_cm > 0 {
         params.max_trunk_radius_m = input.radius_cm as f64 / 100.0;
     }
+    params.cross.enabled = input.cross;
     let Ok(mut ex) = Extractor::new(params) else {
         return;
     };
@@ -135,6 +143,11 @@ fuzz_target!(|input: Input| {
                     let a = column as f32 * 0.0035;
                     let r = *range_cm as f32 / 100.0;
                     [r * a.cos(), r * a.sin(), h]
+                }
+                FPoint::Steep { range_cm } => {
+                    let (el, az) = (column as f32 * 0.0035, index as f32 * 0.0035);
+                    let r = *range_cm as f32 / 100.0;
+                    [r * el.cos() * az.cos(), r * el.cos() * az.sin(), r * el.sin()]
                 }
                 FPoint::Duplicate => prev,
             };

@@ -237,7 +237,7 @@ impl Extractor {
         self.assembler.finish(&mut self.closed);
         if self.assembler.columns().is_none() {
             // The scan is complete: its highest column is the field-of-view edge.
-            let columns = self.max_column.map(|m| m + 1);
+            let columns = self.max_column.map(|m| m.saturating_add(1));
             self.assembler.set_columns(columns);
             self.closed.append(&mut self.deferred);
             for s in &mut self.closed {
@@ -288,7 +288,7 @@ impl Extractor {
 /// Runs the whole pipeline over a scan held in memory.
 pub fn extract(scan: &Scan, params: &Params) -> Result<Extraction> {
     let mut ex = Extractor::new(params.clone())?;
-    ex.set_columns(scan.points().map(|p| p.column + 1).max());
+    ex.set_columns(scan.points().map(|p| p.column.saturating_add(1)).max());
     for row in &scan.rows {
         ex.push_row(row)?;
     }

@@ -62,7 +62,7 @@ impl SectionSegment {
     /// Whether an end lies on a field-of-view edge: column 0, or the last of `columns`
     /// beams when the count is known.
     pub fn touches_fov_edge(&self, columns: Option<u32>) -> bool {
-        self.first_column == 0 || columns.is_some_and(|n| self.last_column + 1 >= n)
+        self.first_column == 0 || columns.is_some_and(|n| self.last_column.saturating_add(1) >= n)
     }
 }
 

@@ -98,9 +98,9 @@ impl CrossLines {
         let (c, d) = (&current.columns, &current.dirs);
         // The row's direction at k: towards the next return, else from the previous.
         current.row_sin2.extend((0..c.len()).map(|k| {
-            if k + 1 < c.len() && c[k + 1] - c[k] <= MAX_NEIGHBOUR_GAP {
+            if k + 1 < c.len() && c[k + 1].abs_diff(c[k]) <= MAX_NEIGHBOUR_GAP {
                 slope_sin2(&d[k], &d[k + 1])
-            } else if k > 0 && c[k] - c[k - 1] <= MAX_NEIGHBOUR_GAP {
+            } else if k > 0 && c[k].abs_diff(c[k - 1]) <= MAX_NEIGHBOUR_GAP {
                 slope_sin2(&d[k - 1], &d[k])
             } else {
                 f64::NAN
@@ -155,43 +155,41 @@ impl CrossLines {
         }
     }
 
-    /// Orders the points by column, each column's in row order (they arrive row by
-    /// row): a counting sort when the columns are few, as from a real sensor.
-    fn sort_by_column(&mut self) {
+    /// Indices of the points by column, each column's in ascending row: a counting sort
+    /// when the columns are few, as from a real sensor (4 bytes a point, the points stay).
+    fn column_order(&self) -> Vec<u32> {
+        let n = self.points.len();
         let Some(max) = self.points.iter().map(|p| p.column).max() else {
-            return;
+            return Vec::new();
         };
-        if max as usize > 4 * self.points.len() + 4096 {
-            self.points.sort_unstable_by_key(|p| (p.column, p.row));
-            return;
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        if max as usize > 4 * n + 4096 {
+            order.sort_unstable_by_key(|&i| {
+                let p = &self.points[i as usize];
+                (p.column, p.row)
+            });
+            return order;
         }
-        let mut start = vec![0usize; max as usize + 2];
+        let mut start = vec![0u32; max as usize + 2];
         for p in &self.points {
             start[p.column as usize + 1] += 1;
         }
         for k in 1..start.len() {
             start[k] += start[k - 1];
         }
-        let mut sorted = vec![
-            CrossPoint {
-                xyz: [0.0; 3],
-                row: 0,
-                column: 0,
-            };
-            self.points.len()
-        ];
-        for p in &self.points {
-            let at = &mut start[p.column as usize];
-            sorted[*at] = *p;
+        // Rows arrived in one order, either direction: walk them so rows ascend.
+        let descending = self.points.first().map(|p| p.row) > self.points.last().map(|p| p.row);
+        let mut place = |i: usize| {
+            let at = &mut start[self.points[i].column as usize];
+            order[*at as usize] = i as u32;
             *at += 1;
+        };
+        if descending {
+            (0..n).rev().for_each(&mut place);
+        } else {
+            (0..n).for_each(&mut place);
         }
-        // Rows arrived in one order, either direction: make each column ascending.
-        if self.points.first().map(|p| p.row) > self.points.last().map(|p| p.row) {
-            for line in sorted.chunk_by_mut(|a, b| a.column == b.column) {
-                line.reverse();
-            }
-        }
-        self.points = sorted;
+        order
     }
 
     /// Points buffered so far.
@@ -215,18 +213,22 @@ impl CrossLines {
                 points,
             };
         };
-        self.sort_by_column();
+        let order = self.column_order();
         let mut assembler =
             SectionAssembler::new(params.max_trunk_radius_m, params.section.clone());
         // A cross line's beams are the rows: the first and last row are its edges.
-        assembler.set_columns(Some(max_row + 1));
+        assembler.set_columns(Some(max_row.saturating_add(1)));
         let (mut closed, mut segments, mut line) = (Vec::new(), Vec::new(), Row::default());
         let mut k = 0;
-        while k < self.points.len() {
-            let column = self.points[k].column;
+        while k < order.len() {
+            let column = self.points[order[k] as usize].column;
             line.index = column;
             line.points.clear();
-            while let Some(p) = self.points.get(k).filter(|p| p.column == column) {
+            while let Some(p) = order
+                .get(k)
+                .map(|&i| &self.points[i as usize])
+                .filter(|p| p.column == column)
+            {
                 line.points
                     .push(Point::new(p.xyz[0], p.xyz[1], p.xyz[2], column, p.row));
                 k += 1;
@@ -318,11 +320,15 @@ mod tests {
                 cross.push_row(row);
             }
             cross.decide_final();
-            cross.sort_by_column();
             cross
-                .points
+                .column_order()
                 .iter()
-                .map(|p| (p.column, p.row))
+                .map(|&i| {
+                    (
+                        cross.points[i as usize].column,
+                        cross.points[i as usize].row,
+                    )
+                })
                 .collect::<Vec<_>>()
         };
         let up = run(&mut rows.iter());

@@ -154,3 +154,67 @@ fn covers(r: &SectionFit, c: &SectionFit) -> bool {
                 && r.axis.distance_to(&k.center_m) <= reach
         })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Vec3;
+    use crate::trunk::circle::SegmentCircle;
+    use crate::trunk::cluster::tests::fit;
+
+    fn circle(center_m: Vec3, valid: bool) -> SegmentCircle {
+        SegmentCircle {
+            center_m,
+            radius_m: 0.2,
+            r_sub_m: 0.19,
+            r_sup_m: 0.21,
+            valid,
+            radius_valid: valid,
+        }
+    }
+
+    #[test]
+    fn a_cross_section_of_a_tree_the_rows_found_is_covered() {
+        let rows = fit(0, Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 5.0), 0.2);
+        // Above it, on the same axis (eq. 12 between the axes).
+        let above = fit(1, Vec3::new(3.05, 0.0, 6.0), Vec3::new(3.05, 0.0, 9.0), 0.2);
+        assert!(covers(&rows, &above));
+        // Starting on it at 2 m and leaning away: the axes pass eq. 12 nowhere, but a
+        // centre inside the row section's heights lies on its axis.
+        let mut lean = fit(2, Vec3::new(3.5, 0.0, 2.0), Vec3::new(6.0, 0.0, 8.0), 0.2);
+        assert!(axis_distance_m(&rows, &lean) > 0.4);
+        lean.circles = vec![
+            circle(Vec3::new(3.02, 0.0, 2.2), true),
+            circle(Vec3::new(4.5, 0.0, 6.0), true),
+        ];
+        assert!(covers(&rows, &lean));
+        lean.circles[0].center_m.z = 5.5; // above the row section: not the same tree
+        assert!(!covers(&rows, &lean));
+        // A tree a metre and a half away.
+        let other = fit(3, Vec3::new(4.5, 0.0, 0.0), Vec3::new(4.5, 0.0, 5.0), 0.2);
+        assert!(!covers(&rows, &other));
+    }
+
+    #[test]
+    fn trimming_keeps_the_valid_circles_segments_and_the_height_filter() {
+        let params = Params::default();
+        let mut f = fit(0, Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 5.0), 0.2);
+        let valid = [false, true, true, true, true, false];
+        let lens = [2usize, 3, 3, 3, 3, 2];
+        f.circles = (0..6)
+            .map(|k| circle(Vec3::new(3.0, 0.0, k as f64), valid[k]))
+            .collect();
+        f.points = (0..6)
+            .flat_map(|k| (0..lens[k]).map(move |_| [2.8f32, 0.0, k as f32]))
+            .collect();
+        let t = trim(f.clone(), &lens, &params).unwrap();
+        assert_eq!(t.circles.len(), 4);
+        assert_eq!(t.points.len(), 12);
+        assert_eq!((t.lowest_z_m, t.highest_z_m), (1.0, 4.0));
+        assert!((t.bottom_m - Vec3::new(3.0, 0.0, 1.0)).norm() < 1e-12);
+        assert!((t.top_m - Vec3::new(3.0, 0.0, 4.0)).norm() < 1e-12);
+        // Three valid circles are fewer than the four segments a section needs.
+        f.circles[4].valid = false;
+        assert!(trim(f, &lens, &params).is_none());
+    }
+}
