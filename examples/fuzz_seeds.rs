@@ -184,7 +184,7 @@ fn main() {
     write(
         &params_dir,
         "partial.toml",
-        b"max_trunk_radius_m = 0.8\n[axis]\nmax_iterations = 3\n[cluster]\nabove_tolerance_m = 0.5\n",
+        b"max_trunk_radius_m = 0.8\n[axis]\nmax_iterations = 3\n[cluster]\nabove_tolerance_m = 0.5\n[cross]\nenabled = true\n",
     );
     println!("seeds written under {}", root.display());
 }

@@ -199,12 +199,16 @@ fn a_stray_point_at_the_largest_row_and_column_hides_no_trunk() {
     // (index + 1) must not wrap to 0, which would put every segment on an edge.
     let mut scan = sim.scan.clone();
     let last = scan.rows.last_mut().unwrap();
-    last.points.push(Point::new(40.0, 0.0, 0.0, last.index, u32::MAX));
+    last.points
+        .push(Point::new(40.0, 0.0, 0.0, last.index, u32::MAX));
     scan.rows.push(row(u32::MAX, &[(0.0, 40.0, 0.0, 0)]));
     let stray = extract(&scan, &p).unwrap();
     assert!(!clean.trunks.is_empty());
     assert_eq!(stray.trunks.len(), clean.trunks.len());
-    assert_eq!(stray.stats.cross.sections_fitted, clean.stats.cross.sections_fitted);
+    assert_eq!(
+        stray.stats.cross.sections_fitted,
+        clean.stats.cross.sections_fitted
+    );
     // Streaming without the beam count learns it from the rows, u32::MAX included.
     let mut e = Extractor::new(p).unwrap();
     for r in &scan.rows {

@@ -26,7 +26,8 @@ pub struct StageTimings {
     pub segment_assemble_s: f64,
     /// Stages 3–4: circles and axes.
     pub circle_axis_s: f64,
-    /// The cross-line pass: stages 1–4 along the columns.
+    /// The cross-line pass at `finish`: stages 1–4 along the columns (choosing the
+    /// points while rows stream in counts in `segment_assemble_s`).
     pub cross_s: f64,
     /// Stages 5–6: clustering and integration.
     pub cluster_integrate_s: f64,
