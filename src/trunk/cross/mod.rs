@@ -14,8 +14,9 @@
 //! field-of-view edges the first and last row. A cross section keeps only its
 //! valid-circle segments and must still pass the height filter; it is dropped where a
 //! row section of the same tree (eq. 12) exists, so rows keep precedence and stages 5–6
-//! see each trunk from one pass. Spinning sensors and virtual rows give no cross points
-//! (their rows run level). The pass needs the whole scan, so it runs at `finish`.
+//! see each trunk from one pass. Rings of spinning sensors and spinning virtual rows run
+//! level, so they give next to no cross points; nodding virtual rows behave like the
+//! scanner's own rows. The pass needs the whole scan, so it runs at `finish`.
 
 mod lines;
 
