@@ -25,9 +25,36 @@ struct RecentRow {
     xyz: Vec<[f32; 3]>,
     columns: Vec<u32>,
     /// Unit directions from the sensor.
-    dirs: Vec<[f64; 3]>,
-    /// sin² of the row's angle to horizontal at each point (NaN: no close neighbour).
-    row_sin2: Vec<f64>,
+    dirs: Vec<[f32; 3]>,
+    /// The row's slope at each point (`None`: no close neighbour).
+    row_slope: Vec<Option<Slope>>,
+}
+
+/// The slope of a step `t` between beam directions, kept as t_z² and |t|² so that two
+/// slopes compare without a division.
+#[derive(Debug, Clone, Copy)]
+struct Slope {
+    z2: f32,
+    norm2: f32,
+}
+
+impl Slope {
+    /// The slope of `v − u`; `None` when the directions coincide.
+    #[inline]
+    fn between(u: &[f32; 3], v: &[f32; 3]) -> Option<Slope> {
+        let t = [v[0] - u[0], v[1] - u[1], v[2] - u[2]];
+        let norm2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+        (norm2 > 0.0).then_some(Slope {
+            z2: t[2] * t[2],
+            norm2,
+        })
+    }
+
+    /// Whether `self` is steeper than `other`: z²/n² > z'²/n'².
+    #[inline]
+    fn steeper_than(&self, other: &Slope) -> bool {
+        self.z2 * other.norm2 > other.z2 * self.norm2
+    }
 }
 
 /// Collects the steep points of each row while the rows stream in. A point's row slope
@@ -44,19 +71,11 @@ pub struct CrossLines {
     spare: Option<RecentRow>,
 }
 
-/// Unit direction from the sensor to `p`.
+/// Unit direction from the sensor to `p` (zero at the sensor itself).
 #[inline]
-fn direction(p: &Point) -> [f64; 3] {
-    let (x, y, z) = (p.x as f64, p.y as f64, p.z as f64);
-    let inv = 1.0 / (x * x + y * y + z * z).sqrt().max(1e-12);
-    [x * inv, y * inv, z * inv]
-}
-
-/// sin² of the angle between `v − u` and the horizontal plane (NaN when `u = v`).
-#[inline]
-fn slope_sin2(u: &[f64; 3], v: &[f64; 3]) -> f64 {
-    let t = [v[0] - u[0], v[1] - u[1], v[2] - u[2]];
-    t[2] * t[2] / (t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+fn direction(p: &Point) -> [f32; 3] {
+    let inv = 1.0 / p.range_sq().sqrt().max(1e-12);
+    [p.x * inv, p.y * inv, p.z * inv]
 }
 
 /// Walks a row's points in ascending column: the direction at `column`, if any.
@@ -66,7 +85,7 @@ struct ColumnCursor<'a> {
 }
 
 impl<'a> ColumnCursor<'a> {
-    fn at(&mut self, column: u32) -> Option<&'a [f64; 3]> {
+    fn at(&mut self, column: u32) -> Option<&'a [f32; 3]> {
         let row = self.row?;
         while self.k < row.columns.len() && row.columns[self.k] < column {
             self.k += 1;
@@ -94,16 +113,16 @@ impl CrossLines {
         current.columns.extend(pts.iter().map(|p| p.column));
         current.dirs.clear();
         current.dirs.extend(pts.iter().map(direction));
-        current.row_sin2.clear();
+        current.row_slope.clear();
         let (c, d) = (&current.columns, &current.dirs);
         // The row's direction at k: towards the next return, else from the previous.
-        current.row_sin2.extend((0..c.len()).map(|k| {
+        current.row_slope.extend((0..c.len()).map(|k| {
             if k + 1 < c.len() && c[k + 1].abs_diff(c[k]) <= MAX_NEIGHBOUR_GAP {
-                slope_sin2(&d[k], &d[k + 1])
+                Slope::between(&d[k], &d[k + 1])
             } else if k > 0 && c[k].abs_diff(c[k - 1]) <= MAX_NEIGHBOUR_GAP {
-                slope_sin2(&d[k - 1], &d[k])
+                Slope::between(&d[k - 1], &d[k])
             } else {
-                f64::NAN
+                None
             }
         }));
         if let Some(last) = self.last.take() {
@@ -132,20 +151,18 @@ impl CrossLines {
             row: after.filter(adjacent),
             k: 0,
         };
-        for (j, &row_sin2) in last.row_sin2.iter().enumerate() {
-            // Not a number when there is no close row neighbour: never steep.
-            if row_sin2.is_nan() {
-                continue;
-            }
+        for (j, row_slope) in last.row_slope.iter().enumerate() {
+            // No close row neighbour: never steep.
+            let Some(row_slope) = row_slope else { continue };
             let c = last.columns[j];
             let here = &last.dirs[j];
-            let column_sin2 = match (up.at(c), down.at(c)) {
-                (Some(u), Some(d)) => slope_sin2(u, d),
-                (Some(u), None) => slope_sin2(u, here),
-                (None, Some(d)) => slope_sin2(here, d),
-                (None, None) => continue,
+            let column_slope = match (up.at(c), down.at(c)) {
+                (Some(u), Some(d)) => Slope::between(u, d),
+                (Some(u), None) => Slope::between(u, here),
+                (None, Some(d)) => Slope::between(here, d),
+                (None, None) => None,
             };
-            if row_sin2 > column_sin2 {
+            if column_slope.is_some_and(|s| row_slope.steeper_than(&s)) {
                 self.points.push(CrossPoint {
                     xyz: last.xyz[j],
                     row: last.index,
