@@ -2,10 +2,12 @@
 //!
 //! For each scene type, SEEDS scans (default 10): recall over trees hit on >= 12 rows
 //! (any point) and over trees hit on >= 12 rows with >= 3 points (a circle needs 3),
-//! precision, radius RMSE, median axis error, mean |e_k| and the share of |e_k| < 5 mm.
+//! precision, radius RMSE, median axis error, mean |e_k| and the share of |e_k| < 5 mm;
+//! last, recall over trees seen on >= 12 such rows away from the field-of-view edges.
 use rayon::prelude::*;
 use trunkline::eval::{
-    detectable_any_point, detectable_usable_rows, evaluate_detectable, Evaluation,
+    detectable_any_point, detectable_in_view, detectable_usable_rows, evaluate_detectable,
+    Evaluation,
 };
 use trunkline::scan::{NoddingSensor, Sensor, SpinningSensor};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
@@ -22,10 +24,10 @@ fn main() -> anyhow::Result<()> {
         Ok(p) => trunkline::params::Params::from_toml_str(&std::fs::read_to_string(p)?)?,
         Err(_) => trunkline::params::Params::default(),
     };
-    println!("| scene | scans | det. (any) | recall (any) | det. (>=3 pts) | recall (>=3 pts) | precision | radius RMSE mm | median axis err ° | mean |e_k| mm | |e_k|<5mm |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| scene | scans | det. (any) | recall (any) | det. (>=3 pts) | recall (>=3 pts) | precision | radius RMSE mm | median axis err ° | mean |e_k| mm | |e_k|<5mm | det. (in view) | recall (in view) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for kind in [SceneKind::Normal, SceneKind::Cluttered, SceneKind::Sloped] {
-        let per: Vec<(Evaluation, Evaluation, Vec<f64>)> = (1..=seeds)
+        let per: Vec<(Evaluation, Evaluation, Vec<f64>, Evaluation)> = (1..=seeds)
             .into_par_iter()
             .map(|seed| {
                 let scene = generate_scene(kind, seed);
@@ -45,19 +47,23 @@ fn main() -> anyhow::Result<()> {
                 let ex = trunkline::trunk::extract(&sim.scan, &params).unwrap();
                 let any = detectable_any_point(&sim.truth);
                 let usable = detectable_usable_rows(&sim.scan, &sim.truth);
+                let in_view = detectable_in_view(&sim.scan, &sim.truth);
                 let ek = ex.trunks.iter().map(|t| t.fitting_error_m).collect();
                 (
                     evaluate_detectable(&ex.trunks, &sim.truth, &any),
                     evaluate_detectable(&ex.trunks, &sim.truth, &usable),
                     ek,
+                    evaluate_detectable(&ex.trunks, &sim.truth, &in_view),
                 )
             })
             .collect();
         let (mut a, mut u, mut ek) = (Evaluation::default(), Evaluation::default(), Vec::new());
-        for (x, y, e) in &per {
+        let mut v = Evaluation::default();
+        for (x, y, e, w) in &per {
             a.absorb(x);
             u.absorb(y);
             ek.extend_from_slice(e);
+            v.absorb(w);
         }
         let rmse = (a
             .matches
@@ -76,8 +82,8 @@ fn main() -> anyhow::Result<()> {
         let mean_abs = ek.iter().map(|e| e.abs()).sum::<f64>() / ek.len().max(1) as f64;
         let below = ek.iter().filter(|e| e.abs() < 0.005).count() as f64 / ek.len().max(1) as f64;
         println!(
-            "| {kind} | {seeds} | {} | {:.3} | {} | {:.3} | {:.3} | {:.1} | {:.2} | {:.2} | {:.1} % |",
-            a.detectable, a.recall(), u.detectable, u.recall(), a.precision(), rmse * 1e3, med, mean_abs * 1e3, below * 100.0
+            "| {kind} | {seeds} | {} | {:.3} | {} | {:.3} | {:.3} | {:.1} | {:.2} | {:.2} | {:.1} % | {} | {:.3} |",
+            a.detectable, a.recall(), u.detectable, u.recall(), a.precision(), rmse * 1e3, med, mean_abs * 1e3, below * 100.0, v.detectable, v.recall()
         );
     }
     Ok(())

@@ -130,6 +130,41 @@ pub fn rows_with_points(scan: &Scan, truth: &Truth, min_points: usize) -> Vec<u3
     rows
 }
 
+/// Detectable flag per tree id: hit on ≥ [`DETECTABLE_MIN_ROWS`] rows with ≥ 3 points
+/// each, none of them on the first or last beam of the field of view (on such a row one
+/// silhouette lies outside the view, so no method bounding the radius by the silhouettes
+/// can measure it). Reported beside [`detectable_usable_rows`], not instead of it.
+/// Falls back like it when `truth.hit_ids` are not aligned with the scan.
+pub fn detectable_in_view(scan: &Scan, truth: &Truth) -> Vec<bool> {
+    if truth.hit_ids.len() != scan.point_count() {
+        return detectable_any_point(truth);
+    }
+    let last = scan.points().map(|p| p.column).max().unwrap_or(0);
+    let mut rows = vec![0u32; truth.trees.len()];
+    let mut counts = vec![(0usize, false); truth.trees.len()];
+    let mut k = 0usize;
+    for row in &scan.rows {
+        counts.iter_mut().for_each(|c| *c = (0, false));
+        for p in &row.points {
+            if let Some(c) = truth
+                .hit_ids
+                .get(k)
+                .and_then(|&id| counts.get_mut(id as usize))
+            {
+                c.0 += 1;
+                c.1 |= p.column == 0 || p.column == last;
+            }
+            k += 1;
+        }
+        for (r, &(n, edge)) in rows.iter_mut().zip(&counts) {
+            if n >= 3 && !edge {
+                *r += 1;
+            }
+        }
+    }
+    rows.iter().map(|&r| r >= DETECTABLE_MIN_ROWS).collect()
+}
+
 /// Detectable flag per tree id: hit on ≥ [`DETECTABLE_MIN_ROWS`] rows with any point.
 pub fn detectable_any_point(truth: &Truth) -> Vec<bool> {
     truth

@@ -136,3 +136,23 @@ fn check(params: &Params, bounds: [(SceneKind, f64, f64); 3]) {
         );
     }
 }
+
+/// Trees seen away from the field-of-view edges are a subset of the detectable ones;
+/// normal seed 2's tree 28 (azimuth 134°, tilted across the 135° edge) is detectable but
+/// never seen with both silhouettes in view. (Its tree 20, beyond the edge, shows only a
+/// branch reaching into view: that counts as in view.)
+#[test]
+fn trees_cut_by_the_field_of_view_are_not_in_view() {
+    let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
+    let scene = generate_scene(SceneKind::Normal, 2);
+    let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), 2).unwrap();
+    let usable = detectable_usable_rows(&sim.scan, &sim.truth);
+    let in_view = trunkline::eval::detectable_in_view(&sim.scan, &sim.truth);
+    assert!(in_view.iter().zip(&usable).all(|(v, u)| !v || *u));
+    let cut: Vec<usize> = (0..usable.len())
+        .filter(|&i| usable[i] && !in_view[i])
+        .collect();
+    assert_eq!(cut, vec![28]);
+    assert!(usable[20] && in_view[20]);
+}
