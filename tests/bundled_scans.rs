@@ -121,3 +121,29 @@ fn a_bad_file_among_good_ones_is_named_once_and_exits_2() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.matches("cut.laz").count(), 1, "{err}");
 }
+
+#[test]
+fn cross_lines_flag_runs_the_pass_and_keeps_the_row_trunks() {
+    let run = |extra: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+            .args(["extract", "scans/normal.laz", "--format", "json"])
+            .args(extra)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let rows = run(&[]);
+    let cross = run(&["--cross-lines"]);
+    let scan = |v: &serde_json::Value| v["scans"][0].clone();
+    assert_eq!(scan(&rows)["stats"]["cross"]["points"], 0);
+    assert!(scan(&cross)["stats"]["cross"]["points"].as_u64().unwrap() > 10_000);
+    // The bundled scan has no tree that only the cross lines find: same trunks.
+    assert_eq!(scan(&rows)["trunks"], scan(&cross)["trunks"]);
+    let toml = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .args(["extract", "--print-params", "--cross-lines"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&toml.stdout).contains("[cross]\nenabled = true"));
+}
