@@ -127,8 +127,7 @@ pub fn extract_las_streamed(
         return extract_las(path, input, params).map(|r| r.0);
     }
     let ex = ex.finish();
-    let t = ex.stats.timings;
-    let elapsed = t.segment_assemble_s + t.circle_axis_s + t.cluster_integrate_s;
+    let elapsed = ex.stats.timings.total_s();
     Ok(SourceRecord {
         source: path.display().to_string(),
         scans: vec![ScanRecord::new(0, None, opts.origin_m, &ex, elapsed)],

@@ -173,7 +173,12 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
     o.push_str("<h2>Fitting error</h2><p>e<sub>k</sub> (paper 003 eq. 13) is the mean signed distance of a trunk's points to its fitted cylinder surface. Trunks per cluster label of §V-A.</p>");
     fit_table(&mut o, report);
     let t = &report.set.timings;
-    let _ = write!(o, "<p>Time summed over scans: reading {:.2} s, extraction {:.2} s (stages 1–2 {:.2} s, 3–4 {:.2} s, 5–6 {:.2} s; stage times are worker-thread time).</p>",
+    let cross = if t.cross_s > 0.0 {
+        format!(", cross lines {:.2} s", t.cross_s)
+    } else {
+        String::new()
+    };
+    let _ = write!(o, "<p>Time summed over scans: reading {:.2} s, extraction {:.2} s (stages 1–2 {:.2} s, 3–4 {:.2} s{cross}, 5–6 {:.2} s; stage times are worker-thread time).</p>",
         t.read_s, t.extract_s, t.segment_assemble_s, t.circle_axis_s, t.cluster_integrate_s);
     if report.set.truth.is_some() {
         o.push_str("<h2>Against simulated truth</h2><p>From the <code>*.truth.json</code> sidecars. A tree is <em>detectable</em> when at least 12 rows hit it with at least 3 points each (a circle needs 3); <em>any point</em> counts rows with at least one point. A trunk matches a tree when its axis midpoint lies within max(0.3 m, 1.5 R) of the tree's axis (one-to-one, nearest first). Radius error: extracted minus true radius of the nearest trunk piece; position error: axis midpoint to the true axis; axis error: angle between the axes.</p>");

@@ -30,6 +30,8 @@ pub struct Timings {
     pub segment_assemble_s: f64,
     /// Stages 3–4 summed over scans.
     pub circle_axis_s: f64,
+    /// The cross-line pass (when on) summed over scans.
+    pub cross_s: f64,
     /// Stages 5–6 summed over scans.
     pub cluster_integrate_s: f64,
 }
@@ -147,6 +149,7 @@ impl SetSummary {
             t.extract_s += s.meta.extract_s;
             t.segment_assemble_s += s.stats.timings.segment_assemble_s;
             t.circle_axis_s += s.stats.timings.circle_axis_s;
+            t.cross_s += s.stats.timings.cross_s;
             t.cluster_integrate_s += s.stats.timings.cluster_integrate_s;
             for tr in &s.trunks {
                 ek.push(tr.fitting_error_m);

@@ -33,6 +33,13 @@ pub struct StageTimings {
     pub cluster_integrate_s: f64,
 }
 
+impl StageTimings {
+    /// All stages together, seconds.
+    pub fn total_s(&self) -> f64 {
+        self.segment_assemble_s + self.circle_axis_s + self.cross_s + self.cluster_integrate_s
+    }
+}
+
 /// Counts per stage.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct Stats {
