@@ -101,19 +101,7 @@ fn print_circles(s: &Section, params: &Params) {
     let basis = orthonormal_basis(Vec3::z()).unwrap();
     let range = |p: Option<[f32; 3]>| p.map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt());
     for (k, g) in s.segments.iter().enumerate() {
-        let ctx = SegmentContext {
-            basis: &basis,
-            prev_m: g.prev_m,
-            next_m: g.next_m,
-            prev_beyond_m: g.prev_beyond_m,
-            next_beyond_m: g.next_beyond_m,
-            at_fov_edge: g.at_fov_edge,
-            column_span: g.last_column - g.first_column,
-            max_radius_m: params.max_trunk_radius_m,
-            min_points: params.circle.min_segment_points as usize,
-            occlusion_margin_m: params.circle.occlusion_margin_m,
-            centre_radius_m: None,
-        };
+        let ctx = SegmentContext::of_segment(&basis, g, params, None);
         let c = fit_segment_circle(s.segment_points(k), &ctx);
         println!(
             "    line {} beams {}..{} n={} z={:.2} fov_edge={} prev={:?} next={:?} R={:.3} [{:.3}, {:.3}] valid={} radius_valid={}",

@@ -108,21 +108,35 @@ fn v(a: [f64; 3]) -> Vec3 {
 /// "sees" a trunk for the paper's method when its segment can carry a circle, i.e. has
 /// ≥ 3 points). `hit_ids` are aligned with `scan.points()`.
 pub fn rows_with_points(scan: &Scan, truth: &Truth, min_points: usize) -> Vec<u32> {
+    rows_seeing(scan, truth, min_points, |_| false)
+}
+
+/// [`rows_with_points`], leaving out the rows where one of the tree's points lies on a
+/// column for which `excluded` is true.
+fn rows_seeing(
+    scan: &Scan,
+    truth: &Truth,
+    min_points: usize,
+    excluded: impl Fn(u32) -> bool,
+) -> Vec<u32> {
     let mut rows = vec![0u32; truth.trees.len()];
-    let mut counts = vec![0usize; truth.trees.len()];
+    let mut counts = vec![(0usize, false); truth.trees.len()];
     let mut k = 0usize;
     for row in &scan.rows {
-        counts.iter_mut().for_each(|c| *c = 0);
-        for _ in &row.points {
-            if let Some(&id) = truth.hit_ids.get(k) {
-                if let Some(c) = counts.get_mut(id as usize) {
-                    *c += 1;
-                }
+        counts.iter_mut().for_each(|c| *c = (0, false));
+        for p in &row.points {
+            if let Some(c) = truth
+                .hit_ids
+                .get(k)
+                .and_then(|&id| counts.get_mut(id as usize))
+            {
+                c.0 += 1;
+                c.1 |= excluded(p.column);
             }
             k += 1;
         }
-        for (r, c) in rows.iter_mut().zip(&counts) {
-            if *c >= min_points {
+        for (r, &(n, out)) in rows.iter_mut().zip(&counts) {
+            if n >= min_points && !out {
                 *r += 1;
             }
         }
@@ -140,29 +154,10 @@ pub fn detectable_in_view(scan: &Scan, truth: &Truth) -> Vec<bool> {
         return detectable_any_point(truth);
     }
     let last = scan.points().map(|p| p.column).max().unwrap_or(0);
-    let mut rows = vec![0u32; truth.trees.len()];
-    let mut counts = vec![(0usize, false); truth.trees.len()];
-    let mut k = 0usize;
-    for row in &scan.rows {
-        counts.iter_mut().for_each(|c| *c = (0, false));
-        for p in &row.points {
-            if let Some(c) = truth
-                .hit_ids
-                .get(k)
-                .and_then(|&id| counts.get_mut(id as usize))
-            {
-                c.0 += 1;
-                c.1 |= p.column == 0 || p.column == last;
-            }
-            k += 1;
-        }
-        for (r, &(n, edge)) in rows.iter_mut().zip(&counts) {
-            if n >= 3 && !edge {
-                *r += 1;
-            }
-        }
-    }
-    rows.iter().map(|&r| r >= DETECTABLE_MIN_ROWS).collect()
+    rows_seeing(scan, truth, 3, |c| c == 0 || c == last)
+        .iter()
+        .map(|&r| r >= DETECTABLE_MIN_ROWS)
+        .collect()
 }
 
 /// Detectable flag per tree id: hit on ≥ [`DETECTABLE_MIN_ROWS`] rows with any point.

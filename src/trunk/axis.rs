@@ -6,7 +6,7 @@
 //! normal of the projection plane and stages 3–4 repeat until the direction settles.
 
 use super::circle::{fit_segment_circle, SegmentCircle, SegmentContext};
-use super::section::Section;
+use super::section::{z_range_m, Section};
 use crate::geometry::{fit_line3_iter, orthonormal_basis, Line3, LineMoments, Vec3};
 use crate::params::Params;
 
@@ -71,20 +71,8 @@ fn circles_for(
     };
     (0..section.segments.len())
         .map(|k| {
-            let s = &section.segments[k];
-            let ctx = SegmentContext {
-                basis: &basis,
-                prev_m: s.prev_m,
-                next_m: s.next_m,
-                prev_beyond_m: s.prev_beyond_m,
-                next_beyond_m: s.next_beyond_m,
-                at_fov_edge: s.at_fov_edge,
-                column_span: s.last_column.saturating_sub(s.first_column),
-                max_radius_m: params.max_trunk_radius_m,
-                min_points: params.circle.min_segment_points as usize,
-                occlusion_margin_m: params.circle.occlusion_margin_m,
-                centre_radius_m,
-            };
+            let ctx =
+                SegmentContext::of_segment(&basis, &section.segments[k], params, centre_radius_m);
             fit_segment_circle(section.segment_points(k), &ctx)
         })
         .collect()
@@ -269,12 +257,7 @@ fn fit_straight(section: &Section, params: &Params) -> SectionOutcome {
         .filter(|c| c.valid)
         .map(|c| c.radius_m)
         .fold(0.0, f64::max);
-    let (lo, hi) = section
-        .points
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
-            (l.min(p[2] as f64), h.max(p[2] as f64))
-        });
+    let (lo, hi) = z_range_m(&section.points);
     let end_at = |z: f64| {
         line.at_height(z).unwrap_or_else(|| {
             // A near-horizontal axis: project the extreme point on the line.

@@ -9,8 +9,10 @@
 //! silhouette edges (our addition, since the bounds assume them): not hidden behind a
 //! nearer return, not next to a dropout inside the surface, not at the field-of-view edge.
 
+use super::section::SectionSegment;
 use super::segment::same_surface;
 use crate::geometry::{fit_circle_fixed_radius, Basis, Vec2, Vec3};
+use crate::params::Params;
 use smallvec::SmallVec;
 
 /// Circle of one segment.
@@ -83,6 +85,30 @@ pub struct SegmentContext<'a> {
     pub occlusion_margin_m: f64,
     /// Radius to fit the centre with (eq. 7), metres; `None`: the segment's own R (eq. 6).
     pub centre_radius_m: Option<f64>,
+}
+
+impl<'a> SegmentContext<'a> {
+    /// The context of section segment `s` projected with `basis`, under `params`.
+    pub fn of_segment(
+        basis: &'a Basis,
+        s: &SectionSegment,
+        params: &Params,
+        centre_radius_m: Option<f64>,
+    ) -> Self {
+        SegmentContext {
+            basis,
+            prev_m: s.prev_m,
+            next_m: s.next_m,
+            prev_beyond_m: s.prev_beyond_m,
+            next_beyond_m: s.next_beyond_m,
+            at_fov_edge: s.at_fov_edge,
+            column_span: s.last_column.saturating_sub(s.first_column),
+            max_radius_m: params.max_trunk_radius_m,
+            min_points: params.circle.min_segment_points as usize,
+            occlusion_margin_m: params.circle.occlusion_margin_m,
+            centre_radius_m,
+        }
+    }
 }
 
 /// Fits the circle of one segment. Never panics; degenerate input gives an invalid

@@ -97,8 +97,22 @@ impl Section {
 
     /// The height filter: "the sections not high enough are removed".
     pub fn is_tall_enough(&self, params: &SectionParams) -> bool {
-        self.segments.len() as u32 >= params.min_segments && self.height_m() >= params.min_height_m
+        passes_height_filter(params, self.segments.len(), self.height_m())
     }
+}
+
+/// The height filter on a section of `segments` segments spanning `height_m` metres.
+pub fn passes_height_filter(params: &SectionParams, segments: usize, height_m: f64) -> bool {
+    segments as u32 >= params.min_segments && height_m >= params.min_height_m
+}
+
+/// Lowest and highest z of `points`, metres (+∞ and −∞ when there are none).
+pub fn z_range_m(points: &[[f32; 3]]) -> (f64, f64) {
+    points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+            (l.min(p[2] as f64), h.max(p[2] as f64))
+        })
 }
 
 #[derive(Debug)]

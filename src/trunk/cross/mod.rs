@@ -24,7 +24,7 @@ pub use lines::{CrossLines, CrossSections};
 
 use super::axis::{fit_section, SectionFit, SectionOutcome};
 use super::cluster::axis_distance_m;
-use super::section::Section;
+use super::section::{passes_height_filter, z_range_m, Section};
 use crate::params::Params;
 use rayon::prelude::*;
 
@@ -121,17 +121,9 @@ fn trim(mut f: SectionFit, lens: &[usize], params: &Params) -> Option<SectionFit
         start += n;
     }
     f.circles.retain(|c| c.valid);
-    let (lo, hi) = points
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
-            (l.min(p[2] as f64), h.max(p[2] as f64))
-        });
-    if (f.circles.len() as u32)
-        < params
-            .section
-            .min_segments
-            .max(params.axis.min_valid_circles)
-        || hi - lo < params.section.min_height_m
+    let (lo, hi) = z_range_m(&points);
+    if (f.circles.len() as u32) < params.axis.min_valid_circles
+        || !passes_height_filter(&params.section, f.circles.len(), hi - lo)
     {
         return None;
     }
