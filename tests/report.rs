@@ -336,3 +336,25 @@ fn output_in_a_missing_folder_is_a_clear_error() {
     assert_eq!(o.status.code(), Some(2));
     assert!(!ok.exists());
 }
+
+#[test]
+fn cross_lines_flag_runs_the_pass_in_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let scan = concat!(env!("CARGO_MANIFEST_DIR"), "/scans/normal.laz");
+    let run = |extra: &[&str], name: &str| {
+        let (html, json) = (
+            dir.path().join(format!("{name}.html")),
+            dir.path().join(format!("{name}.json")),
+        );
+        let mut args = vec!["report", scan, "-o", s(&html), "--json", s(&json)];
+        args.extend_from_slice(extra);
+        let o = trunkline(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (read_json(&json), std::fs::read_to_string(&html).unwrap())
+    };
+    let (rows, rows_html) = run(&[], "rows");
+    let (cross, cross_html) = run(&["--cross-lines"], "cross");
+    assert_eq!(rows["set"]["timings"]["cross_s"].as_f64(), Some(0.0));
+    assert!(cross["set"]["timings"]["cross_s"].as_f64().unwrap() > 0.0);
+    assert!(!rows_html.contains("cross lines") && cross_html.contains("cross lines"));
+}

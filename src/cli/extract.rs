@@ -3,7 +3,7 @@
 use super::common::ScanInput;
 use anyhow::{bail, Context, Result};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use trunkline::io::landmarks::{csv_row, SourceRecord, CSV_HEADER};
 use trunkline::io::write_atomic;
 use trunkline::params::Params;
@@ -26,19 +26,12 @@ pub struct ExtractArgs {
     /// Output file (written atomically) instead of standard output.
     #[arg(short = 'o', long, value_name = "OUT")]
     pub output: Option<PathBuf>,
-    /// Pipeline parameters (TOML; unknown keys are an error). Print defaults with
-    /// `--print-params`.
-    #[arg(long, value_name = "FILE")]
-    pub params: Option<PathBuf>,
+    #[command(flatten)]
+    pub pipeline: PipelineArgs,
     /// Print the parameters as TOML and exit: the defaults, or those of `--params`
-    /// merged over them.
+    /// merged over them (and `--cross-lines`).
     #[arg(long)]
     pub print_params: bool,
-    /// Also run the cross lines: for nodding scanners, stages 1–4 along the columns where
-    /// rows cross trunks steeply, beside the nod axis (our addition; about twice the
-    /// time). Same as `[cross] enabled = true` in `--params`.
-    #[arg(long)]
-    pub cross_lines: bool,
     /// MCAP topic to read (repeatable) [default: every PointCloud2 topic].
     #[arg(long = "topic", value_name = "TOPIC")]
     pub topics: Vec<String>,
@@ -50,20 +43,38 @@ pub struct ExtractArgs {
     pub input: ScanInput,
 }
 
-/// Loads `--params` or the defaults.
-pub fn load_params(path: Option<&Path>) -> Result<Params> {
-    match path {
-        None => Ok(Params::default()),
-        Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
-            Params::from_toml_str(&text).with_context(|| format!("{}", p.display()))
-        }
+/// The extraction parameters of every command that runs the pipeline.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct PipelineArgs {
+    /// Pipeline parameters (TOML; unknown keys are an error). Print defaults with
+    /// `trunkline extract --print-params`.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Also run the cross lines: for nodding scanners, stages 1–4 along the columns where
+    /// rows cross trunks steeply, beside the nod axis (our addition; about twice the
+    /// time). Same as `[cross] enabled = true` in `--params`.
+    #[arg(long)]
+    pub cross_lines: bool,
+}
+
+impl PipelineArgs {
+    /// `--params` (or the defaults) with `--cross-lines` applied.
+    pub fn load(&self) -> Result<Params> {
+        let mut params = match &self.params {
+            None => Params::default(),
+            Some(p) => {
+                let text =
+                    std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
+                Params::from_toml_str(&text).with_context(|| format!("{}", p.display()))?
+            }
+        };
+        params.cross.enabled |= self.cross_lines;
+        Ok(params)
     }
 }
 
 pub fn run(args: ExtractArgs) -> Result<()> {
-    let mut params = load_params(args.params.as_deref())?;
-    params.cross.enabled |= args.cross_lines;
+    let params = args.pipeline.load()?;
     if args.print_params {
         print!("{}", params.to_toml_string());
         return Ok(());

@@ -2,7 +2,7 @@
 //! to map, in TUM format.
 
 use super::common::ScanInput;
-use super::extract::load_params;
+use super::extract::PipelineArgs;
 use super::register::{load_register_params, origin_shift, scan_landmarks, ScanSequence};
 use anyhow::{Context, Result};
 use std::io::Write;
@@ -30,9 +30,8 @@ pub struct OdometryArgs {
     /// Scan to scan only (no scan-to-map refinement).
     #[arg(long)]
     pub no_map: bool,
-    /// Extraction parameters (TOML, as for `extract`).
-    #[arg(long, value_name = "FILE")]
-    pub params: Option<PathBuf>,
+    #[command(flatten)]
+    pub pipeline: PipelineArgs,
     /// Registration parameters (TOML, as for `register`).
     #[arg(long, value_name = "FILE")]
     pub register_params: Option<PathBuf>,
@@ -51,7 +50,7 @@ struct MapDocument {
 }
 
 pub fn run(args: OdometryArgs) -> Result<()> {
-    let params = load_params(args.params.as_deref())?;
+    let params = args.pipeline.load()?;
     let mut op = OdometryParams {
         register: load_register_params(args.register_params.as_deref())?,
         ..OdometryParams::default()

@@ -4,7 +4,7 @@
 //! files in order (one scan each) and MCAP files (one scan per PointCloud2 message).
 
 use super::common::ScanInput;
-use super::extract::load_params;
+use super::extract::PipelineArgs;
 use anyhow::{bail, Context, Result};
 use nalgebra::{Isometry3, Translation3};
 use std::io::Write;
@@ -31,9 +31,8 @@ pub struct RegisterArgs {
     /// Output file (written atomically) instead of standard output.
     #[arg(short = 'o', long, value_name = "OUT")]
     pub output: Option<PathBuf>,
-    /// Extraction parameters (TOML, as for `extract`).
-    #[arg(long, value_name = "FILE")]
-    pub params: Option<PathBuf>,
+    #[command(flatten)]
+    pub pipeline: PipelineArgs,
     /// Registration parameters (TOML; unknown keys are an error). Print defaults with
     /// `--print-register-params`.
     #[arg(long, value_name = "FILE")]
@@ -202,7 +201,7 @@ pub fn run(args: RegisterArgs) -> Result<()> {
     if !matches!(args.format.as_str(), "json" | "table") {
         bail!("--format: expected json or table, got `{}`", args.format);
     }
-    let params = load_params(args.params.as_deref())?;
+    let params = args.pipeline.load()?;
     let rp = load_register_params(args.register_params.as_deref())?;
     let sa = read_one(&args.a, args.a_index, &args.input, &args.topics)?;
     let sb = read_one(&args.b, args.b_index, &args.input, &args.topics)?;

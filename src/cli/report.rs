@@ -1,7 +1,7 @@
 //! `trunkline report INPUT... -o report.html`: fitting-error report over many scans.
 
 use super::common::ScanInput;
-use super::extract::load_params;
+use super::extract::PipelineArgs;
 use anyhow::{bail, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -29,9 +29,8 @@ pub struct ReportArgs {
     /// Also write one CSV row per trunk.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
-    /// Pipeline parameters (TOML), as for `extract`.
-    #[arg(long, value_name = "FILE")]
-    pub params: Option<PathBuf>,
+    #[command(flatten)]
+    pub pipeline: PipelineArgs,
     #[command(flatten)]
     pub input: ScanInput,
 }
@@ -93,7 +92,7 @@ fn summary_line(report: &Report, out: &Path) -> String {
 }
 
 pub fn run(args: ReportArgs) -> Result<()> {
-    let params = load_params(args.params.as_deref())?;
+    let params = args.pipeline.load()?;
     let read = args.input.read_options()?;
     let outputs: Vec<&PathBuf> = std::iter::once(&args.output)
         .chain(args.json.iter())
