@@ -272,6 +272,12 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_decoded_point_takes_32_bytes() {
+        // scripts/memory_check.sh measures peak RSS against point count × 32 bytes.
+        assert_eq!(std::mem::size_of::<Point>(), 32);
+    }
+
+    #[test]
     fn from_points_sorts_and_keeps_nearest_duplicate() {
         let pts = vec![
             Point::new(5.0, 0.0, 0.0, 1, 3),
