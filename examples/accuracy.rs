@@ -4,6 +4,7 @@
 //! (any point) and over trees hit on >= 12 rows with >= 3 points (a circle needs 3),
 //! precision, radius RMSE, median axis error, mean |e_k| and the share of |e_k| < 5 mm;
 //! last, recall over trees seen on >= 12 such rows away from the field-of-view edges.
+mod common;
 use rayon::prelude::*;
 use trunkline::eval::{
     detectable_any_point, detectable_in_view, detectable_usable_rows, evaluate_detectable,
@@ -20,10 +21,7 @@ fn main() -> anyhow::Result<()> {
         "os64" => Sensor::Spinning(SpinningSensor::os1_64()),
         _ => Sensor::Nodding(NoddingSensor::hokuyo_utm30lx()),
     };
-    let params = match std::env::var("PARAMS") {
-        Ok(p) => trunkline::params::Params::from_toml_str(&std::fs::read_to_string(p)?)?,
-        Err(_) => trunkline::params::Params::default(),
-    };
+    let params = common::params_from_env()?;
     println!("| scene | scans | det. (any) | recall (any) | det. (>=3 pts) | recall (>=3 pts) | precision | radius RMSE mm | median axis err ° | mean |e_k| mm | |e_k|<5mm | det. (in view) | recall (in view) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for kind in [SceneKind::Normal, SceneKind::Cluttered, SceneKind::Sloped] {

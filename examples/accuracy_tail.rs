@@ -1,5 +1,6 @@
 //! The tail of radius and e_k errors, the missed trees and the false trunks over simulated
 //! scans: `cargo run --release --example accuracy_tail -- [SEEDS]`.
+mod common;
 use trunkline::eval::{detectable_usable_rows, evaluate_detectable};
 use trunkline::scan::{NoddingSensor, Sensor};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
@@ -10,10 +11,7 @@ fn main() -> anyhow::Result<()> {
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
     let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
-    let params = match std::env::var("PARAMS") {
-        Ok(p) => trunkline::params::Params::from_toml_str(&std::fs::read_to_string(p)?)?,
-        Err(_) => trunkline::params::Params::default(),
-    };
+    let params = common::params_from_env()?;
     for kind in [SceneKind::Normal, SceneKind::Cluttered, SceneKind::Sloped] {
         for seed in 1..=seeds {
             let scene = generate_scene(kind, seed);

@@ -1,5 +1,6 @@
 //! One tree of one simulated scan: its pieces, its hits row by row (with `rows`), the
 //! sections and trunks near it: `cargo run --release --example inspect_tree -- SCENE SEED TREE [rows]`.
+mod common;
 use trunkline::scan::{NoddingSensor, Sensor};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SimOptions};
 
@@ -43,10 +44,7 @@ fn main() -> anyhow::Result<()> {
         }
         k += row.points.len();
     }
-    let params = match std::env::var("PARAMS") {
-        Ok(p) => trunkline::params::Params::from_toml_str(&std::fs::read_to_string(p)?)?,
-        Err(_) => trunkline::params::Params::default(),
-    };
+    let params = common::params_from_env()?;
     let ex = trunkline::trunk::extract(&sim.scan, &params)?;
     let b = tree.pieces[0].bottom_m;
     for s in &ex.sections {

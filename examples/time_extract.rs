@@ -1,4 +1,5 @@
 //! Times extraction of a LAS/LAZ scan held in memory: `cargo run --release --example time_extract FILE [N]`.
+mod common;
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let path = std::path::Path::new(
@@ -8,10 +9,7 @@ fn main() -> anyhow::Result<()> {
     );
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(50);
     let read = trunkline::io::read_las(path, &trunkline::io::ReadOptions::default())?;
-    let params = match std::env::var("PARAMS") {
-        Ok(p) => trunkline::params::Params::from_toml_str(&std::fs::read_to_string(p)?)?,
-        Err(_) => trunkline::params::Params::default(),
-    };
+    let params = common::params_from_env()?;
     let t0 = std::time::Instant::now();
     let mut trunks = 0;
     for _ in 0..n {

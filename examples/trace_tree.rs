@@ -30,7 +30,7 @@ fn main() -> anyhow::Result<()> {
     let mut loose = params.section.clone();
     loose.min_segments = 1;
     loose.min_height_m = 0.0;
-    let columns = sim.scan.points().map(|p| p.column + 1).max();
+    let columns = sim.scan.points().map(|p| p.column.saturating_add(1)).max();
     let mut asm = SectionAssembler::new(params.max_trunk_radius_m, loose.clone());
     asm.set_columns(columns);
     let mut lines = CrossLines::new();
