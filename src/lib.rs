@@ -2,24 +2,31 @@
 //!
 //! Tree-trunk landmarks — an axis segment and a radius per tree — from LiDAR scans of
 //! forests, after Song, Sun & Iagnemma, *Natural Landmark Extraction in Cluttered Forested
-//! Environments* (paper 003), with the fitting error of each trunk (eq. 13).
+//! Environments*, with the fitting error of each trunk.
 //!
-//! Layout (DESIGN.md §4): [`geometry`] shared math; [`scan`] points, rows, sensors;
-//! [`sim`] forest scenes and a ray caster; [`io`] file formats; [`crown`] tree crowns from
-//! two UAV images; [`imaging`] image primitives. The core does no I/O.
+//! This crate is the facade over the workspace, and holds the `trunkline` binary:
+//! - [`trunkline_core`] — [`geometry`], [`scan`], [`params`], [`trunk`], [`localize`]: the
+//!   pipeline a robot embeds, with no I/O;
+//! - [`trunkline_io`] — [`io`]: LAS/LAZ, MCAP and PointCloud2, Foxglove, images, meshes;
+//! - [`trunkline_sim`] — [`sim`], [`eval`]: the forest simulator and the evaluation;
+//! - [`trunkline_camera`] — [`crown`], [`branch`], [`imaging`]: the camera modules;
+//! - [`trunkline_report`] — [`report`]: fitting-error reports.
 
-pub mod branch;
-pub mod crown;
-pub mod error;
-pub mod eval;
-pub mod geometry;
-pub mod imaging;
-pub mod io;
-pub mod localize;
-pub mod params;
-pub mod report;
-pub mod scan;
-pub mod sim;
-pub mod trunk;
+pub use trunkline_camera::{branch, crown, imaging};
+pub use trunkline_core::{error, geometry, params, scan, trunk, Error, Result};
+pub use trunkline_report as report;
+pub use trunkline_sim as sim;
+pub use trunkline_sim::eval;
 
-pub use error::{Error, Result};
+/// Registration and odometry from trunk landmarks ([`trunkline_core::localize`]), with
+/// the simulator's pose pairs and paths as [`localize::simulate`].
+pub mod localize {
+    pub use trunkline_core::localize::*;
+    pub use trunkline_sim::localize_sim as simulate;
+}
+
+/// File formats ([`trunkline_io`]), with the simulator's truth sidecar as [`io::truth`].
+pub mod io {
+    pub use trunkline_io::*;
+    pub use trunkline_sim::truth_file as truth;
+}

@@ -1,0 +1,270 @@
+//! Parameters of the trunk pipeline (paper 003), one part per stage.
+//!
+//! `Default` gives the paper's values where it states them (R_max = 0.5 m, §III-A) and
+//! documented choices where it is silent (DESIGN.md §2 table). Loadable from TOML;
+//! unknown keys are an error. Angles are radians.
+//!
+//! ```
+//! let p = trunkline_core::params::Params::from_toml_str("max_trunk_radius_m = 0.4\n[axis]\nmax_iterations = 5\n").unwrap();
+//! assert_eq!(p.axis.max_iterations, 5);
+//! assert_eq!(p.section.min_height_m, 1.0);
+//! ```
+
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// All pipeline parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Params {
+    /// R_max, the largest acceptable trunk radius, metres. Drives the occlusion distance
+    /// D_t (stage 1, eq. 1), the width filter w < 2 R_max (stage 2, eq. 2) and bounds
+    /// valid circles (stage 3). Default 0.5 (paper §III-A).
+    pub max_trunk_radius_m: f64,
+    /// Stage 2, tree-section assembly.
+    pub section: SectionParams,
+    /// Stage 3, circle per segment.
+    pub circle: CircleParams,
+    /// Stage 4, section axis.
+    pub axis: AxisParams,
+    /// Stage 5, clustering.
+    pub cluster: ClusterParams,
+    /// Stage 6, integration.
+    pub integrate: IntegrateParams,
+    /// Cross lines for nodding scanners (stages 1–4 along columns; our addition).
+    pub cross: CrossParams,
+}
+
+/// Stage 2 (§III-B): which closed sections are tall enough to be trunks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SectionParams {
+    /// Minimum vertical extent of a section's points, metres ("sections not high enough
+    /// are removed"; value not given in the paper). Default 1.0.
+    pub min_height_m: f64,
+    /// Minimum number of segments (rows) in a section (paper silent). Default 4.
+    pub min_segments: u32,
+}
+
+/// Stage 3 (§IV-A): circle estimation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CircleParams {
+    /// Minimum points of a segment for a valid circle (a circle needs 3). Default 3.
+    pub min_segment_points: u32,
+    /// A segment end is occluded when the return of the beam just outside it is nearer
+    /// the sensor than the end point by more than this, metres. The angular-span bounds
+    /// (eqs. 3–5) assume both ends are silhouette edges, so a circle with an occluded end
+    /// is invalid. Our addition (the paper is silent); default 0.05 (5σ of the UTM-30LX).
+    pub occlusion_margin_m: f64,
+}
+
+/// Stage 4 (§IV-B): axis fit and the circle/axis iteration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AxisParams {
+    /// Stop iterating when the axis direction turns less than this, radians (paper
+    /// "until the orientation stabilizes"). Default 0.1° = 0.001745.
+    pub convergence_rad: f64,
+    /// Maximum circle/axis iterations (paper silent). Default 10.
+    pub max_iterations: u32,
+    /// Minimum valid circles for a section axis (a line needs 2; paper silent). Default 3.
+    pub min_valid_circles: u32,
+    /// Sections whose axis leans more than this from vertical are not trunks (ground
+    /// patches, fallen logs), radians. Paper silent; default 60° = 1.047.
+    pub max_tilt_rad: f64,
+    /// A section whose circle centres turn by more than this is split at the kink
+    /// (the paper assumes a bent tree gives two sections), radians. Default 10° = 0.1745.
+    pub kink_min_turn_rad: f64,
+    /// The valid centres give the axis direction only if the second eigenvalue of their
+    /// scatter is below this fraction of the largest; above it they are a clump, not a
+    /// line, and the section keeps the direction it was projected along (initially
+    /// vertical). A nodding scanner slices a trunk at ±90° azimuth, near its nod axis,
+    /// with planes through one line, so every row cuts it at the same height. Paper
+    /// silent; default 0.05 (trunk sections measure 1e-4–2e-3, such clumps 0.09–0.8).
+    pub max_centre_flatness: f64,
+}
+
+/// Stage 5 (§V-A): clustering of sections into trees.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ClusterParams {
+    /// Vertical tolerance when testing whether a section is above the highest section
+    /// of a cluster (insertion rule 1), metres. Neighbouring sections of one tree can
+    /// overlap by a row's height; paper silent. Default 0.1.
+    pub above_tolerance_m: f64,
+}
+
+/// Stage 6 (§V-B): integration of a cluster into one trunk.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IntegrateParams {
+    /// Largest orientation change between consecutive sections that are still merged,
+    /// radians (the "orientation change detector"; paper silent). Default 10° = 0.1745.
+    pub max_turn_rad: f64,
+}
+
+/// Cross lines (`trunk::cross`, our addition): where a nodding scanner's rows cross
+/// trunks steeply, near its nod axis, its columns are run through stages 1–4 as well.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CrossParams {
+    /// Run the cross-line pass. Default false (paper 003 uses rows only).
+    pub enabled: bool,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            max_trunk_radius_m: 0.5,
+            section: SectionParams::default(),
+            circle: CircleParams::default(),
+            axis: AxisParams::default(),
+            cluster: ClusterParams::default(),
+            integrate: IntegrateParams::default(),
+            cross: CrossParams::default(),
+        }
+    }
+}
+
+impl Default for SectionParams {
+    fn default() -> Self {
+        SectionParams {
+            min_height_m: 1.0,
+            min_segments: 4,
+        }
+    }
+}
+
+impl Default for CircleParams {
+    fn default() -> Self {
+        CircleParams {
+            min_segment_points: 3,
+            occlusion_margin_m: 0.05,
+        }
+    }
+}
+
+impl Default for AxisParams {
+    fn default() -> Self {
+        AxisParams {
+            convergence_rad: 0.1f64.to_radians(),
+            max_iterations: 10,
+            min_valid_circles: 3,
+            max_tilt_rad: 60f64.to_radians(),
+            kink_min_turn_rad: 10f64.to_radians(),
+            max_centre_flatness: 0.05,
+        }
+    }
+}
+
+impl Default for ClusterParams {
+    fn default() -> Self {
+        ClusterParams {
+            above_tolerance_m: 0.1,
+        }
+    }
+}
+
+impl Default for IntegrateParams {
+    fn default() -> Self {
+        IntegrateParams {
+            max_turn_rad: 10f64.to_radians(),
+        }
+    }
+}
+
+fn positive(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::param(
+            name,
+            format!("must be a positive number, got {v}"),
+        ))
+    }
+}
+
+fn non_negative(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::param(
+            name,
+            format!("must be zero or positive, got {v}"),
+        ))
+    }
+}
+
+impl Params {
+    /// Checks every value's range.
+    pub fn validate(&self) -> Result<()> {
+        positive("max_trunk_radius_m", self.max_trunk_radius_m)?;
+        non_negative("section.min_height_m", self.section.min_height_m)?;
+        if self.section.min_segments < 2 {
+            return Err(Error::param("section.min_segments", "must be at least 2"));
+        }
+        if self.circle.min_segment_points < 3 {
+            return Err(Error::param(
+                "circle.min_segment_points",
+                "must be at least 3 (a circle needs 3 points)",
+            ));
+        }
+        non_negative("circle.occlusion_margin_m", self.circle.occlusion_margin_m)?;
+        positive("axis.convergence_rad", self.axis.convergence_rad)?;
+        if self.axis.max_iterations == 0 {
+            return Err(Error::param("axis.max_iterations", "must be at least 1"));
+        }
+        positive("axis.max_tilt_rad", self.axis.max_tilt_rad)?;
+        positive("axis.kink_min_turn_rad", self.axis.kink_min_turn_rad)?;
+        if !(self.axis.max_centre_flatness > 0.0 && self.axis.max_centre_flatness <= 1.0) {
+            return Err(Error::param(
+                "axis.max_centre_flatness",
+                format!("must be in (0, 1], got {}", self.axis.max_centre_flatness),
+            ));
+        }
+        if self.axis.min_valid_circles < 2 {
+            return Err(Error::param(
+                "axis.min_valid_circles",
+                "must be at least 2 (a line needs 2 points)",
+            ));
+        }
+        non_negative("cluster.above_tolerance_m", self.cluster.above_tolerance_m)?;
+        positive("integrate.max_turn_rad", self.integrate.max_turn_rad)?;
+        Ok(())
+    }
+
+    /// Parses TOML (unknown keys are an error) and validates.
+    pub fn from_toml_str(text: &str) -> Result<Params> {
+        let p: Params = toml::from_str(text).map_err(|e| Error::param("toml", e.to_string()))?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Serialises to TOML (every value, for `--print-params` style use).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip() {
+        let p = Params::default();
+        p.validate().unwrap();
+        assert_eq!(Params::from_toml_str(&p.to_toml_string()).unwrap(), p);
+    }
+
+    #[test]
+    fn bad_values_and_unknown_keys_are_errors() {
+        assert!(Params::from_toml_str("max_trunk_radius_m = -0.5").is_err());
+        assert!(Params::from_toml_str("[axis]\nmax_iterations = 0").is_err());
+        assert!(Params::from_toml_str("max_trunk_radius = 0.5").is_err());
+        assert!(Params::from_toml_str("[section]\nmin_hieght_m = 1").is_err());
+        assert!(Params::from_toml_str("max_trunk_radius_m = \"big\"").is_err());
+        assert!(Params::from_toml_str("max_trunk_radius_m = nan").is_err());
+    }
+}

@@ -1,0 +1,302 @@
+//! Stage 1 — segmentation of each row (paper 003 §III-A, DESIGN.md §2).
+//!
+//! Consecutive points of a row are split when a beam between them has no return
+//! (column gap > 1) or when their XY distance exceeds the occlusion distance D_t: the
+//! largest gap two consecutive beams can show on one circle of radius R_max.
+
+use crate::scan::Point;
+
+/// One segment of a row: points `start..end` of the row, with its XY position
+/// descriptors (paper §III-B).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// First point index in the row.
+    pub start: usize,
+    /// One past the last point index in the row.
+    pub end: usize,
+    /// XY distance from the first to the last point, metres (w).
+    pub width_m: f64,
+    /// XY mass centre of the points, metres (μ).
+    pub center_xy_m: [f64; 2],
+}
+
+impl Segment {
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.end - self.start
+    }
+
+    /// True for a segment without points (never produced by [`segment_row`]).
+    pub fn is_empty(&self) -> bool {
+        self.end == self.start
+    }
+}
+
+/// D_t (eq. 1 as checked in DESIGN.md §2) for a tangent point at XY range `r_m`, beams
+/// `δ` apart (given as cos δ and sin δ), circle radius `radius_m`:
+///
+/// b = r cos δ + R sin δ, t = b − √(b² − r²), D_t = √(2 R t sin δ).
+///
+/// Returns `None` when b² < r² (the next beam misses the circle: split).
+///
+/// # Examples
+/// ```
+/// use trunkline_core::trunk::segment::occlusion_distance_m;
+/// let d = 0.25f64.to_radians();
+/// let dt = occlusion_distance_m(10.0, d.cos(), d.sin(), 0.5).unwrap();
+/// assert!((dt - 0.2068).abs() < 1e-4);
+/// ```
+#[inline]
+pub fn occlusion_distance_m(
+    r_m: f64,
+    cos_delta: f64,
+    sin_delta: f64,
+    radius_m: f64,
+) -> Option<f64> {
+    let b = r_m * cos_delta + radius_m * sin_delta;
+    let disc = b * b - r_m * r_m;
+    if disc < 0.0 || b <= 0.0 {
+        return None;
+    }
+    let t = b - disc.sqrt();
+    let d2 = 2.0 * radius_m * t * sin_delta;
+    (d2 >= 0.0).then(|| d2.sqrt())
+}
+
+/// True when consecutive projected points `a`, `b` may lie on one circle of radius
+/// `r_max_m`: |a b| ≤ max(D_t with a as tangent point, D_t with b as tangent point).
+/// The symmetric form keeps the test independent of scan direction.
+#[inline]
+pub fn same_surface(a: [f64; 2], b: [f64; 2], r_max_m: f64) -> bool {
+    let ra = (a[0] * a[0] + a[1] * a[1]).sqrt();
+    let rb = (b[0] * b[0] + b[1] * b[1]).sqrt();
+    same_surface_at(a, ra, b, rb, r_max_m)
+}
+
+/// [`same_surface`] with the ranges |O a| = `ra`, |O b| = `rb` already known (each point's
+/// range is computed once per row). Bounds on t = r²/(b + √(b² − r²)) settle most pairs
+/// without the exact D_t: with r the larger range,
+/// - t ≥ r²/(2b) and b ≤ r + R give D_t² ≥ R sin δ r²/(r + R): accept below it;
+/// - t ≤ r²/b and b ≥ r cos δ give D_t² ≤ 2 R r tan δ: split above it.
+#[inline(always)]
+fn same_surface_at(a: [f64; 2], ra: f64, b: [f64; 2], rb: f64, r_max_m: f64) -> bool {
+    if ra < 1e-9 || rb < 1e-9 {
+        return false;
+    }
+    let gap2 = (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+    // ra rb cos δ and ra rb sin δ.
+    let dot = a[0] * b[0] + a[1] * b[1];
+    let cross = (a[0] * b[1] - a[1] * b[0]).abs();
+    let r = ra.max(rb);
+    let rr = ra * rb;
+    if gap2 * (r + r_max_m) * rr <= r_max_m * cross * r * r {
+        return true;
+    }
+    if dot > 0.0 && gap2 * dot > 2.0 * r_max_m * r * cross {
+        return false;
+    }
+    let inv = 1.0 / rr;
+    let cos_d = (dot * inv).clamp(-1.0, 1.0);
+    let sin_d = (cross * inv).min(1.0);
+    let dt = [ra, rb]
+        .into_iter()
+        .filter_map(|r| occlusion_distance_m(r, cos_d, sin_d, r_max_m))
+        .fold(f64::NEG_INFINITY, f64::max);
+    dt >= 0.0 && gap2 <= dt * dt
+}
+
+/// Splits a row (points in ascending column order) into segments, appending to `out`.
+///
+/// Allocation-free apart from `out`'s growth; one pass, one square root per point, no
+/// trigonometry.
+pub fn segment_row(points: &[Point], r_max_m: f64, out: &mut Vec<Segment>) {
+    let Some(first) = points.first() else {
+        return;
+    };
+    let xy = |p: &Point| [p.x as f64, p.y as f64];
+    let range = |p: [f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
+    let close = |start: usize, end: usize, sx: f64, sy: f64, out: &mut Vec<Segment>| {
+        let (a, b) = (xy(&points[start]), xy(&points[end - 1]));
+        let n = (end - start) as f64;
+        out.push(Segment {
+            start,
+            end,
+            width_m: ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt(),
+            center_xy_m: [sx / n, sy / n],
+        });
+    };
+    let mut start = 0usize;
+    let mut prev = xy(first);
+    let mut prev_r = range(prev);
+    let mut prev_col = first.column;
+    let (mut sx, mut sy) = (prev[0], prev[1]);
+    for (j, q) in points.iter().enumerate().skip(1) {
+        let p = xy(q);
+        let r = range(p);
+        let gap = q.column.saturating_sub(prev_col) > 1;
+        if gap || !same_surface_at(prev, prev_r, p, r, r_max_m) {
+            close(start, j, sx, sy, out);
+            start = j;
+            sx = 0.0;
+            sy = 0.0;
+        }
+        sx += p[0];
+        sy += p[1];
+        (prev, prev_r, prev_col) = (p, r, q.column);
+    }
+    close(start, points.len(), sx, sy, out);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute force: search all circles of radius R through P (centre angle ψ on a fine
+    /// grid) on which P is the visible (near) hit of its beam, intersect the next beam
+    /// δ away, and keep the largest |P Q|.
+    fn brute_dt(r: f64, delta: f64, radius: f64) -> f64 {
+        let p = [r, 0.0];
+        let dir = [delta.cos(), delta.sin()];
+        let mut best: f64 = 0.0;
+        let n = 400_000;
+        for k in 0..n {
+            let psi = std::f64::consts::TAU * k as f64 / n as f64;
+            let c = [p[0] + radius * psi.cos(), p[1] + radius * psi.sin()];
+            if c[0] < r {
+                continue; // P would be the far hit of its own beam
+            }
+            let bq = dir[0] * c[0] + dir[1] * c[1];
+            let disc = bq * bq - (c[0] * c[0] + c[1] * c[1] - radius * radius);
+            if disc < 0.0 {
+                continue;
+            }
+            let t = bq - disc.sqrt();
+            if t > 0.0 {
+                let q = [t * dir[0], t * dir[1]];
+                best = best.max(((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt());
+            }
+        }
+        best
+    }
+
+    /// The paper's construction, built directly: the circle tangent to beam j at P
+    /// (centre on either side), intersected with beam j+1.
+    fn tangent_construction(r: f64, delta: f64, radius: f64) -> f64 {
+        let dir = [delta.cos(), delta.sin()];
+        let mut best: f64 = 0.0;
+        for side in [-1.0, 1.0] {
+            let c = [r, side * radius];
+            let bq = dir[0] * c[0] + dir[1] * c[1];
+            let disc = bq * bq - (c[0] * c[0] + c[1] * c[1] - radius * radius);
+            if disc >= 0.0 {
+                let t = bq - disc.sqrt();
+                best = best.max(((t * dir[0] - r).powi(2) + (t * dir[1]).powi(2)).sqrt());
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn occlusion_distance_matches_design_value_and_brute_force() {
+        let d = 0.25f64.to_radians();
+        let dt = occlusion_distance_m(10.0, d.cos(), d.sin(), 0.5).unwrap();
+        assert!((dt - 0.2068).abs() < 5e-5, "{dt}");
+        for &(r, deg, radius) in &[
+            (10.0, 0.25, 0.5),
+            (2.0, 0.25, 0.5),
+            (25.0, 1.0, 0.3),
+            (5.0, 2.0, 0.45),
+        ] {
+            let d = f64::to_radians(deg);
+            let a = occlusion_distance_m(r, d.cos(), d.sin(), radius).unwrap();
+            let exact = tangent_construction(r, d, radius);
+            assert!(
+                (a - exact).abs() < 1e-9,
+                "r={r} δ={deg}° R={radius}: {a} vs {exact}"
+            );
+            // The tangent circle is one of all circles of radius R through P (P visible):
+            // the search over them can only find a larger gap, and not much larger.
+            let search = brute_dt(r, d, radius);
+            assert!(
+                a <= search + 1e-9 && a > 0.95 * search,
+                "r={r} δ={deg}°: {a} vs {search}"
+            );
+        }
+    }
+
+    #[test]
+    fn quick_bounds_agree_with_the_exact_test() {
+        // Random pairs around the decision boundary: the fast paths never accept a pair
+        // the exact D_t test rejects, nor split a pair it accepts.
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut accepted, mut split) = (0, 0);
+        for _ in 0..200_000 {
+            let (r, a, d) = (
+                0.5 + 29.0 * rnd(),
+                std::f64::consts::TAU * rnd(),
+                (0.05 + 2.0 * rnd()).to_radians(),
+            );
+            let r2 = r * (0.7 + 0.6 * rnd());
+            let p = [r * a.cos(), r * a.sin()];
+            let q = [r2 * (a + d).cos(), r2 * (a + d).sin()];
+            let exact = |slack: f64| {
+                let dt = [r, r2]
+                    .into_iter()
+                    .filter_map(|x| occlusion_distance_m(x, d.cos(), d.sin(), 0.5))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let gap2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+                dt >= 0.0 && gap2 <= dt * dt * (1.0 + slack)
+            };
+            if same_surface(p, q, 0.5) {
+                assert!(exact(1e-9), "accepted: r={r} r2={r2} δ={d}");
+                accepted += 1;
+            } else {
+                assert!(!exact(-1e-9), "split: r={r} r2={r2} δ={d}");
+                split += 1;
+            }
+        }
+        assert!(accepted > 10_000 && split > 10_000, "{accepted} / {split}");
+    }
+
+    #[test]
+    fn beam_that_misses_gives_none() {
+        // Far away, large step: the next beam passes beside the circle.
+        let d = 10f64.to_radians();
+        assert!(occlusion_distance_m(20.0, d.cos(), d.sin(), 0.5).is_none());
+    }
+
+    #[test]
+    fn splits_at_gaps_and_occlusions() {
+        let step = 0.25f64.to_radians();
+        let mut pts = Vec::new();
+        // Tree A at 5 m (columns 0..10), tree B behind at 9 m (columns 10..20),
+        // a missing beam at column 20, then B again.
+        for c in 0..25u32 {
+            if c == 20 {
+                continue;
+            }
+            let r = if c < 10 { 5.0 } else { 9.0 };
+            let a = c as f64 * step;
+            pts.push(Point::new(
+                (r * a.cos()) as f32,
+                (r * a.sin()) as f32,
+                0.0,
+                0,
+                c,
+            ));
+        }
+        let mut segs = Vec::new();
+        segment_row(&pts, 0.5, &mut segs);
+        assert_eq!(segs.len(), 3, "{segs:?}");
+        assert_eq!((segs[0].start, segs[0].end), (0, 10));
+        assert_eq!((segs[1].start, segs[1].end), (10, 20));
+        assert_eq!(segs[2].len(), 4);
+        assert!(segs[0].width_m > 0.19 && segs[0].width_m < 0.2);
+    }
+}

@@ -1,0 +1,24 @@
+//! File formats: LAS/LAZ scans, images, meshes, atomic output files.
+//!
+//! Readers validate everything they hand to the core; writers go through
+//! [`atomic::write_atomic`] so that a failed run leaves no half-written file.
+
+pub mod atomic;
+pub mod image;
+pub mod mesh;
+pub mod pfm;
+
+pub use atomic::write_atomic;
+pub mod extra_bytes;
+pub mod landmarks;
+pub mod las;
+mod las_guard;
+
+pub use self::las::{
+    read_las, read_las_info, stream_las_rows, write_las, LasInfo, LasScan, ReadOptions, RowSink,
+};
+pub mod foxglove;
+pub mod mcap;
+pub mod pointcloud2;
+
+pub(crate) use trunkline_core::{geometry, scan, trunk, Error, Result};

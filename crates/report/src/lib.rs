@@ -1,0 +1,398 @@
+//! Fitting-error reports over sets of scans (paper 003 §VI, issue 5).
+//!
+//! The paper evaluates its landmarks over 100 scans: 2103 trunks, mean fitting error
+//! e_k (eq. 13) 6.27 mm, 88.96 % of |e_k| below 5 mm. This module reproduces that table
+//! and more, streaming: each scan is read, extracted and reduced to a small
+//! [`ScanSummary`] (its trunks, counts, and at most [`MAP_POINTS`] decimated points for
+//! the figures) before the next one is read, so memory does not grow with the set.
+//!
+//! - [`source`]: inputs (files, folders) → scan sources yielding one scan at a time;
+//! - [`summarize_scan`]: one extraction → [`ScanSummary`], with the truth comparison when
+//!   the scan has a `*.truth.json` sidecar ([`crate::eval`]);
+//! - [`stats`]: aggregation per set and per scene kind ([`SetSummary`]);
+//! - [`run`]: the parallel, streaming batch run over files and folders;
+//! - [`trunks_csv`]: one CSV row per trunk;
+//! - [`svg`] and [`html`]: the figures (inline SVG) and the self-contained HTML page;
+//! - [`Report`]: everything, serialisable as the `--json` document.
+//!
+//! # Reproducing the §VI table
+//! `scripts/make_dataset.sh DIR 100` simulates 100 nodding scans (normal, cluttered and
+//! sloped scenes in turn, seeds 1..), each with its truth sidecar; then
+//! `trunkline report DIR -o report.html --json report.json --csv trunks.csv`.
+//!
+//! # Examples
+//! ```
+//! use trunkline_report::{summarize_scan, Report, ScanMeta};
+//! use trunkline_core::scan::{NoddingSensor, Sensor};
+//! use trunkline_sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions};
+//! let scene = generate_scene(SceneKind::Normal, 3);
+//! let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
+//! let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
+//! let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), 3).unwrap();
+//! let ex = trunkline_core::trunk::extract(&sim.scan, &Default::default()).unwrap();
+//! let meta = ScanMeta { source: "sim".into(), index: 0, read_s: 0.0, extract_s: 0.1 };
+//! let summary = summarize_scan(meta, &sim.scan, &ex, Some(&sim.truth));
+//! let report = Report::new(vec![summary], Vec::new(), 0.1);
+//! assert_eq!(report.set.trunks, ex.trunks.len());
+//! let html = trunkline_report::html::render(&report);
+//! assert!(html.starts_with("<!DOCTYPE html>"));
+//! ```
+
+pub mod html;
+mod plot;
+pub mod run;
+pub mod source;
+pub mod stats;
+pub mod svg;
+pub mod trunks_csv;
+
+pub(crate) use trunkline_core::{geometry, params, scan, trunk, Error, Result};
+pub(crate) use trunkline_io as io;
+pub(crate) use trunkline_sim as sim;
+pub(crate) use trunkline_sim::eval;
+
+pub use run::{run, Progress};
+pub use source::{collect_inputs, open_source, InputProblem, ScanItem, ScanSource};
+pub use stats::{SetSummary, TruthTotals};
+
+use crate::eval::{detectable_any_point, detectable_usable_rows, evaluate_detectable};
+use crate::scan::Scan;
+use crate::sim::Truth;
+use crate::trunk::Extraction;
+use serde::Serialize;
+
+/// Decimated points kept per scan for its top-down map.
+pub const MAP_POINTS: usize = 3000;
+/// Decimated points kept for the side view (of one scan only).
+pub const SIDE_POINTS: usize = 8000;
+/// Lowest point height kept in a map, metres in the sensor frame (the paper's sensor is
+/// about 1 m above the ground, so the map is a slice from 0.5 m to 2.5 m above it).
+pub const MAP_SLICE_MIN_Z_M: f32 = -0.5;
+/// Highest point height kept in a map, metres in the sensor frame.
+pub const MAP_SLICE_MAX_Z_M: f32 = 1.5;
+/// |e_k| threshold of the paper's share, metres.
+pub const GOOD_FIT_M: f64 = 0.005;
+
+/// Where a scan came from and how long it took.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScanMeta {
+    /// Input path as given (or as found in a folder).
+    pub source: String,
+    /// Scan index within the source (0 for LAS/LAZ; message index for MCAP).
+    pub index: usize,
+    /// Time to read (decode) the scan, seconds.
+    pub read_s: f64,
+    /// Time to extract the trunks, seconds.
+    pub extract_s: f64,
+}
+
+/// One trunk as reported; coordinates in the input file's frame (sensor frame shifted by
+/// the scan origin), metres.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrunkSummary {
+    /// Index within the scan.
+    pub id: u32,
+    /// Axis point at the lowest point's height.
+    pub bottom_m: [f64; 3],
+    /// Axis point at the highest point's height.
+    pub top_m: [f64; 3],
+    /// Unit direction, up.
+    pub direction: [f64; 3],
+    /// Tilt of the axis from vertical, degrees.
+    pub tilt_deg: f64,
+    /// Radius R_k.
+    pub radius_m: f64,
+    /// Axis length.
+    pub length_m: f64,
+    /// Horizontal distance from the sensor to the axis midpoint.
+    pub range_m: f64,
+    /// Fitting error e_k (eq. 13), signed.
+    pub fitting_error_m: f64,
+    /// WHOLE, NON_BRANCHED or BRANCHED.
+    pub label: String,
+    /// Points of the merged sections.
+    pub points: u32,
+    /// Sections merged.
+    pub sections: u32,
+    /// Against the truth, when the scan has some and the trunk matched a tree.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth: Option<TrunkTruthError>,
+}
+
+/// Errors of one matched trunk against its true tree ([`crate::eval::TrunkMatch`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrunkTruthError {
+    /// Tree id in the truth sidecar.
+    pub tree: u32,
+    /// Extracted minus true radius, metres.
+    pub radius_error_m: f64,
+    /// Axis-midpoint distance to the true axis, metres.
+    pub position_error_m: f64,
+    /// Angle to the true axis, degrees.
+    pub axis_error_deg: f64,
+}
+
+/// Truth counts of one scan (two definitions of a detectable tree).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct ScanTruth {
+    /// Scene kind of the simulation (`normal`, `cluttered`, `sloped`).
+    #[serde(skip)]
+    pub scene_kind: Option<&'static str>,
+    /// Trees hit on ≥ 12 rows with ≥ 3 points each (the main definition).
+    pub detectable: usize,
+    /// Of those, matched by a trunk.
+    pub detected: usize,
+    /// Trees hit on ≥ 12 rows by any point.
+    pub detectable_any: usize,
+    /// Of those, matched by a trunk.
+    pub detected_any: usize,
+    /// Trunks matched to some tree.
+    pub matched_trunks: usize,
+}
+
+/// Decimated points of a scan, sensor frame (relative to the scan origin), metres.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PointSample {
+    /// The kept points.
+    pub points: Vec<[f32; 3]>,
+    /// Points the sample was drawn from.
+    pub of: u64,
+}
+
+/// Decimated map points of a scan: x, y in the sensor frame, centimetres (i16: ±327 m),
+/// so that a summary costs little memory (4 bytes a point).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MapSample {
+    /// The kept points, cm.
+    pub xy_cm: Vec<[i16; 2]>,
+    /// Points the sample was drawn from.
+    pub of: u64,
+}
+
+impl MapSample {
+    /// The points in metres.
+    pub fn points_m(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.xy_cm
+            .iter()
+            .map(|p| (p[0] as f64 / 100.0, p[1] as f64 / 100.0))
+    }
+}
+
+/// One scan reduced to what the report needs.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScanSummary {
+    /// Source, index, timings.
+    #[serde(flatten)]
+    pub meta: ScanMeta,
+    /// Scan time, seconds, if known.
+    pub timestamp_s: Option<f64>,
+    /// Scan origin in file coordinates, metres.
+    pub origin_m: [f64; 3],
+    /// Points in the scan.
+    pub points: u64,
+    /// Rows in the scan.
+    pub rows: u64,
+    /// Scene kind from the truth sidecar, if any.
+    pub scene: Option<String>,
+    /// The trunks, nearest first.
+    pub trunks: Vec<TrunkSummary>,
+    /// Per-stage counts and timings of the extraction.
+    pub stats: crate::trunk::Stats,
+    /// Truth comparison, when the scan has a sidecar.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth: Option<ScanTruth>,
+    /// Map points (a height slice, decimated).
+    #[serde(skip)]
+    pub map: MapSample,
+    /// Side-view points (all heights, decimated); only kept for the scan shown.
+    #[serde(skip)]
+    pub side: PointSample,
+}
+
+impl ScanSummary {
+    /// Mean e_k over the scan's trunks, metres (`None` without trunks).
+    pub fn mean_fitting_error_m(&self) -> Option<f64> {
+        let n = self.trunks.len();
+        (n > 0).then(|| self.trunks.iter().map(|t| t.fitting_error_m).sum::<f64>() / n as f64)
+    }
+}
+
+/// A scan (or a whole input) that could not be processed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScanFailure {
+    /// Input path.
+    pub source: String,
+    /// Scan index within the source, if the failure concerns one scan of it.
+    pub index: Option<usize>,
+    /// The error, one line.
+    pub error: String,
+}
+
+/// Every `step`-th point so that at most `max` remain.
+fn sample<'a, I>(points: I, total: usize, max: usize) -> PointSample
+where
+    I: Iterator<Item = &'a crate::scan::Point>,
+{
+    let step = total.div_ceil(max.max(1)).max(1);
+    PointSample {
+        points: points.step_by(step).map(|p| [p.x, p.y, p.z]).collect(),
+        of: total as u64,
+    }
+}
+
+/// Reduces one extraction to its summary: trunk records in file coordinates, decimated
+/// points, and, with `truth`, the matches of [`crate::eval`].
+pub fn summarize_scan(
+    meta: ScanMeta,
+    scan: &Scan,
+    ex: &Extraction,
+    truth: Option<&Truth>,
+) -> ScanSummary {
+    let o = scan.origin_m;
+    let shift = |v: &crate::geometry::Vec3| [v.x + o[0], v.y + o[1], v.z + o[2]];
+    let mut trunks: Vec<TrunkSummary> = ex
+        .trunks
+        .iter()
+        .map(|t| {
+            let mid = (t.bottom_m + t.top_m) * 0.5;
+            TrunkSummary {
+                id: t.id,
+                bottom_m: shift(&t.bottom_m),
+                top_m: shift(&t.top_m),
+                direction: [t.direction.x, t.direction.y, t.direction.z],
+                tilt_deg: t.direction.z.abs().clamp(0.0, 1.0).acos().to_degrees(),
+                radius_m: t.radius_m,
+                length_m: t.length_m(),
+                range_m: mid.xy().norm(),
+                fitting_error_m: t.fitting_error_m,
+                label: t.label.as_str().to_string(),
+                points: t.points,
+                sections: t.sections,
+                truth: None,
+            }
+        })
+        .collect();
+    let truth = truth.map(|truth| {
+        let any = detectable_any_point(truth);
+        let usable = detectable_usable_rows(scan, truth);
+        let e_any = evaluate_detectable(&ex.trunks, truth, &any);
+        let e = evaluate_detectable(&ex.trunks, truth, &usable);
+        for m in &e.matches {
+            trunks[m.trunk].truth = Some(TrunkTruthError {
+                tree: m.tree,
+                radius_error_m: m.radius_error_m,
+                position_error_m: m.position_error_m,
+                axis_error_deg: m.axis_error_rad.to_degrees(),
+            });
+        }
+        ScanTruth {
+            scene_kind: Some(truth.scene_kind.name()),
+            detectable: e.detectable,
+            detected: e.detected,
+            detectable_any: e_any.detectable,
+            detected_any: e_any.detected,
+            matched_trunks: e.matched_trunks,
+        }
+    });
+    let slice = |p: &&crate::scan::Point| (MAP_SLICE_MIN_Z_M..=MAP_SLICE_MAX_Z_M).contains(&p.z);
+    let in_slice = scan.points().filter(slice).count();
+    let step = in_slice.div_ceil(MAP_POINTS).max(1);
+    let cm = |v: f32| (v * 100.0).round().clamp(i16::MIN as f32, i16::MAX as f32) as i16;
+    let map = MapSample {
+        xy_cm: scan
+            .points()
+            .filter(slice)
+            .step_by(step)
+            .map(|p| [cm(p.x), cm(p.y)])
+            .collect(),
+        of: in_slice as u64,
+    };
+    let side = sample(scan.points(), scan.point_count(), SIDE_POINTS);
+    ScanSummary {
+        meta,
+        timestamp_s: scan.timestamp_s,
+        origin_m: o,
+        points: ex.stats.points,
+        rows: ex.stats.rows,
+        scene: truth.and_then(|t| t.scene_kind).map(str::to_string),
+        trunks,
+        stats: ex.stats,
+        truth,
+        map,
+        side,
+    }
+}
+
+/// Order of preference for the side view: most trunks, then first source and index.
+pub fn side_view_key(s: &ScanSummary) -> (std::cmp::Reverse<usize>, &str, usize) {
+    (
+        std::cmp::Reverse(s.trunks.len()),
+        s.meta.source.as_str(),
+        s.meta.index,
+    )
+}
+
+/// A whole report: the set's numbers, per-scene-kind groups, per-scan summaries and the
+/// failures. Serialises as the `--json` document.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// trunkline version that made it.
+    pub version: &'static str,
+    /// Over every scan.
+    pub set: SetSummary,
+    /// Per scene kind (from truth sidecars), when there is more than one kind.
+    pub groups: Vec<SetSummary>,
+    /// Per scan, in input order.
+    pub scans: Vec<ScanSummary>,
+    /// What failed, in input order.
+    pub failures: Vec<ScanFailure>,
+    /// Index into `scans` of the scan drawn in the side view.
+    #[serde(skip)]
+    pub side_view: Option<usize>,
+}
+
+impl Report {
+    /// Builds the report from the scans' summaries (any order: they are sorted by source
+    /// and index) and failures; `wall_s` is the run's wall time. The side view shows the
+    /// scan with the most trunks (first in order on ties, [`side_view_key`]); only it
+    /// keeps its side sample.
+    pub fn new(mut scans: Vec<ScanSummary>, mut failures: Vec<ScanFailure>, wall_s: f64) -> Self {
+        scans.sort_by(|a, b| {
+            (a.meta.source.as_str(), a.meta.index).cmp(&(b.meta.source.as_str(), b.meta.index))
+        });
+        failures.sort_by(|a, b| (a.source.as_str(), a.index).cmp(&(b.source.as_str(), b.index)));
+        let side_view = scans
+            .iter()
+            .enumerate()
+            .min_by(|(_, a), (_, b)| side_view_key(a).cmp(&side_view_key(b)))
+            .map(|(i, _)| i);
+        for (i, s) in scans.iter_mut().enumerate() {
+            if Some(i) != side_view {
+                s.side = PointSample::default();
+            }
+        }
+        let set = SetSummary::over("all", scans.iter(), failures.len(), wall_s);
+        let mut kinds: Vec<&str> = scans.iter().filter_map(|s| s.scene.as_deref()).collect();
+        kinds.sort_unstable();
+        kinds.dedup();
+        let groups = if kinds.len() > 1 {
+            kinds
+                .iter()
+                .map(|k| {
+                    let of_kind = scans.iter().filter(|s| s.scene.as_deref() == Some(*k));
+                    SetSummary::over(k, of_kind, 0, f64::NAN)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Report {
+            version: env!("CARGO_PKG_VERSION"),
+            set,
+            groups,
+            scans,
+            failures,
+            side_view,
+        }
+    }
+}
