@@ -1,6 +1,8 @@
 //! End-to-end tests of the branch module: the `trunkline branch` command on a synthetic
 //! pair, and disparity accuracy on Middlebury data when `../shared/data/camera` exists
-//! (or `TRUNKLINE_CAMERA_DATA` names it).
+//! (or `TRUNKLINE_DATA` names it).
+
+mod support;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -187,19 +189,15 @@ fn cli_bad_input_is_one_line_and_exit_2() {
     assert!(!ply.exists(), "no output on error");
 }
 
-fn camera_data() -> Option<PathBuf> {
-    let p = std::env::var_os("TRUNKLINE_CAMERA_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/camera"));
-    p.join("aloe_half/left.png").exists().then_some(p)
+fn camera_data(test: &str) -> Option<PathBuf> {
+    support::shared_data("camera", "aloe_half/left.png", test)
 }
 
 /// Peer figures on aloe_half, GT ∈ [48, 96]: OpenCV StereoBM block 15 — density 0.715,
 /// bad2 4.36 %. Goal: bad2 at or below at equal or higher density.
 #[test]
 fn middlebury_accuracy_meets_the_stereobm_goal() {
-    let Some(data) = camera_data() else {
-        eprintln!("skipped: ../shared/data/camera not found (set TRUNKLINE_CAMERA_DATA)");
+    let Some(data) = camera_data("middlebury_accuracy_meets_the_stereobm_goal") else {
         return;
     };
     let aloe = data.join("aloe_half");

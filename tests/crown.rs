@@ -1,6 +1,8 @@
 //! Crown module end to end: a synthetic canopy rendered from two known positions, bad
 //! input, the CLI, and (when the shared data folder is present) the real images.
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use trunkline::crown::synthetic::{CanopyScene, RenderedPair};
@@ -265,23 +267,14 @@ fn cli_end_to_end() {
     }
 }
 
-/// The shared data folder, when this checkout sits beside it.
-fn camera_data() -> Option<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    std::env::var_os("TRUNKLINE_CAMERA_DATA")
-        .map(PathBuf::from)
-        .into_iter()
-        .chain([
-            root.join("../shared/data/camera"),
-            root.join("../../shared/data/camera"),
-        ])
-        .find(|p| p.join("mb2006_third/Aloe/view1.png").exists())
+/// The shared camera data, when this checkout sits beside it.
+fn camera_data(test: &str) -> Option<PathBuf> {
+    support::shared_data("camera", "mb2006_third/Aloe/view1.png", test)
 }
 
 #[test]
 fn middlebury_aloe_when_available() {
-    let Some(dir) = camera_data() else {
-        eprintln!("skipped: ../shared/data/camera not found (set TRUNKLINE_CAMERA_DATA)");
+    let Some(dir) = camera_data("middlebury_aloe_when_available") else {
         return;
     };
     let d = dir.join("mb2006_third/Aloe");

@@ -22,9 +22,7 @@ fn run_with<'a>(
     for row in rows {
         ex.push_row(row).unwrap();
     }
-    let mut e = ex.finish();
-    e.stats.timings = Default::default();
-    e
+    ex.finish()
 }
 
 #[test]
@@ -113,18 +111,12 @@ fn sim_scan(kind: SceneKind, seed: u64) -> trunkline::scan::Scan {
 fn streamed(path: &std::path::Path) -> Option<Extraction> {
     let mut ex = Extractor::new(Params::default()).unwrap();
     let info = stream_las_rows(path, &ReadOptions::default(), &mut |row| ex.push_row(row)).unwrap();
-    info.map(|_| {
-        let mut e = ex.finish();
-        e.stats.timings = Default::default();
-        e
-    })
+    info.map(|_| ex.finish())
 }
 
 fn whole(path: &std::path::Path) -> Extraction {
     let read = read_las(path, &ReadOptions::default()).unwrap();
-    let mut e = extract(&read.scan, &Params::default()).unwrap();
-    e.stats.timings = Default::default();
-    e
+    extract(&read.scan, &Params::default()).unwrap()
 }
 
 #[test]
@@ -153,9 +145,7 @@ fn las_rows_streamed_from_the_decoder_give_the_same_extraction_as_the_whole_scan
         for row in read.scan.rows.iter().rev() {
             e.push_row(row).unwrap();
         }
-        let mut e = e.finish();
-        e.stats.timings = Default::default();
-        assert_eq!(s, e, "{kind} {ext} descending");
+        assert_eq!(s, e.finish(), "{kind} {ext} descending");
     }
 }
 
@@ -240,4 +230,17 @@ fn an_error_from_the_row_consumer_stops_the_stream_and_is_returned() {
     .unwrap_err();
     assert_eq!(seen, 3);
     assert!(err.to_string().contains("stop here"), "{err}");
+}
+
+#[test]
+fn extractions_compare_by_content_not_by_their_timings() {
+    let scan = sim_scan(SceneKind::Normal, 3);
+    let a = extract(&scan, &Params::default()).unwrap();
+    let mut b = a.clone();
+    b.stats.timings.segment_assemble_s += 1.0;
+    b.stats.timings.cluster_integrate_s = 42.0;
+    assert_eq!(a, b, "timings must not make two extractions differ");
+    assert!(!a.trunks.is_empty());
+    b.trunks[0].radius_m += 1e-3;
+    assert_ne!(a, b, "a changed trunk must");
 }

@@ -181,7 +181,7 @@ const STREAM_ROWS_IN_FLIGHT: usize = 4;
 /// already have been handed over then; start again with [`read_las`]. Errors are those of
 /// [`read_las`] and those `on_row` returns.
 ///
-/// The file is decoded on a thread of its own (see [`DECODER_STACK_BYTES`]) while
+/// The file is decoded on a thread of its own while
 /// `on_row` runs on the caller's, a few rows behind: `on_row` may use rayon even when
 /// the caller is a rayon worker (a worker blocked on a thread that waits for the pool
 /// would deadlock it).

@@ -10,7 +10,7 @@
 //! - [`summarize_scan`]: one extraction → [`ScanSummary`], with the truth comparison when
 //!   the scan has a `*.truth.json` sidecar ([`crate::eval`]);
 //! - [`stats`]: aggregation per set and per scene kind ([`SetSummary`]);
-//! - [`run`]: the parallel, streaming batch run over files and folders;
+//! - [`run()`]: the parallel, streaming batch run over files and folders;
 //! - [`trunks_csv`]: one CSV row per trunk;
 //! - [`svg`] and [`html`]: the figures (inline SVG) and the self-contained HTML page;
 //! - [`Report`]: everything, serialisable as the `--json` document.

@@ -3,7 +3,7 @@
 use super::Report;
 use std::io::Write;
 
-/// Column names of [`write`].
+/// Column names of [`write()`].
 pub const HEADER: [&str; 22] = [
     "source",
     "scan",

@@ -3,7 +3,7 @@
 //! - [`generate_scene`]: seeded scenes after paper 003 Fig. 13 — normal woodland, a
 //!   highly cluttered forest (dense shrubs and leaves), trees on a large slope — with
 //!   straight, tilted, bent and branched trunks, crowns, shrubs and stones.
-//! - [`simulate`]: casts every beam of a [`Sensor`] (nodding Hokuyo or spinning LiDAR)
+//! - [`simulate`]: casts every beam of a [`Sensor`](crate::scan::Sensor) (nodding Hokuyo or spinning LiDAR)
 //!   at a pose and returns a [`Scan`](crate::scan::Scan) in the sensor frame L with its
 //!   [`Truth`]: trees in L and a hit id per point.
 //!

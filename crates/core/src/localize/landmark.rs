@@ -154,7 +154,7 @@ impl ScanLandmarks {
 }
 
 /// Length-weighted mean of the directions (flipped to agree with +Z of the frame) that
-/// lie within [`UP_OUTLIER_RAD`] of the best-supported direction (the one with the most
+/// lie within 0.25 rad of the best-supported direction (the one with the most
 /// length within that angle); Z when empty.
 pub fn reference_up(landmarks: &[Landmark]) -> Vec3 {
     let dirs: Vec<(Vec3, f64)> = landmarks

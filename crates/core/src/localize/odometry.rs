@@ -7,7 +7,7 @@
 //!    (constant velocity);
 //! 2. with the map on, gate the scan's trunks against the map at the predicted pose and,
 //!    with enough matches and a well-constrained fit, refine the pose over them
-//!    ([`refine`](super::refine::refine)) — the map trunks are longer and steadier than
+//!    ([`super::refine::refine`]) — the map trunks are longer and steadier than
 //!    one scan's, and trunks seen long ago close loops;
 //! 3. fuse the scan's trunks into the map at the final pose.
 //!

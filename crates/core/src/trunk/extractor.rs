@@ -20,7 +20,10 @@ use std::time::Instant;
 const BATCH: usize = 64;
 
 /// Wall time spent per group of stages, seconds.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+///
+/// Timings are measurements, not results: two `StageTimings` always compare equal, so
+/// [`Stats`] and [`Extraction`] compare by what was extracted, whatever the clock said.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
 pub struct StageTimings {
     /// Stages 1–2: segmentation and section assembly.
     pub segment_assemble_s: f64,
@@ -31,6 +34,12 @@ pub struct StageTimings {
     pub cross_s: f64,
     /// Stages 5–6: clustering and integration.
     pub cluster_integrate_s: f64,
+}
+
+impl PartialEq for StageTimings {
+    fn eq(&self, _other: &Self) -> bool {
+        true
+    }
 }
 
 impl StageTimings {

@@ -1,0 +1,33 @@
+//! Test support shared by the integration tests: finding the data folder that sits beside
+//! a checkout (`../shared/data`), and skipping visibly when it is absent.
+//!
+//! A test that needs that data calls [`shared_data`]. Without the folder it prints
+//! `SKIPPED: …` with the reason and the test returns. With `TRUNKLINE_REQUIRE_SHARED_DATA=1`
+//! (CI sets it when the folder exists), a missing file is a failure instead of a skip, so
+//! CI cannot pass by skipping a test whose data is there.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+/// `../shared/data/<sub>` (or `$TRUNKLINE_DATA/<sub>`) when `probe` exists inside it;
+/// otherwise prints why the calling test skips and returns `None`, or panics when
+/// `TRUNKLINE_REQUIRE_SHARED_DATA` is set.
+pub fn shared_data(sub: &str, probe: &str, test: &str) -> Option<PathBuf> {
+    let root = std::env::var_os("TRUNKLINE_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+    let dir = root.join(sub);
+    if dir.join(probe).exists() {
+        return Some(dir);
+    }
+    let why = format!(
+        "{test}: {} not found (set TRUNKLINE_DATA to the data folder)",
+        dir.join(probe).display()
+    );
+    if std::env::var_os("TRUNKLINE_REQUIRE_SHARED_DATA").is_some_and(|v| v == "1") {
+        panic!("required data missing: {why}");
+    }
+    eprintln!("SKIPPED: {why}");
+    None
+}
