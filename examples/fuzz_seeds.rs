@@ -179,7 +179,10 @@ fn main() {
     write(
         &params_dir,
         "defaults.toml",
-        Params::default().to_toml_string().as_bytes(),
+        Params::default()
+            .to_toml_string()
+            .expect("defaults serialise")
+            .as_bytes(),
     );
     write(
         &params_dir,

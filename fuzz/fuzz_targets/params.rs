@@ -9,7 +9,7 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     if let Ok(p) = Params::from_toml_str(text) {
-        let back = Params::from_toml_str(&p.to_toml_string()).expect("valid params round-trip");
+        let back = Params::from_toml_str(&p.to_toml_string().expect("params serialise")).expect("valid params round-trip");
         assert_eq!(back, p);
         trunkline::trunk::Extractor::new(p).expect("validated params build an extractor");
     }

@@ -76,7 +76,7 @@ impl PipelineArgs {
 pub fn run(args: ExtractArgs) -> Result<()> {
     let params = args.pipeline.load()?;
     if args.print_params {
-        print!("{}", params.to_toml_string());
+        print!("{}", params.to_toml_string()?);
         return Ok(());
     }
     let format = match (args.format.as_deref(), &args.output) {

@@ -92,12 +92,7 @@ pub fn load_register_params(path: Option<&Path>) -> Result<RegisterParams> {
         return Ok(RegisterParams::default());
     };
     let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
-    let params: RegisterParams =
-        toml::from_str(&text).with_context(|| format!("{}", p.display()))?;
-    params
-        .validate()
-        .with_context(|| format!("{}", p.display()))?;
-    Ok(params)
+    RegisterParams::from_toml_str(&text).with_context(|| format!("{}", p.display()))
 }
 
 /// True for an MCAP file (by magic, else by extension).
@@ -195,7 +190,7 @@ pub fn origin_shift(scan: &Scan) -> Isometry3<f64> {
 
 pub fn run(args: RegisterArgs) -> Result<()> {
     if args.print_register_params {
-        print!("{}", toml::to_string(&RegisterParams::default())?);
+        print!("{}", RegisterParams::default().to_toml_string()?);
         return Ok(());
     }
     if !matches!(args.format.as_str(), "json" | "table") {

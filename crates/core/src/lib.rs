@@ -9,7 +9,8 @@
 //! - [`scan`]: points, rows, sensor models, virtual rows for unorganised clouds;
 //! - [`params`]: the pipeline's parameters, defaults from the paper;
 //! - [`trunk`]: the pipeline, one stage per module, and the streaming [`trunk::Extractor`];
-//! - [`localize`]: trunk-landmark registration and odometry.
+//! - [`localize`]: trunk-landmark registration and odometry;
+//! - [`validate`]: the range checks and the TOML loader every parameter struct uses.
 
 pub mod error;
 pub mod geometry;
@@ -17,5 +18,6 @@ pub mod localize;
 pub mod params;
 pub mod scan;
 pub mod trunk;
+pub mod validate;
 
 pub use error::{Error, Result};

@@ -10,6 +10,7 @@
 //! assert_eq!(p.section.min_height_m, 1.0);
 //! ```
 
+use crate::validate::{self, non_negative, positive, Validate};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -174,28 +175,6 @@ impl Default for IntegrateParams {
     }
 }
 
-fn positive(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::param(
-            name,
-            format!("must be a positive number, got {v}"),
-        ))
-    }
-}
-
-fn non_negative(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::param(
-            name,
-            format!("must be zero or positive, got {v}"),
-        ))
-    }
-}
-
 impl Params {
     /// Checks every value's range.
     pub fn validate(&self) -> Result<()> {
@@ -236,14 +215,18 @@ impl Params {
 
     /// Parses TOML (unknown keys are an error) and validates.
     pub fn from_toml_str(text: &str) -> Result<Params> {
-        let p: Params = toml::from_str(text).map_err(|e| Error::param("toml", e.to_string()))?;
-        p.validate()?;
-        Ok(p)
+        validate::from_toml_str(text)
     }
 
     /// Serialises to TOML (every value, for `--print-params` style use).
-    pub fn to_toml_string(&self) -> String {
-        toml::to_string(self).unwrap_or_default()
+    pub fn to_toml_string(&self) -> Result<String> {
+        validate::to_toml_string(self)
+    }
+}
+
+impl Validate for Params {
+    fn validate(&self) -> Result<()> {
+        Params::validate(self)
     }
 }
 
@@ -255,7 +238,10 @@ mod tests {
     fn defaults_are_valid_and_round_trip() {
         let p = Params::default();
         p.validate().unwrap();
-        assert_eq!(Params::from_toml_str(&p.to_toml_string()).unwrap(), p);
+        assert_eq!(
+            Params::from_toml_str(&p.to_toml_string().unwrap()).unwrap(),
+            p
+        );
     }
 
     #[test]

@@ -173,15 +173,8 @@ impl SceneParams {
 
     /// Checks every field; the error names the field (`scene.<field>`).
     pub fn validate(&self) -> Result<()> {
-        let finite_in = |name: &str, v: f64, lo: f64, hi: f64| -> Result<()> {
-            if v.is_finite() && v >= lo && v <= hi {
-                Ok(())
-            } else {
-                Err(Error::param(
-                    format!("scene.{name}"),
-                    format!("{v} is outside [{lo}, {hi}]"),
-                ))
-            }
+        let finite_in = |name: &str, v: f64, lo: f64, hi: f64| {
+            trunkline_core::validate::in_range(&format!("scene.{name}"), v, lo, hi)
         };
         finite_in(
             "tree_density_per_100m2",
@@ -271,5 +264,11 @@ impl SceneParams {
         }
         finite_in("sensor_height_m", self.sensor_height_m, 0.05, 50.0)?;
         Ok(())
+    }
+}
+
+impl trunkline_core::validate::Validate for SceneParams {
+    fn validate(&self) -> crate::Result<()> {
+        SceneParams::validate(self)
     }
 }

@@ -63,15 +63,8 @@ impl SimOptions {
 
     /// Checks every field; the error names it (`sim.<field>`).
     pub fn validate(&self) -> Result<()> {
-        let check = |name: &str, v: f64, lo: f64, hi: f64| -> Result<()> {
-            if v.is_finite() && v >= lo && v <= hi {
-                Ok(())
-            } else {
-                Err(Error::param(
-                    format!("sim.{name}"),
-                    format!("{v} is outside [{lo}, {hi}]"),
-                ))
-            }
+        let check = |name: &str, v: f64, lo: f64, hi: f64| {
+            trunkline_core::validate::in_range(&format!("sim.{name}"), v, lo, hi)
         };
         if let Some(s) = self.range_noise_m {
             check("range_noise_m", s, 0.0, 1.0)?;
@@ -249,4 +242,10 @@ fn simulate_row(
         ids.push(target);
     }
     (Row { index: row, points }, ids)
+}
+
+impl trunkline_core::validate::Validate for SimOptions {
+    fn validate(&self) -> crate::Result<()> {
+        SimOptions::validate(self)
+    }
 }

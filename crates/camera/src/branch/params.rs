@@ -333,6 +333,12 @@ impl StereoCamera {
     }
 }
 
+impl trunkline_core::validate::Validate for BranchParams {
+    fn validate(&self) -> crate::Result<()> {
+        BranchParams::validate(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,7 +2,7 @@
 //! they give one) and the camera pair ([`StereoRig`], calibration, no default).
 
 use crate::imaging::morphology::StructuringElement;
-use crate::{Error, Result};
+use crate::Result;
 
 pub use super::watershed::Connectivity;
 
@@ -176,13 +176,7 @@ pub struct CrownParams {
     pub model: ModelParams,
 }
 
-fn check(ok: bool, name: &str, msg: impl Into<String>) -> Result<()> {
-    if ok {
-        Ok(())
-    } else {
-        Err(Error::param(name, msg))
-    }
-}
+use trunkline_core::validate::ensure as check;
 
 impl CrownParams {
     /// Checks every field; the error names the field as `stage.field`.
@@ -344,6 +338,12 @@ impl StereoRig {
     /// image 2 (eq. 12 with eq. 15), pixels · metres.
     pub fn flight_vector(&self) -> [f64; 2] {
         [self.fu_px * self.tx_m, self.fv_px * self.ty_m]
+    }
+}
+
+impl trunkline_core::validate::Validate for CrownParams {
+    fn validate(&self) -> crate::Result<()> {
+        CrownParams::validate(self)
     }
 }
 

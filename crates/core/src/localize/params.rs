@@ -2,6 +2,7 @@
 //! the step); every default below was set on the simulated pairs of
 //! `examples/register_eval.rs` and is documented with its meaning and unit.
 
+use crate::validate::{self, in_range, Validate};
 use crate::{Error, Result};
 
 /// Parameters of [`register`](super::register), one struct per concern.
@@ -143,49 +144,41 @@ impl Default for DegeneracyParams {
     }
 }
 
-fn check(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
-    if v.is_finite() && v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(Error::param(name, format!("{v} is outside [{lo}, {hi}]")))
-    }
-}
-
 impl RegisterParams {
     /// Checks every field; the error names it (`register.<stage>.<field>`).
     pub fn validate(&self) -> Result<()> {
         let a = &self.associate;
-        check(
+        in_range(
             "register.associate.radius_abs_tol_m",
             a.radius_abs_tol_m,
             0.0,
             1.0,
         )?;
-        check(
+        in_range(
             "register.associate.radius_rel_tol",
             a.radius_rel_tol,
             0.0,
             1.0,
         )?;
-        check(
+        in_range(
             "register.associate.distance_tol_m",
             a.distance_tol_m,
             1e-4,
             5.0,
         )?;
-        check(
+        in_range(
             "register.associate.distance_rel_tol",
             a.distance_rel_tol,
             0.0,
             0.5,
         )?;
-        check(
+        in_range(
             "register.associate.height_change_max_m",
             a.height_change_max_m,
             0.0,
             50.0,
         )?;
-        check(
+        in_range(
             "register.associate.angle_tol_rad",
             a.angle_tol_rad,
             1e-5,
@@ -204,69 +197,88 @@ impl RegisterParams {
                 format!("{} is outside [2, 64]", r.samples_per_segment),
             ));
         }
-        check("register.refine.line_sigma_m", r.line_sigma_m, 1e-5, 1.0)?;
-        check("register.refine.foot_sigma_m", r.foot_sigma_m, 1e-5, 10.0)?;
-        check(
+        in_range("register.refine.line_sigma_m", r.line_sigma_m, 1e-5, 1.0)?;
+        in_range("register.refine.foot_sigma_m", r.foot_sigma_m, 1e-5, 10.0)?;
+        in_range(
             "register.refine.foot_sigma_per_m",
             r.foot_sigma_per_m,
             0.0,
             1.0,
         )?;
-        check(
+        in_range(
             "register.refine.ground_sigma_m",
             r.ground_sigma_m,
             1e-5,
             10.0,
         )?;
-        check(
+        in_range(
             "register.refine.max_iterations",
             r.max_iterations as f64,
             1.0,
             1000.0,
         )?;
-        check(
+        in_range(
             "register.refine.inlier_distance_m",
             r.inlier_distance_m,
             1e-4,
             5.0,
         )?;
-        check(
+        in_range(
             "register.refine.inlier_angle_rad",
             r.inlier_angle_rad,
             1e-5,
             1.0,
         )?;
         let d = &self.degeneracy;
-        check(
+        in_range(
             "register.degeneracy.min_inliers",
             d.min_inliers as f64,
             3.0,
             1e6,
         )?;
-        check(
+        in_range(
             "register.degeneracy.max_translation_std_m",
             d.max_translation_std_m,
             1e-6,
             100.0,
         )?;
-        check(
+        in_range(
             "register.degeneracy.max_rotation_std_rad",
             d.max_rotation_std_rad,
             1e-7,
             3.2,
         )?;
-        check(
+        in_range(
             "register.degeneracy.min_spread_m",
             d.min_spread_m,
             0.0,
             100.0,
         )?;
-        check(
+        in_range(
             "register.degeneracy.parallel_tol_rad",
             d.parallel_tol_rad,
             0.0,
             1.6,
         )
+    }
+}
+
+impl Validate for RegisterParams {
+    fn validate(&self) -> Result<()> {
+        RegisterParams::validate(self)
+    }
+}
+
+impl RegisterParams {
+    /// Parses a `--register-params` TOML file's text (unknown keys are an error) and
+    /// validates it.
+    pub fn from_toml_str(text: &str) -> Result<RegisterParams> {
+        validate::from_toml_str(text)
+    }
+
+    /// Every value as TOML.
+    pub fn to_toml_string(&self) -> Result<String> {
+        validate::to_toml_string(self)
     }
 }
 
