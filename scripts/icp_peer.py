@@ -2,7 +2,7 @@
 """ICP peer for trunk registration (issue 8): small_gicp on the same simulated pairs.
 
 Reads DIR/pairs.csv and DIR/pair_NNN_{a,b}.npy written by
-`cargo run --release --example register_eval -- 200 --dump DIR`, registers each B cloud
+`cargo run --release -p trunkline-dev --example register_eval -- 200 --dump DIR`, registers each B cloud
 onto its A cloud with small_gicp from the identity (ICP needs a guess; the trunk method
 needs none, so the identity is the fair no-prior start), and prints a Markdown table by
 displacement bin next to the trunk results recorded in pairs.csv.

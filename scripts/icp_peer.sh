@@ -19,6 +19,6 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 mkdir -p "$(dirname "$dir")"
 if [ ! -f "$dir/pairs.csv" ]; then
-    cargo run --release --example register_eval -- "$pairs" --dump "$dir" > "$dir.trunks.md"
+    cargo run --release -p trunkline-dev --example register_eval -- "$pairs" --dump "$dir" > "$dir.trunks.md"
 fi
 "$venv/bin/python" scripts/icp_peer.py "$dir" "$kind"

@@ -1,4 +1,4 @@
-//! Times extraction of a LAS/LAZ scan held in memory: `cargo run --release --example time_extract FILE [N]`.
+//! Times extraction of a LAS/LAZ scan held in memory: `cargo run --release -p trunkline-dev --example time_extract FILE [N]`.
 mod common;
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();

@@ -1,4 +1,4 @@
-//! Accuracy of one simulated scan: `cargo run --release --example eval_scan -- SCENE SEED [SENSOR]`.
+//! Accuracy of one simulated scan: `cargo run --release -p trunkline-dev --example eval_scan -- SCENE SEED [SENSOR]`.
 use trunkline::eval::{evaluate, DETECTABLE_MIN_ROWS};
 use trunkline::scan::{NoddingSensor, Sensor, SpinningSensor};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SimOptions};

@@ -1,5 +1,5 @@
 //! Trunk odometry on simulated 50-scan paths (issue 8):
-//! `cargo run --release --example odometry_eval -- [SCANS] [LENGTH_M] [--tum DIR]`.
+//! `cargo run --release -p trunkline-dev --example odometry_eval -- [SCANS] [LENGTH_M] [--tum DIR]`.
 //!
 //! Per scene kind, SCANS (default 50) nodding scans along an elliptic loop of about
 //! LENGTH_M (default 40 m; [`path_poses`]) with a ±2° roll/pitch sway, each extracted and

@@ -1,5 +1,5 @@
 //! Trunk registration on simulated scan pairs (issue 8):
-//! `cargo run --release --example register_eval -- [PAIRS] [--dump DIR]`.
+//! `cargo run --release -p trunkline-dev --example register_eval -- [PAIRS] [--dump DIR]`.
 //!
 //! PAIRS (default 200) pairs cycle over the normal, cluttered and sloped scenes (a new
 //! scene per pair). Pose A is at the scene origin with any heading and roll/pitch within

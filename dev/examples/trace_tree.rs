@@ -1,7 +1,7 @@
 //! Stages 1–4 for the sections near one tree of a simulated nodding scan: how each
 //! section ends (height filter, too few valid circles, fitted) and, with `circles`, why
 //! its circles are invalid. With `cross`, the sections of the cross lines instead:
-//! `cargo run --release --example trace_tree -- SCENE SEED TREE [circles] [cross]`.
+//! `cargo run --release -p trunkline-dev --example trace_tree -- SCENE SEED TREE [circles] [cross]`.
 use trunkline::geometry::{orthonormal_basis, Vec3};
 use trunkline::params::Params;
 use trunkline::scan::{NoddingSensor, Sensor};

@@ -6,7 +6,7 @@
 //! - NEON crown tiles (`neon/*.png` + `*.csv` boxes): region counts and the share of crown
 //!   boxes holding a region centroid.
 //!
-//! Usage: `cargo run --release --example crown_eval -- DATA_DIR [--se R] [--disk]
+//! Usage: `cargo run --release -p trunkline-dev --example crown_eval -- DATA_DIR [--se R] [--disk]
 //! [--eight] [--floor G] [--wmin N] [--wmax N] [--cross PX | --no-cross] [--smin S×10]`,
 //! DATA_DIR = the `camera/` folder; flags override the defaults. `CROWN_EVAL_DUMP=1`
 //! also lists the accepted Middlebury matches more than 1 px off (K ≤ 0.9).

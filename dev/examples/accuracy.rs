@@ -1,4 +1,4 @@
-//! Accuracy table on simulated scans: `cargo run --release --example accuracy -- [SEEDS] [SENSOR]`.
+//! Accuracy table on simulated scans: `cargo run --release -p trunkline-dev --example accuracy -- [SEEDS] [SENSOR]`.
 //!
 //! For each scene type, SEEDS scans (default 10): recall over trees hit on >= 12 rows
 //! (any point) and over trees hit on >= 12 rows with >= 3 points (a circle needs 3),

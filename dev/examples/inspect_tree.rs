@@ -1,5 +1,5 @@
 //! One tree of one simulated scan: its pieces, its hits row by row (with `rows`), the
-//! sections and trunks near it: `cargo run --release --example inspect_tree -- SCENE SEED TREE [rows]`.
+//! sections and trunks near it: `cargo run --release -p trunkline-dev --example inspect_tree -- SCENE SEED TREE [rows]`.
 mod common;
 use trunkline::scan::{NoddingSensor, Sensor};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SimOptions};

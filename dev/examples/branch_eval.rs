@@ -1,6 +1,6 @@
 //! Disparity accuracy of the branch module on Middlebury pairs.
 //!
-//! `cargo run --release --example branch_eval -- /work/shared/data/camera`
+//! `cargo run --release -p trunkline-dev --example branch_eval -- ../shared/data/camera`
 //!
 //! Prints one table row per (scene, measure): density, bad1 %, bad2 %, MAE on pixels whose
 //! ground truth lies in the search range, and the matching time.

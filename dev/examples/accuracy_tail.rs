@@ -1,5 +1,5 @@
 //! The tail of radius and e_k errors, the missed trees and the false trunks over simulated
-//! scans: `cargo run --release --example accuracy_tail -- [SEEDS]`.
+//! scans: `cargo run --release -p trunkline-dev --example accuracy_tail -- [SEEDS]`.
 mod common;
 use trunkline::eval::{detectable_usable_rows, evaluate_detectable};
 use trunkline::scan::{NoddingSensor, Sensor};

@@ -1,7 +1,7 @@
 //! Writes the fuzz seed corpus (`fuzz/seeds/<target>/`) from the project's own writers:
 //! tiny LAS/LAZ files, PointCloud2 messages, MCAP files and parameter files.
 //!
-//! `cargo run --release --example fuzz_seeds -- fuzz/seeds`
+//! `cargo run --release -p trunkline-dev --example fuzz_seeds -- fuzz/seeds`
 
 use std::path::{Path, PathBuf};
 use trunkline::io::extra_bytes::{ExtraBytes, ExtraField, ExtraType};
