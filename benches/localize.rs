@@ -1,4 +1,4 @@
-//! Trunk registration per scan pair after extraction (issue 8: < 1 ms), and the ground
+//! Trunk registration per scan pair after extraction (< 1 ms), and the ground
 //! feet per scan.
 use criterion::{criterion_group, criterion_main, Criterion};
 use rand::SeedableRng;

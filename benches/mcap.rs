@@ -1,4 +1,4 @@
-//! MCAP decode + trunk extraction throughput (issue 4): a 100-message OS1-64 file of
+//! MCAP decode + trunk extraction throughput: a 100-message OS1-64 file of
 //! organised PointCloud2 clouds (64 × 1024, NaN = no return, zstd chunks), written here
 //! from simulated scans (10 scenes, each sent 10 times).
 //!

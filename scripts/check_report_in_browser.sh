@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Browser check of the HTML report (issue 5): makes a small simulated set (3 scans, one
+# Browser check of the HTML report: makes a small simulated set (3 scans, one
 # per scene kind), writes the report, renders it headless with Debian's chromium
 # (installed with apt-get when missing) to a PNG, and fails when chromium fails or the
 # page is blank (too few distinct colours / too little non-white area).

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""ICP peer for trunk registration (issue 8): small_gicp on the same simulated pairs.
+"""ICP peer for trunk registration: small_gicp on the same simulated pairs.
 
 Reads DIR/pairs.csv and DIR/pair_NNN_{a,b}.npy written by
 `cargo run --release -p trunkline-dev --example register_eval -- 200 --dump DIR`, registers each B cloud

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# ICP peer side by side with trunk registration (issue 8).
+# ICP peer side by side with trunk registration.
 #
 #   scripts/icp_peer.sh [PAIRS] [DIR] [GICP|ICP|PLANE_ICP|VGICP]
 #

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Makes a simulated data set like paper 003 §VI: N nodding scans (default 100), scene
+# Makes a simulated data set like Song et al. §VI: N nodding scans (default 100), scene
 # kinds normal, cluttered and sloped in turn, seeds 1..N, each NAME.laz with its
 # NAME.truth.json sidecar. Then reproduce the §VI table with
 #   trunkline report DIR -o report.html --json report.json --csv trunks.csv

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Memory check of `trunkline extract` (issue 3): peak RSS of RUNS runs on one scan, with
+# Memory check of `trunkline extract`: peak RSS of RUNS runs on one scan, with
 # and without the cross lines, against the size of its decoded points (point count ×
 # 32 bytes, the size of `trunkline::scan::Point`; a unit test keeps that true). The
 # target is under 3×. Peak RSS varies by a few percent from run to run (code pages

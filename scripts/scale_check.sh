@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Scale check of `trunkline report` (issue 5): wall time with 1 and 2 threads on a
+# Scale check of `trunkline report`: wall time with 1 and 2 threads on a
 # 100-scan simulated set, the speed-up, and the peak memory for 10 vs 100 scans (it must
 # not grow with the number of scans: scans are streamed, only small summaries are kept).
 # Prints the load average with each run: on a shared, loaded machine the speed-up says

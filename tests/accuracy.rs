@@ -2,7 +2,7 @@
 //! Hokuyo, default noise. Prints the table (run with `--nocapture` to see it).
 //!
 //! A tree is detectable when the scan hits it on ≥ 12 rows with ≥ 3 points each (a
-//! circle needs 3 points). The bounds asserted are those of issue 3 where the pipeline
+//! circle needs 3 points). The bounds asserted are the project's accuracy targets where the pipeline
 //! meets them (precision, radius RMSE, axis error, mean |e_k|; recall on cluttered and
 //! sloped; the share of |e_k| < 5 mm on every scene), and a regression floor just below
 //! the issue's target where it does not: recall on normal, 0.945 of 0.95 (9 of 163
@@ -12,7 +12,7 @@
 //! points a row). The measured values are printed.
 //!
 //! With the cross lines on (`[cross] enabled = true`, our addition for the nodding
-//! scanner's blind cone around its nod axis) every bound of issue 3 holds, recall on
+//! scanner's blind cone around its nod axis) every target holds, recall on
 //! normal included, and every trunk of the row pass comes out unchanged.
 
 use rayon::prelude::*;
@@ -84,7 +84,7 @@ fn accuracy_with_cross_lines_meets_every_bound() {
     );
 }
 
-/// Runs 10 seeds per scene and asserts issue 3's bounds, with the given recall and
+/// Runs 10 seeds per scene and asserts the accuracy bounds, with the given recall and
 /// |e_k| share bounds per scene.
 fn check(params: &Params, bounds: [(SceneKind, f64, f64); 3]) {
     println!("cross lines: {}", params.cross.enabled);

@@ -12,7 +12,7 @@ const W: u32 = 160;
 const H: u32 = 160;
 
 fn rig() -> StereoRig {
-    // Flight along v as in paper 000 eq. 13: 2 m between the shots, 30–40 px disparity.
+    // Flight along v as in Xu et al. eq. 13: 2 m between the shots, 30–40 px disparity.
     StereoRig {
         fu_px: 600.0,
         fv_px: 600.0,

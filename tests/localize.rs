@@ -1,4 +1,4 @@
-//! Trunk registration (issue 8): simulated pairs, degenerate inputs, odometry.
+//! Trunk registration: simulated pairs, degenerate inputs, odometry.
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
 use trunkline::geometry::Vec3;

@@ -1,4 +1,4 @@
-//! `trunkline report` end to end (issue 5): numbers against independent computations,
+//! `trunkline report` end to end: numbers against independent computations,
 //! HTML well-formedness and figure count, bad input, atomic outputs.
 
 use serde_json::Value;

@@ -1,4 +1,4 @@
-//! Spinning-LiDAR accuracy (issue 4): VLP-16 and OS1-64 simulated scans, normal and
+//! Spinning-LiDAR accuracy: VLP-16 and OS1-64 simulated scans, normal and
 //! cluttered scenes, 10 seeds each; and virtual rows for an unorganised nodding scan.
 //!
 //! A trunk matches a true tree when its axis passes within max(0.3 m, 1.5 R) of the

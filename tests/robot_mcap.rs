@@ -1,4 +1,4 @@
-//! MCAP / PointCloud2 input (issue 4): round trips against LAS, and bad input.
+//! MCAP / PointCloud2 input: round trips against LAS, and bad input.
 
 use std::path::{Path, PathBuf};
 use trunkline::io::mcap::{McapReadOptions, McapScan, McapScanReader, PointCloudMcapWriter};

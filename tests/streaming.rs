@@ -1,5 +1,5 @@
 //! Streaming without the beam count gives the same trunks as extraction over a whole
-//! scan: the extractor learns the field-of-view edge from the rows (DESIGN.md §2), and
+//! scan: the extractor learns the field-of-view edge from the rows (docs/pipeline.md), and
 //! LAS/LAZ rows handed over straight from the decoder give the same extraction.
 
 use trunkline::io::{read_las, stream_las_rows, write_las, ReadOptions};

@@ -1,4 +1,4 @@
-//! Broken, bent and branched trees (paper 003 §V-A, Fig. 10): each gives exactly one
+//! Broken, bent and branched trees (Song et al. §V-A, Fig. 10): each gives exactly one
 //! trunk with the expected label, on hand-built scenes scanned by the simulated nodding
 //! Hokuyo without noise.
 

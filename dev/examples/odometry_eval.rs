@@ -1,4 +1,4 @@
-//! Trunk odometry on simulated 50-scan paths (issue 8):
+//! Trunk odometry on simulated 50-scan paths:
 //! `cargo run --release -p trunkline-dev --example odometry_eval -- [SCANS] [LENGTH_M] [--tum DIR]`.
 //!
 //! Per scene kind, SCANS (default 50) nodding scans along an elliptic loop of about

@@ -1,4 +1,4 @@
-//! Trunk registration on simulated scan pairs (issue 8):
+//! Trunk registration on simulated scan pairs:
 //! `cargo run --release -p trunkline-dev --example register_eval -- [PAIRS] [--dump DIR]`.
 //!
 //! PAIRS (default 200) pairs cycle over the normal, cluttered and sloped scenes (a new

@@ -1,4 +1,4 @@
-//! `trunkline branch`: branch model from a rectified stereo pair (paper 002).
+//! `trunkline branch`: branch model from a rectified stereo pair (the stereo fruit-tree paper).
 
 use anyhow::Context;
 use clap::Args;

@@ -1,4 +1,4 @@
-//! `trunkline crown LEFT RIGHT …`: crown model from two UAV images (papers 000 / 001).
+//! `trunkline crown LEFT RIGHT …`: crown model from two UAV images (Xu et al. / 001).
 
 use clap::{Args, ValueEnum};
 use serde_json::{json, Value};

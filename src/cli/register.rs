@@ -25,7 +25,7 @@ pub struct RegisterArgs {
     pub a: PathBuf,
     /// Scan B (LAS/LAZ, or MCAP: message `--b-index`).
     pub b: PathBuf,
-    /// Output format: `json` (the issue-8 record) or `table` (readable).
+    /// Output format: `json` (the landmark record) or `table` (readable).
     #[arg(long, value_name = "FORMAT", default_value = "table")]
     pub format: String,
     /// Output file (written atomically) instead of standard output.
@@ -53,7 +53,7 @@ pub struct RegisterArgs {
     pub input: ScanInput,
 }
 
-/// The JSON record of issue 8.
+/// The JSON record of one registration.
 #[derive(Debug, serde::Serialize)]
 pub struct RegistrationRecord {
     /// 4 × 4 row-major, maps points of B into A's frame.

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use trunkline::io::write_atomic;
 use trunkline::report::{html, trunks_csv, Progress, Report};
 
-/// Fitting-error report (paper 003 §VI) over files and folders of scans: one
+/// Fitting-error report (Song et al. §VI) over files and folders of scans: one
 /// self-contained HTML page, optionally JSON and CSV.
 #[derive(clap::Args, Debug)]
 #[command(

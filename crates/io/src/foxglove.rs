@@ -1,4 +1,4 @@
-//! Landmark MCAP output for robots (issue 4): per scan a `foxglove.SceneUpdate` with one
+//! Landmark MCAP output for robots: per scan a `foxglove.SceneUpdate` with one
 //! `CylinderPrimitive` per trunk, a `trunkline.TrunkArray` message with the full landmark
 //! records (JSON), and the input cloud passed through, so one file shows both.
 //!
@@ -32,7 +32,7 @@ pub const TRUNK_ARRAY_SCHEMA: &str = "trunkline.TrunkArray";
 /// JSON schema of a [`TrunkArray`] message.
 pub const TRUNK_ARRAY_JSON_SCHEMA: &str = r#"{
   "title": "trunkline.TrunkArray",
-  "description": "Tree-trunk landmarks of one scan (paper 003): axis segment, radius, fitting error e_k. Metres, in frame_id.",
+  "description": "Tree-trunk landmarks of one scan (Song et al.): axis segment, radius, fitting error e_k. Metres, in frame_id.",
   "type": "object",
   "properties": {
     "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},

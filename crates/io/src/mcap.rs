@@ -1,4 +1,4 @@
-//! MCAP input: ROS 2 `sensor_msgs/msg/PointCloud2` messages, one scan each (DESIGN.md §1).
+//! MCAP input: ROS 2 `sensor_msgs/msg/PointCloud2` messages, one scan each (docs/pipeline.md, input model).
 //!
 //! The file is streamed record by record through the `mcap` crate's sans-io
 //! [`LinearReader`] over a `BufReader<File>`: memory scales with the largest chunk, never

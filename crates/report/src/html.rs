@@ -101,7 +101,7 @@ fn fit_table(out: &mut Sink<'_>, report: &Report) {
             num(s.timings.mean_extract_s.map(|t| t * 1e3), 1)
         );
     }
-    out.push_str(r#"<tr class="paper"><td class="l">paper 003 §VI (real scans)</td><td>100</td><td></td><td>2103</td><td>21.0</td><td>6.27</td><td></td><td></td><td>88.96 %</td><td></td><td></td><td></td><td></td></tr></tbody></table></div>"#);
+    out.push_str(r#"<tr class="paper"><td class="l">Song, Sun &amp; Iagnemma (real scans)</td><td>100</td><td></td><td>2103</td><td>21.0</td><td>6.27</td><td></td><td></td><td>88.96 %</td><td></td><td></td><td></td><td></td></tr></tbody></table></div>"#);
 }
 
 fn truth_table(out: &mut Sink<'_>, report: &Report) {
@@ -170,7 +170,7 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
         r#"<h1>Trunk landmark report</h1><p class="meta">trunkline {} · {} scans processed, {} failed · {} trunks · {} points{wall}</p>"#,
         report.version, report.set.scans, report.set.failed, report.set.trunks, report.set.points
     );
-    o.push_str("<h2>Fitting error</h2><p>e<sub>k</sub> (paper 003 eq. 13) is the mean signed distance of a trunk's points to its fitted cylinder surface. Trunks per cluster label of §V-A.</p>");
+    o.push_str("<h2>Fitting error</h2><p>e<sub>k</sub> is the mean signed distance of a trunk's points to its fitted cylinder surface, as defined by Song, Sun &amp; Iagnemma, <i>Natural Landmark Extraction in Cluttered Forested Environments</i>. Trunks per cluster label of that paper's clustering (WHOLE, NON_BRANCHED, BRANCHED).</p>");
     fit_table(&mut o, report);
     let t = &report.set.timings;
     let cross = if t.cross_s > 0.0 {

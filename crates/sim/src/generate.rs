@@ -1,4 +1,4 @@
-//! Seeded, deterministic forest generation for the three scenes of paper 003 Fig. 13.
+//! Seeded, deterministic forest generation for the three scenes of Song et al. Fig. 13.
 //!
 //! Each object class draws from its own random stream (derived from the seed), so
 //! changing, say, the shrub density leaves the trees where they were.

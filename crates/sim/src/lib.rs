@@ -1,6 +1,6 @@
-//! Forest scenes and a LiDAR ray caster, with ground truth (DESIGN.md §4 `sim/`).
+//! Forest scenes and a LiDAR ray caster, with ground truth (docs/architecture.md `sim/`).
 //!
-//! - [`generate_scene`]: seeded scenes after paper 003 Fig. 13 — normal woodland, a
+//! - [`generate_scene`]: seeded scenes after Song et al. Fig. 13 — normal woodland, a
 //!   highly cluttered forest (dense shrubs and leaves), trees on a large slope — with
 //!   straight, tilted, bent and branched trunks, crowns, shrubs and stones.
 //! - [`simulate`]: casts every beam of a [`Sensor`](crate::scan::Sensor) (nodding Hokuyo or spinning LiDAR)

@@ -1,8 +1,8 @@
-//! Scene kinds (paper 003 Fig. 13) and the generation parameters.
+//! Scene kinds (Song et al. Fig. 13) and the generation parameters.
 
 use crate::{Error, Result};
 
-/// The test scenes of paper 003 Fig. 13.
+/// The test scenes of Song et al. Fig. 13.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SceneKind {

@@ -1,4 +1,4 @@
-//! The sensor loop (paper 003 §II scanner, spinning LiDARs): every beam cast through a
+//! The sensor loop (Song et al. §II scanner, spinning LiDARs): every beam cast through a
 //! [`SceneIndex`], with range noise, mixed pixels at depth steps and dropouts.
 
 use super::hit;
@@ -107,7 +107,7 @@ fn beam_time_s(sensor: &Sensor, row: u32, column: u32) -> f64 {
 }
 
 /// Simulates one scan of `scene` by `sensor` at `world_from_sensor`; points are in the
-/// sensor frame L (DESIGN.md §1), rows in the sensor's row order.
+/// sensor frame L (docs/pipeline.md, input model), rows in the sensor's row order.
 ///
 /// Rows run in parallel; each row's random stream comes from (`seed`, row), so the
 /// result does not depend on the thread count.

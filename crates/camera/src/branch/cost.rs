@@ -1,5 +1,5 @@
 //! Window matching scores for every disparity of a row, in O(1) per pixel and disparity
-//! (paper 002 §3, eqs. 1–3).
+//! (the stereo fruit-tree paper §3, eqs. 1–3).
 //!
 //! The per-window means and deviations come from integral images; the cross term of each
 //! disparity (Σ L·R, Σ |L − R| or Σ (L − R)²) from running sums: a column sum over the

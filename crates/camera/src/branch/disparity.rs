@@ -1,4 +1,4 @@
-//! Disparity map by window matching with validation (paper 002 §3).
+//! Disparity map by window matching with validation (the stereo fruit-tree paper §3).
 //!
 //! For each left pixel the best disparity in `[d_min, d_max]` maximises the window score
 //! ([`super::cost`]); the match is then validated — texture (window σ), similarity

@@ -1,4 +1,4 @@
-//! The binary branch mask (paper 002 Fig. 1, "binary image of branch"): from a mask image,
+//! The binary branch mask (the stereo fruit-tree paper Fig. 1, "binary image of branch"): from a mask image,
 //! or by Otsu's threshold on one channel of the left image.
 
 use super::params::{Channel, Foreground, MaskParams};

@@ -1,6 +1,6 @@
 //! Fruit-tree branch reconstruction from a binocular stereo pair, after *Rapid tree model
 //! reconstruction for fruit harvesting robot system based on binocular stereo vision*
-//! (paper 002; DESIGN.md §3).
+//! (the stereo fruit-tree paper; docs/pipeline.md, camera modules).
 //!
 //! [`reconstruct`] runs the paper's steps, one module each:
 //!

@@ -1,4 +1,4 @@
-//! Branch model (paper 002 §2, §3, §4): each skeleton branch is approximated by a polyline
+//! Branch model (the stereo fruit-tree paper §2, §3, §4): each skeleton branch is approximated by a polyline
 //! (multi-segment approximation), each vertex gets a radius from the distance transform
 //! and a 3D point by triangulation, and each pair of consecutive vertices becomes a piece
 //! `{(x1, y1, z1), R1; (x2, y2, z2), R2}` drawn as a 12-sided frustum.

@@ -1,9 +1,9 @@
 //! Parameters of the branch module: one struct, one part per stage, `Default` = the values
-//! of paper 002 (or, where the paper gives none, the value chosen here and why).
+//! of the stereo fruit-tree paper (or, where the paper gives none, the value chosen here and why).
 
 use crate::{Error, Result};
 
-/// Window similarity measure (paper 002 §3, eqs. 1–3).
+/// Window similarity measure (the stereo fruit-tree paper §3, eqs. 1–3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum MatchMeasure {

@@ -1,5 +1,5 @@
 //! Matching prefilter: the horizontal Sobel derivative clipped to `±cap` (as OpenCV's
-//! StereoBM `PREFILTER_XSOBEL`). Not in paper 002, which matches grey values; clipping
+//! StereoBM `PREFILTER_XSOBEL`). Not in the stereo fruit-tree paper, which matches grey values; clipping
 //! stops a high-contrast edge (a branch silhouette against the sky) from dominating a
 //! window that straddles it, which is what drags the edge's disparity onto its neighbours.
 

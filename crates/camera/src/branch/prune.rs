@@ -1,4 +1,4 @@
-//! Spur pruning (paper 002 §2.2): "false branches" left by thinning a ragged outline are
+//! Spur pruning (the stereo fruit-tree paper §2.2): "false branches" left by thinning a ragged outline are
 //! removed by length.
 //!
 //! 1. Branch points (`N₈ > 2`) and end points (`N₈ = 1`) are found.

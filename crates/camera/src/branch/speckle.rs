@@ -1,5 +1,5 @@
 //! Speckle filter: small connected patches of disparity are invalidated (as OpenCV's
-//! `filterSpeckles`). Not in paper 002; window matchers leave isolated islands of wrong
+//! `filterSpeckles`). Not in the stereo fruit-tree paper; window matchers leave isolated islands of wrong
 //! disparity where a window locks onto a neighbouring surface, and such islands are small.
 
 /// Invalidates (`+∞`) every 4-connected patch of fewer than `min_region_px` valid pixels,

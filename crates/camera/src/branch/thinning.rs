@@ -1,4 +1,4 @@
-//! Yokoi thinning with 8-connectivity (paper 002 §2.1): border pixels are peeled while
+//! Yokoi thinning with 8-connectivity (the stereo fruit-tree paper §2.1): border pixels are peeled while
 //! they are simple (Yokoi's 8-connectivity number is 1) and not end points, alternating a
 //! forward raster scan that removes upper/lower surface pixels with a reverse scan that
 //! removes left/right surface pixels, until nothing changes. The result is 1 pixel wide,

@@ -1,4 +1,4 @@
-//! Stage 4 — depth of the matched feature points by triangulation (paper 000 §3.2, eqs.
+//! Stage 4 — depth of the matched feature points by triangulation (Xu et al. §3.2, eqs.
 //! 11–15).
 //!
 //! With `R₁ = R₂ = I` (eq. 15), `t₁ = 0`, `t₂ = (Tx, Ty, 0)` and the intrinsics of eq. 14,

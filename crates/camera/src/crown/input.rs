@@ -1,7 +1,7 @@
 //! Stage 1 — image input: the two images, a crop, and the background mask.
 //!
 //! The papers cut a 128 × 128 crown window out of two successive UAV frames by hand and
-//! remove the background with GrabCut / BgCut (paper 000 §3 and §4). Interactive
+//! remove the background with GrabCut / BgCut (Xu et al. §3 and §4). Interactive
 //! segmentation is **out of scope** here: the background comes either from a mask image
 //! (non-zero = crown) or from a simple colour threshold on the excess-green index
 //! `2G − R − B` of image 1. The mask applies to image 1, where the feature regions are

@@ -1,5 +1,5 @@
 //! Stage 6 — the skeleton as a bracketed L-system string, interpreted by a 3D turtle into
-//! a mesh (paper 000 §3.3 and Fig. 4; paper 001 §3.1; P. Prusinkiewicz & A. Lindenmayer,
+//! a mesh (Xu et al. §3.3 and Fig. 4; Sun et al. §3.1; P. Prusinkiewicz & A. Lindenmayer,
 //! *The Algorithmic Beauty of Plants*, ch. 1.5).
 //!
 //! The turtle carries a position, a right-handed frame `H` (heading), `L` (left),

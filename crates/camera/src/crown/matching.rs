@@ -1,5 +1,5 @@
-//! Stage 3 — region matching by the local area correlation coefficient (paper 000
-//! §3.1.2–3.1.3 and eqs. 5–7; paper 001 §2 eq. 4).
+//! Stage 3 — region matching by the local area correlation coefficient (Xu et al.
+//! §3.1.2–3.1.3 and eqs. 5–7; Sun et al. §2 eq. 4).
 //!
 //! For each feature region of image 1 the window is the region's bounding box (its size,
 //! centred on the rounded centroid). The window slides in image 2 only along the flight

@@ -1,6 +1,6 @@
 //! Tree-crown reconstruction from two UAV images, after Xu et al., *3D Reconstruction of
-//! Tree-Crown Based on the UAV Aerial Images* (paper 000) and Sun et al., *3D
-//! reconstruction of tree and limb based on aerial image of UAV* (paper 001).
+//! Tree-Crown Based on the UAV Aerial Images* (Xu et al.) and Sun et al., *3D
+//! reconstruction of tree and limb based on aerial image of UAV* (Sun et al.).
 //!
 //! The pipeline, one stage per file, as the papers' steps:
 //!
@@ -8,14 +8,14 @@
 //!    excess-green threshold; the papers' GrabCut / BgCut is out of scope);
 //! 2. [`regions`] — Sobel gradient (eq. 2), opening then closing (eq. 3), Vincent–Soille
 //!    [`watershed`] (over-segmentation wanted), region centroids as feature points (eq. 8)
-//!    and their size statistics (paper 001 Table 1);
+//!    and their size statistics (Sun et al. Table 1);
 //! 3. [`matching`] — local area correlation coefficient summed over R, G, B (eqs. 5–7),
 //!    the region's bounding box as window, searched along the flight direction within a
 //!    disparity range; ratio test `K = second / best ≤ 0.91`;
 //!    [`registration`] — the mean geometric registration error `En` (eq. 10);
 //! 4. [`depth`] — triangulation with `R₁ = R₂ = I`, `T = (Tx, Ty, 0)` (eqs. 11–15);
 //! 5. [`skeleton`] — main trunk through the highest point, 30° branches to the nearest
-//!    points, depth ≤ 4 (paper 000 §3.3);
+//!    points, depth ≤ 4 (Xu et al. §3.3);
 //! 6. [`lsystem`] — the skeleton as a bracketed L-system string, drawn by a 3D turtle
 //!    (H, L, U) into frustum limbs and leaf quads.
 //!

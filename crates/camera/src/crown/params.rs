@@ -19,7 +19,7 @@ pub struct PixelRect {
     pub height: u32,
 }
 
-/// Stage 1 — image input (paper 000 §3: "we intercept the same size of 128 × 128 as the
+/// Stage 1 — image input (Xu et al. §3: "we intercept the same size of 128 × 128 as the
 /// crown area of two successive aerial images manually").
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct InputParams {
@@ -33,7 +33,7 @@ pub struct InputParams {
     pub excess_green_min: Option<i32>,
 }
 
-/// Stage 2 — feature regions (paper 000 §3.1.1, paper 001 §2).
+/// Stage 2 — feature regions (Xu et al. §3.1.1, Sun et al. §2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RegionParams {
     /// Structuring element of the opening-then-closing smoothing of the gradient (eq. 3).
@@ -57,8 +57,8 @@ impl Default for RegionParams {
     }
 }
 
-/// Stage 3 — region matching by the local area correlation coefficient (paper 000
-/// §3.1.2–3.1.3, paper 001 §2).
+/// Stage 3 — region matching by the local area correlation coefficient (Xu et al.
+/// §3.1.2–3.1.3, Sun et al. §2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MatchParams {
     /// Smallest displacement searched along the flight direction, pixels (≥ 1; depth is
@@ -71,7 +71,7 @@ pub struct MatchParams {
     /// epipolar line only, right for a rectified pair). Default 0.
     pub cross_track_slack_px: u32,
     /// Smallest half size of the correlation window, pixels: the window is the region's
-    /// bounding box (paper 000 after eq. 6), but a 1-pixel region needs some support.
+    /// bounding box (Xu et al. after eq. 6), but a 1-pixel region needs some support.
     /// Papers: not given. Default 2 (a 5 × 5 window at least).
     pub window_half_min_px: u32,
     /// Largest half size of the correlation window, pixels. Papers: not given (their
@@ -81,7 +81,7 @@ pub struct MatchParams {
     /// with 3, 0.937 / 0.892 with 7; without cross-check and a cap of 15, 0.807 / 0.749.
     pub window_half_max_px: u32,
     /// Ratio test: reject a match when `K = second-best / best` correlation exceeds this
-    /// (paper 000 §4 and 001 §4: 0.91). Must lie in (0, 1]. Default 0.91.
+    /// (Xu et al. §4 and 001 §4: 0.91). Must lie in (0, 1]. Default 0.91.
     pub ratio_max: f64,
     /// Smallest accepted best score `c` (eq. 5, range −3..3). Papers: "if the current
     /// areas … are matched, the value correlation coefficient is close to 1" (per channel),
@@ -115,7 +115,7 @@ impl Default for MatchParams {
     }
 }
 
-/// Stage 5 — skeleton (paper 000 §3.3 (i)–(v), paper 001 §3.2).
+/// Stage 5 — skeleton (Xu et al. §3.3 (i)–(v), Sun et al. §3.2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SkeletonParams {
     /// Angle between a new trunk and the trunk it grows from, radians. Papers: 30°.
@@ -288,7 +288,7 @@ impl CrownParams {
     }
 }
 
-/// The two camera poses of paper 000 §3.2: one intrinsic matrix `K` (eq. 14), no rotation
+/// The two camera poses of Xu et al. §3.2: one intrinsic matrix `K` (eq. 14), no rotation
 /// (eq. 15: `R₁ = R₂ = I`), `t₁ = 0` and `t₂ = (Tx, Ty, 0)`, where `P₂ = K (I | t₂)`
 /// (so camera 2's centre sits at `−t₂` in camera 1's frame: a rectified left → right pair
 /// has `Tx = −baseline`).

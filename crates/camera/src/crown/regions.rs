@@ -1,4 +1,4 @@
-//! Stage 2 — feature regions (paper 000 §3.1.1 (i)–(iii) and eq. 8; paper 001 §2, eqs.
+//! Stage 2 — feature regions (Xu et al. §3.1.1 (i)–(iii) and eq. 8; Sun et al. §2, eqs.
 //! 2–3 and Table 1).
 //!
 //! 1. Sobel gradient magnitude of image 1's luma (eq. 2);
@@ -6,7 +6,7 @@
 //! 3. gradient floor `max(grad, g_θ)` (eq. 4);
 //! 4. Vincent–Soille watershed (over-segmentation wanted);
 //! 5. each basin is a feature region, its centroid (eq. 8) the feature point; the sizes are
-//!    summarised as in paper 001 Table 1.
+//!    summarised as in Sun et al. Table 1.
 
 use super::params::RegionParams;
 use super::watershed::{watershed, Watershed, OUTSIDE_MASK, WATERSHED_LINE};
@@ -52,7 +52,7 @@ pub struct FeatureRegion {
     pub bbox: PixelBox,
 }
 
-/// One size class of paper 001 Table 1.
+/// One size class of Sun et al. Table 1.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SizeBin {
     /// Smallest size in the class, pixels.
@@ -65,7 +65,7 @@ pub struct SizeBin {
     pub ratio: f64,
 }
 
-/// Region size statistics, as paper 001 Table 1.
+/// Region size statistics, as Sun et al. Table 1.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RegionSizeStats {
     /// Number of regions.
@@ -80,7 +80,7 @@ pub struct RegionSizeStats {
     pub bins: Vec<SizeBin>,
 }
 
-/// Lower edges of the size classes of paper 001 Table 1.
+/// Lower edges of the size classes of Sun et al. Table 1.
 pub const TABLE1_CLASS_EDGES_PX: [u32; 4] = [1, 40, 100, 150];
 
 impl RegionSizeStats {

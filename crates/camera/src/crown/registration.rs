@@ -1,5 +1,5 @@
-//! Mean geometric registration error `En` of the accepted matches (paper 000 §3.1.4,
-//! eqs. 9–10; paper 001 Table 2).
+//! Mean geometric registration error `En` of the accepted matches (Xu et al. §3.1.4,
+//! eqs. 9–10; Sun et al. Table 2).
 //!
 //! A homography `X₂ = H X₁` is fitted to the matched feature points by the normalised DLT
 //! ([`crate::geometry::fit_homography_dlt`]) and `En` is the mean of the forward and

@@ -1,4 +1,4 @@
-//! Stage 5 — the crown skeleton from the 3D feature points (paper 000 §3.3 (i)–(v), paper
+//! Stage 5 — the crown skeleton from the 3D feature points (Xu et al. §3.3 (i)–(v), paper
 //! 001 §3.2 (1)–(3)).
 //!
 //! The UAV looks down, so height is the opposite of depth. Points are first put in a

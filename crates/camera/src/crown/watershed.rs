@@ -1,4 +1,4 @@
-//! Vincent–Soille watershed by sorting and FIFO flooding (paper 000 §3.1.1, paper 001 §2,
+//! Vincent–Soille watershed by sorting and FIFO flooding (Xu et al. §3.1.1, Sun et al. §2,
 //! after L. Vincent and P. Soille, *Watersheds in digital spaces*, IEEE PAMI 13(6), 1991).
 //!
 //! Two steps, as the papers describe them:

@@ -2,7 +2,7 @@
 //! Transforms of Sampled Functions"): two passes of the 1D lower-envelope-of-parabolas
 //! transform, O(pixels).
 //!
-//! The branch module reads branch radii from it (paper 002 §2, "radius information of the
+//! The branch module reads branch radii from it (the stereo fruit-tree paper §2, "radius information of the
 //! characteristic points by the branch range image").
 
 /// Distance of every pixel to the nearest background pixel, in pixels (0 on background).

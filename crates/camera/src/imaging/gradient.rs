@@ -1,4 +1,4 @@
-//! Sobel gradient (paper 000 eq. 2; paper 001 §2 "the Sobel operator is used for the
+//! Sobel gradient (Xu et al. eq. 2; Sun et al. §2 "the Sobel operator is used for the
 //! gradient operation").
 //!
 //! The two 3 × 3 templates of eq. 2 are applied to a grey image:

@@ -1,7 +1,7 @@
 //! Summed-area tables ("integral images") of values and squared values.
 //!
 //! Window sums and window standard deviations in O(1) per window, as the branch
-//! module's NCC matcher needs them (paper 002 §3; Crow 1984).
+//! module's NCC matcher needs them (the stereo fruit-tree paper §3; Crow 1984).
 
 /// Integral image of an 8-bit image: `sum[(y+1)(w+1) + x+1] = Σ_{y'≤y, x'≤x} I(x', y')`,
 /// with a zero first row and column, and the same for `I²`.

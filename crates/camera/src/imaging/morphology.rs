@@ -1,4 +1,4 @@
-//! Grey-level morphology: erosion, dilation, opening and closing (paper 000 eq. 3).
+//! Grey-level morphology: erosion, dilation, opening and closing (Xu et al. eq. 3).
 //!
 //! ```text
 //! open(src, element)  = dilate(erode(src, element))
@@ -6,7 +6,7 @@
 //! ```
 //!
 //! The crown module smooths the Sobel gradient by an opening followed by a closing before
-//! the watershed (paper 000 §3.1.1 (ii), paper 001 §2). Pixels outside the image are
+//! the watershed (Xu et al. §3.1.1 (ii), Sun et al. §2). Pixels outside the image are
 //! ignored (as if padded with the operation's neutral value), so erosion never brightens,
 //! dilation never darkens, opening ≤ src ≤ closing, and both are idempotent.
 //!
@@ -185,7 +185,7 @@ pub fn close<T: Primitive + Ord>(
     erode(&dilate(img, se), se)
 }
 
-/// The papers' smoothing: an opening followed by a closing (paper 000 §3.1.1 (ii)).
+/// The papers' smoothing: an opening followed by a closing (Xu et al. §3.1.1 (ii)).
 pub fn open_close<T: Primitive + Ord>(
     img: &ImageBuffer<Luma<T>, Vec<T>>,
     se: StructuringElement,

@@ -1,5 +1,5 @@
 //! Global thresholding: Otsu's method (Otsu 1979), used to make the branch mask when no
-//! mask image is given (paper 002 Fig. 1, "binary image of branch").
+//! mask image is given (the stereo fruit-tree paper Fig. 1, "binary image of branch").
 
 /// Otsu's threshold of a 256-bin histogram: the level `t` maximising the between-class
 /// variance of `{v ≤ t}` and `{v > t}`.

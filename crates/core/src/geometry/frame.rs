@@ -1,4 +1,4 @@
-//! Rotations and frames: plane bases and the "two rotations" of paper 002 §4.2.
+//! Rotations and frames: plane bases and the "two rotations" of the stereo fruit-tree paper §4.2.
 
 use super::Vec3;
 use nalgebra::Rotation3;
@@ -16,7 +16,7 @@ pub struct Basis {
 
 /// An orthonormal basis whose third axis is `normal` (normalised here).
 ///
-/// For `normal = Z` the basis is exactly (X, Y, Z), so the projection plane of paper 003
+/// For `normal = Z` the basis is exactly (X, Y, Z), so the projection plane of Song et al.
 /// §IV-A starts as the XY plane. Returns `None` for a zero or non-finite normal.
 pub fn orthonormal_basis(normal: Vec3) -> Option<Basis> {
     let len = normal.norm();
@@ -35,7 +35,7 @@ pub fn orthonormal_basis(normal: Vec3) -> Option<Basis> {
     Some(Basis { u, v, n })
 }
 
-/// The rotation taking the +Y axis onto `direction`, composed as in paper 002 §4.2 of two
+/// The rotation taking the +Y axis onto `direction`, composed as in the stereo fruit-tree paper §4.2 of two
 /// rotations: about X by the elevation `asin(d_z)`, then about Z by `atan2(−d_x, d_y)`.
 ///
 /// Returns `None` for a zero or non-finite direction.

@@ -1,4 +1,4 @@
-//! Plane homography `x₂ = H x₁` (paper 000 eq. 9) fitted by the normalised direct linear
+//! Plane homography `x₂ = H x₁` (Xu et al. eq. 9) fitted by the normalised direct linear
 //! transform (Hartley & Zisserman, *Multiple View Geometry*, Alg. 4.2), and the mean
 //! geometric registration error `En` of eq. 10.
 

@@ -1,6 +1,6 @@
 //! Least-squares 3D line (principal axis) and point/line distances.
 //!
-//! Used for the section axis (paper 003 §IV-B), the trunk re-fit (§V-B), the axis
+//! Used for the section axis (Song et al. §IV-B), the trunk re-fit (§V-B), the axis
 //! distances of eqs. 8–10 and the fitting error of eq. 13.
 
 use super::Vec3;

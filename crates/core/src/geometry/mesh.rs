@@ -1,4 +1,4 @@
-//! Triangle meshes and the 12-sided frustum module of paper 002 §4.1–4.2.
+//! Triangle meshes and the 12-sided frustum module of the stereo fruit-tree paper §4.1–4.2.
 //!
 //! The same frustum draws LiDAR trunk landmarks, crown-model limbs and fruit-tree branches.
 
@@ -36,7 +36,7 @@ impl TriMesh {
 }
 
 /// A closed frustum ("12-prism") from `bottom_m` with radius `r_bottom_m` to `top_m` with
-/// radius `r_top_m` (paper 002 §4.1: the module is built at the origin along +Y with
+/// radius `r_top_m` (the stereo fruit-tree paper §4.1: the module is built at the origin along +Y with
 /// `h = |p2 − p1|`, ring vertices `(R cos 2kπ/12, y, R sin 2kπ/12)`; §4.2: placed by two
 /// rotations and one translation).
 ///

@@ -1,6 +1,6 @@
 //! Multi-segment (polyline) approximation of a curve: the recursive split of Ramer (1972)
 //! and Douglas & Peucker (1973) — the "multi-segment approximation method" with which
-//! paper 002 §2 turns each skeleton branch into straight pieces.
+//! the stereo fruit-tree paper §2 turns each skeleton branch into straight pieces.
 
 use super::Vec2;
 

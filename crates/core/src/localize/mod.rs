@@ -1,5 +1,5 @@
 //! Scan-to-scan 6D registration from trunk landmarks, and trunk odometry — the next step
-//! named in the conclusion of paper 003 ("align the successive 3D scans based on these
+//! named in the conclusion of Song et al. ("align the successive 3D scans based on these
 //! high-level features … the full 6D transformation is then used to track the robot
 //! pose"). Issue 8.
 //!

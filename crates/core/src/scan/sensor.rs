@@ -2,7 +2,7 @@
 
 use crate::geometry::Vec3;
 
-/// A nodding 2D scanner (paper 003 §II, Fig. 2): a 2D scanner tilted about Y.
+/// A nodding 2D scanner (Song et al. §II, Fig. 2): a 2D scanner tilted about Y.
 ///
 /// Beam θ at nod φ points along (cos θ cos φ, sin θ, cos θ sin φ) in frame L.
 #[derive(Debug, Clone, PartialEq)]

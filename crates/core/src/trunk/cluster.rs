@@ -1,4 +1,4 @@
-//! Stage 5 — clustering of tree sections (paper 003 §V-A, DESIGN.md §2).
+//! Stage 5 — clustering of tree sections (Song et al. §V-A, docs/pipeline.md).
 //!
 //! The distance of two sections is the distance of their axes (eqs. 8–10); the distance
 //! of a section to a cluster is the minimum over the cluster's sections (eq. 11); sorted
