@@ -12,6 +12,8 @@
 //! - [`trunkline_camera`] — [`crown`], [`branch`], [`imaging`]: the camera modules;
 //! - [`trunkline_report`] — [`report`]: fitting-error reports.
 
+#![deny(missing_docs)]
+
 pub use trunkline_camera::{branch, crown, imaging};
 pub use trunkline_core::{error, geometry, params, scan, trunk, Error, Result};
 pub use trunkline_report as report;

@@ -10,6 +10,8 @@
 //! - [`imaging`]: the image primitives both use (gradients, morphology, integral images,
 //!   distance transforms, thresholds).
 
+#![deny(missing_docs, unreachable_pub)]
+
 pub mod branch;
 pub mod crown;
 pub mod imaging;

@@ -12,6 +12,8 @@
 //! - [`localize`]: trunk-landmark registration and odometry;
 //! - [`validate`]: the range checks and the TOML loader every parameter struct uses.
 
+#![deny(missing_docs, unreachable_pub)]
+
 pub mod error;
 pub mod geometry;
 pub mod localize;

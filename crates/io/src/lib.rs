@@ -3,6 +3,8 @@
 //! Readers validate everything they hand to the core; writers go through
 //! [`atomic::write_atomic`] so that a failed run leaves no half-written file.
 
+#![deny(missing_docs, unreachable_pub)]
+
 pub mod atomic;
 pub mod image;
 pub mod mesh;

@@ -38,6 +38,8 @@
 //! assert!(html.starts_with("<!DOCTYPE html>"));
 //! ```
 
+#![deny(missing_docs, unreachable_pub)]
+
 pub mod html;
 mod plot;
 pub mod run;

@@ -55,14 +55,14 @@ pub(super) struct Axes {
 }
 
 impl Axes {
-    pub fn px(&self, x: f64) -> f64 {
+    pub(crate) fn px(&self, x: f64) -> f64 {
         self.left + (x - self.x.0) / (self.x.1 - self.x.0) * self.w
     }
-    pub fn py(&self, y: f64) -> f64 {
+    pub(crate) fn py(&self, y: f64) -> f64 {
         self.top + self.h - (y - self.y.0) / (self.y.1 - self.y.0) * self.h
     }
     /// Frame, grid, ticks and axis labels.
-    pub fn frame(&self, out: &mut String, xlabel: &str, ylabel: &str) {
+    pub(crate) fn frame(&self, out: &mut String, xlabel: &str, ylabel: &str) {
         let (l, t, w, h) = (self.left, self.top, self.w, self.h);
         let _ = write!(
             out,

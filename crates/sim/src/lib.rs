@@ -21,6 +21,8 @@
 //! assert_eq!(sim.truth.hit_ids.len(), sim.scan.point_count());
 //! ```
 
+#![deny(missing_docs, unreachable_pub)]
+
 pub mod eval;
 pub mod generate;
 pub mod index;

@@ -23,7 +23,7 @@ pub(crate) struct WindowStats {
 
 impl WindowStats {
     /// Statistics of `pixels` (`width × height`), sums taken of `I − offset`.
-    pub fn new(pixels: &[u8], width: usize, height: usize, half: usize, offset: u8) -> Self {
+    pub(crate) fn new(pixels: &[u8], width: usize, height: usize, half: usize, offset: u8) -> Self {
         let n = width * height;
         let (mut sum, mut inv_norm, mut std) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
         let side = 2 * half + 1;
@@ -117,7 +117,7 @@ pub(crate) struct RowScorer<'m, 'a> {
 }
 
 impl<'m, 'a> RowScorer<'m, 'a> {
-    pub fn new(m: &'m Matcher<'a>) -> Self {
+    pub(crate) fn new(m: &'m Matcher<'a>) -> Self {
         RowScorer {
             m,
             colsum: vec![0; m.count * m.width],
@@ -132,7 +132,7 @@ impl<'m, 'a> RowScorer<'m, 'a> {
     /// better, of left pixel `x` at disparity `d_min + k`). Entries where a window leaves
     /// either image are not written: callers fill them with `−∞` once. Consecutive rows
     /// cost O(W) per disparity; any other row restarts the column sums.
-    pub fn score_row(&mut self, y: usize, scores: &mut [f32]) {
+    pub(crate) fn score_row(&mut self, y: usize, scores: &mut [f32]) {
         match self.m.measure {
             MatchMeasure::Ncc => self.score_row_with::<Product>(y, scores),
             MatchMeasure::Sad => self.score_row_with::<AbsDiff>(y, scores),
