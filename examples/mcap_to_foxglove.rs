@@ -5,7 +5,7 @@
 //! `cargo run --release --example mcap_to_foxglove -- drive.mcap landmarks.mcap [TOPIC]`
 
 use std::path::PathBuf;
-use trunkline::io::foxglove::{LandmarkMcapWriter, PassThrough, SceneScan};
+use trunkline::io::foxglove::{LandmarkMcapWriter, SceneScan};
 use trunkline::io::mcap::{McapReadOptions, McapScanReader};
 use trunkline::params::Params;
 use trunkline::trunk::extract;
@@ -30,7 +30,6 @@ fn main() -> anyhow::Result<()> {
         let scan = &m.cloud.scan;
         let ex = extract(scan, &params)?;
         println!("{} #{}: {} trunks", m.topic, m.index, ex.trunks.len());
-        let schema = m.channel.schema.as_ref();
         writer.write_scan(&SceneScan {
             stamp_ns: (scan.timestamp_s.unwrap_or(0.0) * 1e9).round() as u64,
             log_time_ns: m.log_time_ns,
@@ -39,16 +38,7 @@ fn main() -> anyhow::Result<()> {
             scan: m.index,
             origin_m: scan.origin_m,
             trunks: &ex.trunks,
-            cloud: Some(PassThrough {
-                topic: &m.topic,
-                schema: (
-                    schema.map_or("", |s| s.name.as_str()),
-                    schema.map_or("", |s| s.encoding.as_str()),
-                    schema.map_or(&[][..], |s| &s.data[..]),
-                ),
-                message_encoding: &m.channel.message_encoding,
-                data: &m.data,
-            }),
+            cloud: Some(m.pass_through()),
         })?;
     }
     writer.finish()?;

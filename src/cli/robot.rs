@@ -292,7 +292,6 @@ fn extract_mcap(
                 }),
             }
             if let Some(w) = writer.as_deref_mut() {
-                let schema = s.channel.schema.as_ref();
                 w.write_scan(&SceneScan {
                     stamp_ns: seconds_to_ns(scan.timestamp_s.unwrap_or(0.0)),
                     log_time_ns: s.log_time_ns,
@@ -301,16 +300,7 @@ fn extract_mcap(
                     scan: s.index,
                     origin_m: scan.origin_m,
                     trunks: &ex.trunks,
-                    cloud: Some(PassThrough {
-                        topic: &s.topic,
-                        schema: (
-                            schema.map_or("", |x| x.name.as_str()),
-                            schema.map_or("", |x| x.encoding.as_str()),
-                            schema.map_or(&[][..], |x| &x.data[..]),
-                        ),
-                        message_encoding: &s.channel.message_encoding,
-                        data: &s.data,
-                    }),
+                    cloud: Some(s.pass_through()),
                 })?;
             }
         }

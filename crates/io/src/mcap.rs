@@ -71,6 +71,24 @@ pub struct McapScan {
     pub data: Vec<u8>,
 }
 
+impl McapScan {
+    /// The message as it came, to pass through into a Foxglove output beside its
+    /// landmarks.
+    pub fn pass_through(&self) -> super::foxglove::PassThrough<'_> {
+        let schema = self.channel.schema.as_ref();
+        super::foxglove::PassThrough {
+            topic: &self.topic,
+            schema: (
+                schema.map_or("", |x| x.name.as_str()),
+                schema.map_or("", |x| x.encoding.as_str()),
+                schema.map_or(&[][..], |x| &x.data[..]),
+            ),
+            message_encoding: &self.channel.message_encoding,
+            data: &self.data,
+        }
+    }
+}
+
 /// Counts kept while reading.
 #[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
 pub struct McapReadStats {
