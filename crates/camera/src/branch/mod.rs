@@ -176,7 +176,7 @@ mod tests {
             let cam = StereoCamera::centered(600.0, 0.1, 130, 145);
             // Tolerance 0: a vertex at every bend of the digital line, so radii are sampled
             // all along the arms.
-            let fine = ModelParams {
+            let fine = BranchModelParams {
                 polyline_tolerance_px: 0.0,
                 ..Default::default()
             };
@@ -239,7 +239,7 @@ mod tests {
             &disp,
             &m.pixels,
             &cam,
-            &ModelParams::default(),
+            &BranchModelParams::default(),
         );
         assert!(!model.pieces.is_empty());
         for (i, piece) in model.pieces.iter().enumerate() {

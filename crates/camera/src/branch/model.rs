@@ -5,7 +5,7 @@
 
 use super::disparity::DisparityMap;
 use super::graph::SkeletonBranch;
-use super::params::{ModelParams, StereoCamera};
+use super::params::{BranchModelParams, StereoCamera};
 use crate::geometry::{frustum, polyline, TriMesh, Vec2, Vec3};
 use crate::imaging::DistanceMap;
 
@@ -103,7 +103,7 @@ pub fn build_model(
     disparity: &DisparityMap,
     mask: &[bool],
     camera: &StereoCamera,
-    p: &ModelParams,
+    p: &BranchModelParams,
 ) -> BranchModel {
     let mut model = BranchModel::default();
     let mut buf = Vec::new();

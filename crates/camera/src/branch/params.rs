@@ -192,22 +192,22 @@ pub struct MaskParams {
 /// Skeleton: Yokoi thinning, then spur pruning (paper §2.1–2.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct SkeletonParams {
+pub struct BranchSkeletonParams {
     /// End branches (one end point, one branch point) with fewer pixels than this are
     /// "false branches" and removed, pixels. Default 15 (paper §2.2).
     pub min_branch_px: usize,
 }
 
-impl Default for SkeletonParams {
+impl Default for BranchSkeletonParams {
     fn default() -> Self {
-        SkeletonParams { min_branch_px: 15 }
+        BranchSkeletonParams { min_branch_px: 15 }
     }
 }
 
 /// Branch model: polyline pieces, radii, 3D points (paper §2, §4).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct ModelParams {
+pub struct BranchModelParams {
     /// Multi-segment approximation: a skeleton branch is split at its farthest pixel while
     /// that pixel lies farther than this from the chord, pixels. The paper gives no value;
     /// default 2.0 (a fifth of a typical 10 px branch width).
@@ -219,9 +219,9 @@ pub struct ModelParams {
     pub disparity_radius_px: usize,
 }
 
-impl Default for ModelParams {
+impl Default for BranchModelParams {
     fn default() -> Self {
-        ModelParams {
+        BranchModelParams {
             polyline_tolerance_px: 2.0,
             disparity_radius_px: 3,
         }
@@ -237,9 +237,9 @@ pub struct BranchParams {
     /// Mask stage (Otsu), used only without a mask image.
     pub mask: MaskParams,
     /// Thinning and pruning stage.
-    pub skeleton: SkeletonParams,
+    pub skeleton: BranchSkeletonParams,
     /// Polyline, radius and 3D stage.
-    pub model: ModelParams,
+    pub model: BranchModelParams,
 }
 
 impl BranchParams {

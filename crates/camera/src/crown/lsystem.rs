@@ -21,7 +21,7 @@
 //! child's direction, so interpreting the string from the main trunk's base with
 //! `H = +z, L = +x, U = +y` reproduces the skeleton's end points.
 
-use super::params::ModelParams;
+use super::params::CrownModelParams;
 use super::skeleton::Skeleton;
 use crate::geometry::{frustum, TriMesh, Vec3};
 use crate::{Error, Result};
@@ -134,7 +134,7 @@ pub struct CrownModel {
 }
 
 /// Writes the skeleton as a bracketed L-system string (see the module docs).
-pub fn skeleton_to_lsystem(skeleton: &Skeleton, params: &ModelParams) -> String {
+pub fn skeleton_to_lsystem(skeleton: &Skeleton, params: &CrownModelParams) -> String {
     let n = skeleton.trunks.len();
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
     for t in &skeleton.trunks {
@@ -161,7 +161,7 @@ fn write_trunk(
     children: &[Vec<usize>],
     id: usize,
     mut turtle: Turtle,
-    p: &ModelParams,
+    p: &CrownModelParams,
     r0: f64,
     leaf: f64,
     out: &mut String,
@@ -328,7 +328,7 @@ pub const BARK_RGB: [u8; 3] = [110, 78, 48];
 pub const LEAF_RGB: [u8; 3] = [58, 140, 52];
 
 /// The skeleton's model: L-system string, turtle drawing and mesh.
-pub fn build_model(skeleton: &Skeleton, params: &ModelParams) -> Result<CrownModel> {
+pub fn build_model(skeleton: &Skeleton, params: &CrownModelParams) -> Result<CrownModel> {
     let lsystem = skeleton_to_lsystem(skeleton, params);
     let origin_m = skeleton.trunks.first().map_or(Vec3::zeros(), |t| t.start_m);
     let drawing = interpret(&lsystem, Turtle::upright(origin_m, 0.0))?;
@@ -364,7 +364,7 @@ pub fn build_model(skeleton: &Skeleton, params: &ModelParams) -> Result<CrownMod
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::crown::params::SkeletonParams;
+    use crate::crown::params::CrownSkeletonParams;
     use crate::crown::skeleton::build_skeleton;
 
     #[test]
@@ -393,9 +393,9 @@ mod tests {
                 )
             })
             .collect();
-        let s = build_skeleton(&pts, &SkeletonParams::default()).unwrap();
+        let s = build_skeleton(&pts, &CrownSkeletonParams::default()).unwrap();
         assert_eq!(s.max_depth, 4);
-        let m = build_model(&s, &ModelParams::default()).unwrap();
+        let m = build_model(&s, &CrownModelParams::default()).unwrap();
         let ends: Vec<Vec3> = m.drawing.limbs.iter().map(|l| l.end_m).collect();
         for t in &s.trunks {
             assert!(

@@ -54,11 +54,11 @@ pub use depth::CrownPoint;
 pub use lsystem::CrownModel;
 pub use matching::{MatchSet, RegionMatch};
 pub use params::{
-    CrownParams, InputParams, MatchParams, ModelParams, PixelRect, RegionParams, SkeletonParams,
-    StereoRig,
+    CrownModelParams, CrownParams, CrownSkeletonParams, InputParams, MatchParams, PixelRect,
+    RegionParams, StereoRig,
 };
 pub use regions::{FeatureRegion, FeatureRegions, RegionSizeStats};
-pub use skeleton::{Skeleton, TreeFrame, Trunk};
+pub use skeleton::{Limb, Skeleton, TreeFrame};
 
 use crate::geometry::Vec3;
 use crate::{Error, Result};

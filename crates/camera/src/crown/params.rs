@@ -117,16 +117,16 @@ impl Default for MatchParams {
 
 /// Stage 5 — skeleton (Xu et al. §3.3 (i)–(v), Sun et al. §3.2).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SkeletonParams {
+pub struct CrownSkeletonParams {
     /// Angle between a new trunk and the trunk it grows from, radians. Papers: 30°.
     pub branch_angle_rad: f64,
     /// Deepest trunk level; the main trunk has depth 1. Papers: 4.
     pub max_depth: u32,
 }
 
-impl Default for SkeletonParams {
+impl Default for CrownSkeletonParams {
     fn default() -> Self {
-        SkeletonParams {
+        CrownSkeletonParams {
             branch_angle_rad: 30f64.to_radians(),
             max_depth: 4,
         }
@@ -136,7 +136,7 @@ impl Default for SkeletonParams {
 /// Stage 6 — L-system model geometry. The papers draw the model with OpenGL and give no
 /// dimensions; these are this crate's choices.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ModelParams {
+pub struct CrownModelParams {
     /// Base radius of the main trunk as a fraction of the tree height. Default 0.03.
     pub trunk_radius_fraction: f64,
     /// Radius of a trunk of depth `d + 1` relative to depth `d`. Default 0.6.
@@ -149,9 +149,9 @@ pub struct ModelParams {
     pub leaf_size_fraction: f64,
 }
 
-impl Default for ModelParams {
+impl Default for CrownModelParams {
     fn default() -> Self {
-        ModelParams {
+        CrownModelParams {
             trunk_radius_fraction: 0.03,
             child_radius_ratio: 0.6,
             tip_radius_ratio: 0.6,
@@ -171,9 +171,9 @@ pub struct CrownParams {
     /// Region matching.
     pub matching: MatchParams,
     /// Skeleton.
-    pub skeleton: SkeletonParams,
+    pub skeleton: CrownSkeletonParams,
     /// Model geometry.
-    pub model: ModelParams,
+    pub model: CrownModelParams,
 }
 
 use trunkline_core::validate::ensure as check;

@@ -20,7 +20,7 @@
 //! garbled sentence; only the depth limit of both papers is implemented.
 
 use super::depth::CrownPoint;
-use super::params::SkeletonParams;
+use super::params::CrownSkeletonParams;
 use crate::geometry::Vec3;
 use crate::{Error, Result};
 
@@ -47,9 +47,9 @@ impl TreeFrame {
     }
 }
 
-/// One trunk (limb) of the skeleton, tree frame.
+/// One limb of the skeleton (the main trunk or a branch segment), tree frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Trunk {
+pub struct Limb {
     /// Index in [`Skeleton::trunks`].
     pub id: usize,
     /// The trunk it grows from (`None` for the main trunk).
@@ -64,7 +64,7 @@ pub struct Trunk {
     pub point: usize,
 }
 
-impl Trunk {
+impl Limb {
     /// Length, metres.
     pub fn length_m(&self) -> f64 {
         (self.end_m - self.start_m).norm()
@@ -75,7 +75,7 @@ impl Trunk {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Skeleton {
     /// Trunks; `trunks[0]` is the main trunk.
-    pub trunks: Vec<Trunk>,
+    pub trunks: Vec<Limb>,
     /// Tree height `dz`, metres.
     pub height_m: f64,
     /// Deepest trunk level present.
@@ -111,7 +111,7 @@ fn branch_start(p: &Vec3, a: &Vec3, b: &Vec3, angle_rad: f64) -> Vec3 {
 /// Builds the skeleton of `points_m` (tree frame).
 ///
 /// Errors when there is no point or a point is not finite.
-pub fn build_skeleton(points_m: &[Vec3], params: &SkeletonParams) -> Result<Skeleton> {
+pub fn build_skeleton(points_m: &[Vec3], params: &CrownSkeletonParams) -> Result<Skeleton> {
     if points_m.is_empty() {
         return Err(Error::Input(
             "no 3D feature point: the skeleton needs at least one".into(),
@@ -125,7 +125,7 @@ pub fn build_skeleton(points_m: &[Vec3], params: &SkeletonParams) -> Result<Skel
         .expect("non-empty");
     let z_min = points_m.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
     let pt = points_m[top];
-    let mut trunks = vec![Trunk {
+    let mut trunks = vec![Limb {
         id: 0,
         parent: None,
         depth: 1,
@@ -141,7 +141,7 @@ pub fn build_skeleton(points_m: &[Vec3], params: &SkeletonParams) -> Result<Skel
             (i != top).then(|| (segment_distance(p, &trunks[0].start_m, &trunks[0].end_m), 0))
         })
         .collect();
-    let eligible = |t: &Trunk| t.depth < params.max_depth;
+    let eligible = |t: &Limb| t.depth < params.max_depth;
     if !eligible(&trunks[0]) {
         best.iter_mut().for_each(|b| *b = None);
     }
@@ -159,7 +159,7 @@ pub fn build_skeleton(points_m: &[Vec3], params: &SkeletonParams) -> Result<Skel
         if (p - start).norm() <= 1e-12 * (1.0 + p.norm()) {
             continue; // on the trunk already
         }
-        let t = Trunk {
+        let t = Limb {
             id: trunks.len(),
             parent: Some(parent),
             depth: pa.depth + 1,
@@ -200,7 +200,7 @@ mod tests {
             Vec3::new(3.0, 0.0, 5.5),
             Vec3::new(0.0, 0.0, 0.0),
         ];
-        let s = build_skeleton(&pts, &SkeletonParams::default()).unwrap();
+        let s = build_skeleton(&pts, &CrownSkeletonParams::default()).unwrap();
         assert_eq!(s.height_m, 10.0);
         let main = s.trunks[0];
         assert_eq!(
@@ -228,9 +228,9 @@ mod tests {
         for max_depth in [1, 2, 4] {
             let s = build_skeleton(
                 &pts,
-                &SkeletonParams {
+                &CrownSkeletonParams {
                     max_depth,
-                    ..SkeletonParams::default()
+                    ..CrownSkeletonParams::default()
                 },
             )
             .unwrap();
@@ -240,11 +240,14 @@ mod tests {
                 assert!(s.trunks[t.parent.unwrap()].depth < t.depth);
             }
         }
-        assert!(build_skeleton(&[], &SkeletonParams::default()).is_err());
-        assert!(
-            build_skeleton(&[Vec3::new(f64::NAN, 0.0, 0.0)], &SkeletonParams::default()).is_err()
-        );
-        let one = build_skeleton(&[Vec3::new(1.0, 2.0, 3.0)], &SkeletonParams::default()).unwrap();
+        assert!(build_skeleton(&[], &CrownSkeletonParams::default()).is_err());
+        assert!(build_skeleton(
+            &[Vec3::new(f64::NAN, 0.0, 0.0)],
+            &CrownSkeletonParams::default()
+        )
+        .is_err());
+        let one =
+            build_skeleton(&[Vec3::new(1.0, 2.0, 3.0)], &CrownSkeletonParams::default()).unwrap();
         assert_eq!((one.trunks.len(), one.height_m), (1, 0.0));
     }
 }
