@@ -227,7 +227,11 @@ fn non_finite_landmarks_are_an_error() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(2);
     let mut a = random_forest(&mut rng, 5, 10.0);
     a[2].bottom_m.x = f64::NAN;
-    assert!(register(&a, &a[..4], &RegisterParams::default()).is_err());
+    let e = register(&a, &a[..4], &RegisterParams::default()).unwrap_err();
+    assert!(
+        matches!(&e, trunkline::Error::NonFinite { what } if what.starts_with("landmark 2 of scan A")),
+        "{e}"
+    );
 }
 
 /// A short simulated drive (12 scans, ~10 m): odometry stays within 2 % of the path.

@@ -6,7 +6,10 @@
 use std::path::PathBuf;
 
 /// Everything that can go wrong in trunkline.
+///
+/// New variants may be added; match with a wildcard arm.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// The operating system refused a read or write.
     #[error("{}: {source}", path.display())]
@@ -36,6 +39,29 @@ pub enum Error {
     /// Input data handed to the library (not a file) is unusable.
     #[error("invalid input: {0}")]
     Input(String),
+    /// A value handed to the library (a coordinate, a pose, a landmark) is NaN or
+    /// infinite.
+    #[error("invalid input: {what} is not finite")]
+    NonFinite {
+        /// What is not finite, in words.
+        what: String,
+    },
+    /// Input that must hold something (an image, a mask, a set of points) holds nothing.
+    #[error("invalid input: {what}")]
+    Empty {
+        /// What is empty and what follows, in words.
+        what: String,
+    },
+    /// Two images (or an image and its mask) that must have one size do not.
+    #[error("invalid input: {what}: {}×{} and {}×{}", expected.0, expected.1, got.0, got.1)]
+    SizeMismatch {
+        /// Which images.
+        what: String,
+        /// Width and height of the first, pixels.
+        expected: (u32, u32),
+        /// Width and height of the second, pixels.
+        got: (u32, u32),
+    },
     /// Rows were pushed out of order into a streaming extractor.
     #[error("row {got} pushed after row {last}: rows must come in one monotonic order")]
     RowOrder {

@@ -130,7 +130,9 @@ pub fn simulate(
             .iter()
             .all(|v| v.is_finite())
     {
-        return Err(Error::Input("world_from_sensor is not finite".into()));
+        return Err(Error::NonFinite {
+            what: "world_from_sensor".into(),
+        });
     }
     let (max_r, min_r) = (sensor.max_range_m(), sensor.min_range_m());
     if !(max_r.is_finite() && min_r.is_finite() && min_r >= 0.0 && max_r > min_r) {

@@ -67,7 +67,9 @@ pub fn require_foreground(mask: &BinaryImage) -> Result<()> {
     if mask.pixels.iter().any(|&p| p) {
         Ok(())
     } else {
-        Err(Error::Input("branch mask has no foreground pixel".into()))
+        Err(Error::Empty {
+            what: "branch mask has no foreground pixel".into(),
+        })
     }
 }
 

@@ -91,14 +91,16 @@ pub fn prepare(
 ) -> Result<PreparedPair> {
     let (w, h) = image1.dimensions();
     if w == 0 || h == 0 {
-        return Err(Error::Input("image 1 is empty".into()));
+        return Err(Error::Empty {
+            what: "image 1 is empty".into(),
+        });
     }
     if image2.dimensions() != (w, h) {
-        return Err(Error::Input(format!(
-            "the two images differ in size: {w}×{h} and {}×{}",
-            image2.width(),
-            image2.height()
-        )));
+        return Err(Error::SizeMismatch {
+            what: "the two images differ in size".into(),
+            expected: (w, h),
+            got: image2.dimensions(),
+        });
     }
     if let Some(m) = mask {
         if m.dimensions() != (w, h) {
@@ -135,10 +137,11 @@ pub fn prepare(
     };
     if let Some(m) = &mask {
         if m.as_raw().iter().all(|&v| v == 0) {
-            return Err(Error::Input(
-                "the crown mask has no foreground pixel (in the crop): nothing to reconstruct"
-                    .into(),
-            ));
+            return Err(Error::Empty {
+                what:
+                    "the crown mask has no foreground pixel (in the crop): nothing to reconstruct"
+                        .into(),
+            });
         }
     }
     Ok(PreparedPair {
@@ -183,12 +186,22 @@ mod tests {
             Err(Error::Param { .. })
         ));
         let b = RgbImage::new(6, 5);
-        assert!(prepare(&a, &b, None, &InputParams::default())
-            .unwrap_err()
-            .to_string()
-            .contains("differ in size"));
+        let e = prepare(&a, &b, None, &InputParams::default()).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::SizeMismatch {
+                    expected: (6, 4),
+                    got: (6, 5),
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("differ in size: 6×4 and 6×5"), "{e}");
         let black = GrayImage::new(6, 4);
         let e = prepare(&a, &a, Some(&black), &InputParams::default()).unwrap_err();
+        assert!(matches!(e, Error::Empty { .. }), "{e}");
         assert!(e.to_string().contains("no foreground"), "{e}");
         let small = GrayImage::new(3, 3);
         assert!(prepare(&a, &a, Some(&small), &InputParams::default()).is_err());

@@ -113,12 +113,14 @@ fn branch_start(p: &Vec3, a: &Vec3, b: &Vec3, angle_rad: f64) -> Vec3 {
 /// Errors when there is no point or a point is not finite.
 pub fn build_skeleton(points_m: &[Vec3], params: &CrownSkeletonParams) -> Result<Skeleton> {
     if points_m.is_empty() {
-        return Err(Error::Input(
-            "no 3D feature point: the skeleton needs at least one".into(),
-        ));
+        return Err(Error::Empty {
+            what: "no 3D feature point: the skeleton needs at least one".into(),
+        });
     }
     if !points_m.iter().all(|p| p.iter().all(|v| v.is_finite())) {
-        return Err(Error::Input("a 3D feature point is not finite".into()));
+        return Err(Error::NonFinite {
+            what: "a 3D feature point".into(),
+        });
     }
     let top = (0..points_m.len())
         .max_by(|&i, &j| points_m[i].z.total_cmp(&points_m[j].z))

@@ -122,9 +122,9 @@ pub fn register(a: &[Landmark], b: &[Landmark], params: &RegisterParams) -> Resu
     params.validate()?;
     for (name, set) in [("A", a), ("B", b)] {
         if let Some(i) = set.iter().position(|l| !landmark_is_finite(l)) {
-            return Err(Error::Input(format!(
-                "landmark {i} of scan {name} is not finite or has no direction"
-            )));
+            return Err(Error::NonFinite {
+                what: format!("landmark {i} of scan {name} (or it has no direction)"),
+            });
         }
     }
     let dp = &params.degeneracy;
