@@ -11,5 +11,11 @@ fn main() {
             default_hook(info);
         }
     }));
+    // Ctrl-C or SIGTERM: delete the temporary files of outputs not yet published, so an
+    // interrupted run leaves nothing behind, and exit as a shell expects (128 + SIGINT).
+    let _ = ctrlc::set_handler(|| {
+        trunkline::io::atomic::remove_pending();
+        std::process::exit(130);
+    });
     std::process::exit(cli::main());
 }

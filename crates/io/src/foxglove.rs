@@ -226,7 +226,7 @@ pub fn scene_update(s: &SceneScan<'_>) -> SceneUpdate {
 /// Streams landmark scenes into an MCAP file; atomic (see the module docs).
 pub struct LandmarkMcapWriter {
     path: PathBuf,
-    tmp: tempfile::NamedTempFile,
+    tmp: super::atomic::PendingFile,
     writer: mcap::Writer<BufWriter<File>>,
     scene_channel: u16,
     trunk_channel: u16,
