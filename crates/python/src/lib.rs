@@ -48,6 +48,24 @@ fn py_err(py: Python<'_>, e: &Error) -> PyErr {
     }
 }
 
+/// Runs `f` on a worker of the crate's rayon pool (sized like rayon's global pool, by
+/// `RAYON_NUM_THREADS` or the cores). The pipeline's parallel loops then run on the
+/// pool's own threads as they do in the command line, instead of a Python thread
+/// handing every batch of sections over to the pool and waiting.
+fn on_pool<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    static POOL: std::sync::OnceLock<Option<rayon::ThreadPool>> = std::sync::OnceLock::new();
+    let pool = POOL.get_or_init(|| {
+        rayon::ThreadPoolBuilder::new()
+            .thread_name(|i| format!("trunkline-{i}"))
+            .build()
+            .ok()
+    });
+    match pool {
+        Some(p) if rayon::current_thread_index().is_none() => p.install(f),
+        _ => f(),
+    }
+}
+
 /// Pipeline parameters (TOML in and out), defaults from the paper.
 #[pyclass(name = "Params", module = "trunkline._trunkline", from_py_object)]
 #[derive(Clone)]
@@ -445,11 +463,13 @@ fn extract_file(
         messages,
     )?;
     py.detach(|| {
-        if is_mcap(&path) {
-            extract_mcap_file(&path, &opts, &params)
-        } else {
-            extract_las_file(&path, &opts.read, &params)
-        }
+        on_pool(|| {
+            if is_mcap(&path) {
+                extract_mcap_file(&path, &opts, &params)
+            } else {
+                extract_las_file(&path, &opts.read, &params)
+            }
+        })
     })
     .map_err(|e| py_err(py, &e))
 }
@@ -566,20 +586,30 @@ impl<'py> Xyz<'py> {
     }
 
     /// Calls `f(i, x, y, z)` per point, coordinates relative to `origin`, in f64.
-    fn for_each(&self, origin: [f64; 3], mut f: impl FnMut(usize, f64, f64, f64)) {
-        let [ox, oy, oz] = origin;
+    fn for_each(&self, origin: [f64; 3], f: impl FnMut(usize, f64, f64, f64)) {
         match self {
-            Xyz::F64(a) => {
-                for (i, r) in a.as_array().outer_iter().enumerate() {
-                    f(i, r[0] - ox, r[1] - oy, r[2] - oz);
-                }
-            }
-            Xyz::F32(a) => {
-                for (i, r) in a.as_array().outer_iter().enumerate() {
-                    f(i, r[0] as f64 - ox, r[1] as f64 - oy, r[2] as f64 - oz);
-                }
-            }
+            Xyz::F64(a) => each_point(a.as_array(), origin, f),
+            Xyz::F32(a) => each_point(a.as_array(), origin, f),
         }
+    }
+}
+
+/// The rows of an (N, 3) view in order: one pass over a C-contiguous buffer, else
+/// element by element through the strides (no copy either way).
+fn each_point<T: Copy + Into<f64>>(
+    v: numpy::ndarray::ArrayView2<'_, T>,
+    [ox, oy, oz]: [f64; 3],
+    mut f: impl FnMut(usize, f64, f64, f64),
+) {
+    if let Some(s) = v.as_slice() {
+        for (i, p) in s.chunks_exact(3).enumerate() {
+            f(i, p[0].into() - ox, p[1].into() - oy, p[2].into() - oz);
+        }
+        return;
+    }
+    let (cx, cy, cz) = (v.column(0), v.column(1), v.column(2));
+    for (i, ((x, y), z)) in cx.iter().zip(cy.iter()).zip(cz.iter()).enumerate() {
+        f(i, (*x).into() - ox, (*y).into() - oy, (*z).into() - oz);
     }
 }
 
@@ -746,9 +776,11 @@ fn extract_points(
     scan.timestamp_s = timestamp;
     let (ex, elapsed) = py
         .detach(|| {
-            let t0 = Instant::now();
-            trunkline_core::trunk::extract(&scan, &params)
-                .map(|ex| (ex, t0.elapsed().as_secs_f64()))
+            on_pool(|| {
+                let t0 = Instant::now();
+                trunkline_core::trunk::extract(&scan, &params)
+                    .map(|ex| (ex, t0.elapsed().as_secs_f64()))
+            })
         })
         .map_err(|e| py_err(py, &e))?;
     Ok(PyExtraction::single(
@@ -834,7 +866,8 @@ impl PyExtractor {
                 .push(Point::new(x as f32, y as f32, z as f32, index, c));
         });
         let row = &self.row;
-        py.detach(|| ex.push_row(row)).map_err(|e| py_err(py, &e))?;
+        py.detach(|| on_pool(|| ex.push_row(row)))
+            .map_err(|e| py_err(py, &e))?;
         self.next_row = index.wrapping_add(1);
         Ok(())
     }
@@ -844,7 +877,7 @@ impl PyExtractor {
         let Some(ex) = self.inner.take() else {
             return Err(PyRuntimeError::new_err("finish called twice"));
         };
-        let ex = py.detach(|| ex.finish());
+        let ex = py.detach(|| on_pool(|| ex.finish()));
         let elapsed = ex.stats.timings.total_s();
         let record = ScanRecord::new(0, self.timestamp_s, self.origin_m, &ex, elapsed);
         Ok(PyExtraction {
@@ -943,18 +976,20 @@ fn register_scans<'py>(
             topics,
             None,
         )?;
-        py.detach(|| -> Result<_, Error> {
-            let sa = read_scan(&pa, a_index, &opts)?;
-            let sb = read_scan(&pb, b_index, &opts)?;
-            let ea = trunkline_core::trunk::extract(&sa, &params)
-                .map_err(|e| Error::format(&pa, e.to_string()))?;
-            let eb = trunkline_core::trunk::extract(&sb, &params)
-                .map_err(|e| Error::format(&pb, e.to_string()))?;
-            let la = landmarks_from_scan(&sa, &ea.trunks);
-            let lb = landmarks_from_scan(&sb, &eb.trunks);
-            let mut r = register(&la, &lb, &rp)?;
-            r.a_from_b = shift(sa.origin_m) * r.a_from_b * shift(sb.origin_m).inverse();
-            Ok(r)
+        py.detach(|| {
+            on_pool(|| -> Result<_, Error> {
+                let sa = read_scan(&pa, a_index, &opts)?;
+                let sb = read_scan(&pb, b_index, &opts)?;
+                let ea = trunkline_core::trunk::extract(&sa, &params)
+                    .map_err(|e| Error::format(&pa, e.to_string()))?;
+                let eb = trunkline_core::trunk::extract(&sb, &params)
+                    .map_err(|e| Error::format(&pb, e.to_string()))?;
+                let la = landmarks_from_scan(&sa, &ea.trunks);
+                let lb = landmarks_from_scan(&sb, &eb.trunks);
+                let mut r = register(&la, &lb, &rp)?;
+                r.a_from_b = shift(sa.origin_m) * r.a_from_b * shift(sb.origin_m).inverse();
+                Ok(r)
+            })
         })
         .map_err(|e| py_err(py, &e))?
     };

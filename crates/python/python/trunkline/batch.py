@@ -9,9 +9,9 @@ a task that Dask re-runs after a worker died is still written once. A task that 
 
 One machine::
 
-    from dask.distributed import Client, LocalCluster
-    from trunkline.batch import extract_batch
-    with Client(LocalCluster(n_workers=4, threads_per_worker=1)) as client:
+    from dask.distributed import Client
+    from trunkline.batch import extract_batch, local_cluster
+    with Client(local_cluster(n_workers=4, threads_per_worker=1)) as client:
         report = extract_batch(["scans/"], "trunks.parquet", client=client)
 
 Many machines: start ``dask scheduler`` on one and ``dask worker tcp://HOST:8786`` on
@@ -176,9 +176,9 @@ def extract_batch(
     t0 = time.perf_counter()
     own = client is None
     if own:
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client
 
-        client = Client(LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"))
+        client = Client(local_cluster(2, 1))
     try:
         cross = bool(options.pop("cross_lines", False))
         p = trunkline._params(params, cross)
@@ -225,6 +225,21 @@ def extract_batch(
             cluster.close()
 
 
+def local_cluster(n_workers: int = 2, threads_per_worker: int = 1):
+    """A ``LocalCluster`` of worker processes whose Rust thread pools (rayon, which
+    fits closed tree sections in parallel) have ``threads_per_worker`` threads, so
+    ``n_workers * threads_per_worker`` threads run in all."""
+    from dask.distributed import LocalCluster
+
+    return LocalCluster(
+        n_workers=n_workers,
+        threads_per_worker=threads_per_worker,
+        processes=True,
+        dashboard_address=":0",
+        env={"RAYON_NUM_THREADS": str(threads_per_worker)},
+    )
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     ap = argparse.ArgumentParser(
         prog="python -m trunkline.batch",
@@ -244,12 +259,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--report", help="also write the report as JSON here")
     a = ap.parse_args(argv)
 
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     if a.scheduler:
         client = Client(a.scheduler)
     else:
-        client = Client(LocalCluster(n_workers=a.workers, threads_per_worker=a.threads_per_worker, processes=True, dashboard_address=":0"))
+        client = Client(local_cluster(a.workers, a.threads_per_worker))
     options: Dict[str, Any] = {"cross_lines": a.cross_lines}
     if a.origin:
         options["origin"] = a.origin
