@@ -338,7 +338,7 @@ fn extract_mcap_file(
 ) -> Result<PyExtraction, Error> {
     let mopts = McapReadOptions {
         topics: opts.topics.clone(),
-        scan: opts.read.clone(),
+        scan: opts.read,
         ..McapReadOptions::default()
     };
     let mut reader = McapScanReader::open(path, &mopts)?;
@@ -902,7 +902,7 @@ fn read_scan(path: &Path, index: usize, opts: &FileOptions) -> Result<Scan, Erro
     }
     let mopts = McapReadOptions {
         topics: opts.topics.clone(),
-        scan: opts.read.clone(),
+        scan: opts.read,
         ..McapReadOptions::default()
     };
     let reader = McapScanReader::open(path, &mopts)?;
