@@ -65,6 +65,15 @@ def cli_report(d: Path, threads: int):
     return wall, rows
 
 
+def cli_extract(d: Path, threads: int):
+    files = sorted(str(p) for p in d.glob("*.laz"))
+    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+    t0 = time.perf_counter()
+    out = subprocess.run([CLI, "extract", *files, "--format", "csv"], capture_output=True, text=True,
+                         check=True, env=env).stdout
+    return time.perf_counter() - t0, len(out.splitlines()) - 1
+
+
 def dask_batch(d: Path, workers: int):
     t0 = time.perf_counter()
     cluster = local_cluster(workers, 1)
@@ -97,12 +106,15 @@ def main():
     n = len(list(a.scans.glob("*.laz")))
     cw, crows = cli_report(a.scans, a.workers)
     print(f"CLI report, {n} scans, RAYON_NUM_THREADS={a.workers}: {cw:.2f} s, {crows} trunks")
+    ew, erows = cli_extract(a.scans, a.workers)
+    print(f"CLI extract --format csv, {n} scans, RAYON_NUM_THREADS={a.workers}: {ew:.2f} s, {erows} trunks")
     b = dask_batch(a.scans, a.workers)
     print(f"Dask {a.workers} workers x 1 thread: cluster start {b['start_s']:.2f} s, batch {b['batch_s']:.2f} s "
-          f"({b['batch_s'] / cw:.2f}x CLI; with start {(b['batch_s'] + b['start_s']) / cw:.2f}x), "
+          f"({b['batch_s'] / cw:.2f}x report, {b['batch_s'] / ew:.2f}x extract; with start "
+          f"{(b['batch_s'] + b['start_s']) / cw:.2f}x report, {(b['batch_s'] + b['start_s']) / ew:.2f}x extract), "
           f"{b['rows']} Parquet rows (CLI {crows}), failures {b['failures']}, worker peak RSS MB "
           + ", ".join(f"{v:.0f}" for v in b["worker_peak_rss_mb"].values()))
-    return 0 if b["rows"] == crows else 1
+    return 0 if b["rows"] == crows == erows else 1
 
 
 if __name__ == "__main__":
