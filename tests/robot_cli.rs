@@ -245,7 +245,8 @@ fn unorganised_cloud_prints_the_derived_grid() {
     assert!(o.status.success(), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
-        e.contains("virtual rows (spinning)") && e.contains("from the cloud's own spacing"),
+        e.contains("virtual rows (spinning, chosen from the cloud")
+            && e.contains("from the cloud's own spacing"),
         "{e}"
     );
 }

@@ -18,8 +18,10 @@ pub struct ScanInput {
     /// Column step of virtual rows, degrees [default: from the cloud's own spacing].
     #[arg(long, value_name = "DEG")]
     pub col_step_deg: Option<f64>,
-    /// Angle convention of virtual rows: `spinning` (elevation × azimuth) or `nodding`.
-    #[arg(long, value_name = "KIND", default_value = "spinning")]
+    /// Angle convention of virtual rows: `spinning` (elevation × azimuth), `nodding` (nod
+    /// angle × in-plane angle) or `auto`: the one whose range image holds the cloud best
+    /// (most points one per cell, continuing into their row neighbour).
+    #[arg(long, value_name = "KIND", default_value = "auto")]
     pub projection: String,
     /// Build virtual rows even when the file has row/column dimensions.
     #[arg(long)]
@@ -30,9 +32,12 @@ impl ScanInput {
     pub fn read_options(&self) -> Result<ReadOptions> {
         let origin_m = parse_xyz(&self.origin).context("--origin")?;
         let projection = match self.projection.as_str() {
-            "spinning" => Projection::Spinning,
-            "nodding" => Projection::Nodding,
-            other => bail!("--projection: expected `spinning` or `nodding`, got `{other}`"),
+            "auto" => None,
+            "spinning" => Some(Projection::Spinning),
+            "nodding" => Some(Projection::Nodding),
+            other => {
+                bail!("--projection: expected `auto`, `spinning` or `nodding`, got `{other}`")
+            }
         };
         let step = |v: Option<f64>, name: &str| -> Result<Option<f64>> {
             match v {

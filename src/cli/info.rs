@@ -53,6 +53,22 @@ pub fn run(args: InfoArgs) -> Result<()> {
                 g.col_step_rad.to_degrees()
             );
         }
+        if let Some(ch) = &read.virtual_choice {
+            for (tag, c) in
+                std::iter::once(("chosen", &ch.chosen)).chain(ch.other.iter().map(|o| ("other", o)))
+            {
+                println!(
+                    "  {tag:<11} {} projection: row step {:.4} deg, column step {:.4} deg, {:.1}% of points kept, {:.1}% continuing into the next column, {:.1}% of rows occupied, coherence {:.3}",
+                    super::robot::projection_name(c.grid.projection),
+                    c.grid.row_step_rad.to_degrees(),
+                    c.grid.col_step_rad.to_degrees(),
+                    c.coherence.kept_share * 100.0,
+                    c.coherence.continuous_share * 100.0,
+                    c.coherence.row_share * 100.0,
+                    c.coherence.score
+                );
+            }
+        }
         println!(
             "  bounds      x {:.3}..{:.3}  y {:.3}..{:.3}  z {:.3}..{:.3} m",
             b[0], b[3], b[1], b[4], b[2], b[5]

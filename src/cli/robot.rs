@@ -16,14 +16,14 @@ use trunkline::geometry::{frustum, TriMesh, Vec3};
 use trunkline::io::foxglove::{
     pointcloud2_schema, seconds_to_ns, LandmarkMcapWriter, PassThrough, SceneScan,
 };
-use trunkline::io::landmarks::{ScanRecord, SourceRecord};
+use trunkline::io::landmarks::{ScanRecord, SourceRecord, VirtualRowsRecord};
 use trunkline::io::mcap::{McapReadOptions, McapScan, McapScanReader};
 use trunkline::io::pointcloud2::{
     encode_pointcloud2, pointcloud2_from_scan, CloudEncoding, CloudRows,
 };
 use trunkline::io::{LasScan, ReadOptions};
 use trunkline::params::Params;
-use trunkline::scan::{Projection, VirtualGrid};
+use trunkline::scan::{GridChoice, Projection};
 use trunkline::trunk::Extraction;
 
 /// What the inputs gave.
@@ -46,33 +46,72 @@ pub fn is_mcap(path: &Path) -> bool {
     }
 }
 
-fn projection_name(p: Projection) -> &'static str {
+pub fn projection_name(p: Projection) -> &'static str {
     match p {
         Projection::Spinning => "spinning",
         Projection::Nodding => "nodding",
     }
 }
 
-/// Prints (stderr) the virtual-row grid when its steps were derived from the cloud.
-pub fn note_grid(what: &str, grid: &VirtualGrid, opts: &ReadOptions, ring_only: bool) {
-    if ring_only {
-        if opts.col_step_rad.is_none() {
-            eprintln!(
-                "trunkline: {what}: rows from the ring field, columns by azimuth: column step {:.4}° \
-                 from the cloud's own spacing (set --col-step-deg to override)",
-                grid.col_step_rad.to_degrees()
-            );
-        }
-        return;
-    }
-    if opts.row_step_rad.is_none() || opts.col_step_rad.is_none() {
+/// Below this share of the points kept in cells of their own, the virtual rows are
+/// reported as doubtful: most of the cloud would not reach the pipeline.
+const KEPT_SHARE_WARNING: f64 = 0.5;
+
+/// Prints (stderr) the column step of rows rebuilt from a ring field, when it was
+/// derived from the cloud.
+pub fn note_rings(what: &str, col_step_rad: f64, opts: &ReadOptions) {
+    if opts.col_step_rad.is_none() {
         eprintln!(
-            "trunkline: {what}: virtual rows ({}) from origin {:?}: row step {:.4}°, column step {:.4}° \
-             from the cloud's own spacing (set --row-step-deg/--col-step-deg to override)",
-            projection_name(grid.projection),
-            grid.origin_m,
-            grid.row_step_rad.to_degrees(),
-            grid.col_step_rad.to_degrees()
+            "trunkline: {what}: rows from the ring field, columns by azimuth: column step {:.4}° \
+             from the cloud's own spacing (set --col-step-deg to override)",
+            col_step_rad.to_degrees()
+        );
+    }
+}
+
+/// Prints (stderr) the virtual-row grid when anything of it was chosen from the cloud,
+/// and a warning when most points fall out of the rows.
+pub fn note_virtual(what: &str, choice: &GridChoice) {
+    let g = &choice.chosen.grid;
+    let c = &choice.chosen.coherence;
+    if choice.projection_from_cloud || choice.steps_from_cloud {
+        let how = if choice.projection_from_cloud {
+            match &choice.other {
+                Some(o) => format!(
+                    "chosen from the cloud; {} would keep {:.1}% of the points, coherence {:.2}",
+                    projection_name(o.grid.projection),
+                    o.coherence.kept_share * 100.0,
+                    o.coherence.score
+                ),
+                None => "the only one whose steps the cloud gives".to_string(),
+            }
+        } else {
+            "as given".to_string()
+        };
+        eprintln!(
+            "trunkline: {what}: virtual rows ({}, {how}) from origin {:?}: row step {:.4}°, \
+             column step {:.4}°{}; {:.1}% of the points kept one per cell, coherence {:.2} \
+             (set --projection, --row-step-deg, --col-step-deg to override)",
+            projection_name(g.projection),
+            g.origin_m,
+            g.row_step_rad.to_degrees(),
+            g.col_step_rad.to_degrees(),
+            if choice.steps_from_cloud {
+                " from the cloud's own spacing"
+            } else {
+                ""
+            },
+            c.kept_share * 100.0,
+            c.score
+        );
+    }
+    if c.kept_share < KEPT_SHARE_WARNING {
+        eprintln!(
+            "trunkline: warning: {what}: only {:.1}% of the points fall in virtual-row cells of \
+             their own; the rest are dropped. The cloud may not be one scan seen from origin {:?} \
+             (check --origin), or the grid does not fit it (check --projection and the steps)",
+            c.kept_share * 100.0,
+            g.origin_m
         );
     }
 }
@@ -85,24 +124,22 @@ pub fn extract_las(
 ) -> Result<(SourceRecord, LasScan, Extraction)> {
     let opts = input.read_options()?;
     let read = trunkline::io::read_las(path, &opts)?;
-    if let Some(g) = &read.grid {
-        let ring_only =
-            read.scan.row_source == trunkline::scan::RowSource::Virtual && g.row_step_rad == 0.0;
-        note_grid(&path.display().to_string(), g, &opts, ring_only);
+    let what = path.display().to_string();
+    match (&read.virtual_choice, &read.grid) {
+        (Some(choice), _) => note_virtual(&what, choice),
+        (None, Some(g)) => note_rings(&what, g.col_step_rad, &opts),
+        (None, None) => {}
     }
     let t0 = Instant::now();
     let ex = trunkline::trunk::extract(&read.scan, params)
         .with_context(|| format!("{}", path.display()))?;
     let elapsed = t0.elapsed().as_secs_f64();
+    let mut scan_record =
+        ScanRecord::new(0, read.scan.timestamp_s, read.scan.origin_m, &ex, elapsed);
+    scan_record.virtual_rows = read.virtual_choice.as_ref().map(VirtualRowsRecord::new);
     let record = SourceRecord {
         source: path.display().to_string(),
-        scans: vec![ScanRecord::new(
-            0,
-            read.scan.timestamp_s,
-            read.scan.origin_m,
-            &ex,
-            elapsed,
-        )],
+        scans: vec![scan_record],
     };
     Ok((record, read, ex))
 }
@@ -268,22 +305,18 @@ fn extract_mcap(
             if !noted.contains(&s.topic) {
                 noted.push(s.topic.clone());
                 let what = format!("{} topic {}", path.display(), s.topic);
-                match s.cloud.rows {
-                    CloudRows::Virtual(g) => note_grid(&what, &g, &opts.scan, false),
-                    CloudRows::Rings { col_step_rad } => {
-                        let g = VirtualGrid {
-                            projection: Projection::Spinning,
-                            origin_m: opts.scan.origin_m,
-                            row_step_rad: 0.0,
-                            col_step_rad,
-                        };
-                        note_grid(&what, &g, &opts.scan, true)
+                match (&s.cloud.virtual_choice, s.cloud.rows) {
+                    (Some(choice), _) => note_virtual(&what, choice),
+                    (None, CloudRows::Rings { col_step_rad }) => {
+                        note_rings(&what, col_step_rad, &opts.scan)
                     }
-                    CloudRows::Organised => {}
+                    _ => {}
                 }
             }
             let scan = &s.cloud.scan;
-            let record = ScanRecord::new(s.index, scan.timestamp_s, scan.origin_m, &ex, elapsed);
+            let mut record =
+                ScanRecord::new(s.index, scan.timestamp_s, scan.origin_m, &ex, elapsed);
+            record.virtual_rows = s.cloud.virtual_choice.as_ref().map(VirtualRowsRecord::new);
             match by_topic.iter_mut().find(|r| r.source == source) {
                 Some(r) => r.scans.push(record),
                 None => by_topic.push(SourceRecord {

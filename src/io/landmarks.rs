@@ -3,6 +3,7 @@
 //! Coordinates are metres in the sensor frame, shifted back by the scan's origin so they
 //! are in the input file's coordinates; `direction` is a unit vector pointing up.
 
+use crate::scan::{GridChoice, Projection};
 use crate::trunk::{Extraction, Stats, Trunk};
 use serde::{Deserialize, Serialize};
 
@@ -68,6 +69,52 @@ pub struct ScanRecord {
     pub trunks: Vec<TrunkRecord>,
     /// Per-stage counts and timings.
     pub stats: Stats,
+    /// The virtual-row grid, for clouds without rows (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub virtual_rows: Option<VirtualRowsRecord>,
+}
+
+/// The virtual-row grid of an unorganised cloud as written.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VirtualRowsRecord {
+    /// `spinning` or `nodding`.
+    pub projection: String,
+    /// The projection was chosen from the cloud (not given).
+    pub projection_from_cloud: bool,
+    /// Row step, degrees.
+    pub row_step_deg: f64,
+    /// Column step, degrees.
+    pub col_step_deg: f64,
+    /// Share of the cloud's points kept, one per cell.
+    pub kept_share: f64,
+    /// Share of the kept points whose next column holds a return on the same surface.
+    pub continuous_share: f64,
+    /// Share of the rows in the grid's span that hold points.
+    pub row_share: f64,
+    /// Coherence of the grid, `kept_share × continuous_share × row_share` (1 for a
+    /// perfect lattice).
+    pub coherence: f64,
+}
+
+impl VirtualRowsRecord {
+    /// The record of a grid choice.
+    pub fn new(choice: &GridChoice) -> Self {
+        let g = &choice.chosen.grid;
+        VirtualRowsRecord {
+            projection: match g.projection {
+                Projection::Spinning => "spinning",
+                Projection::Nodding => "nodding",
+            }
+            .to_string(),
+            projection_from_cloud: choice.projection_from_cloud,
+            row_step_deg: g.row_step_rad.to_degrees(),
+            col_step_deg: g.col_step_rad.to_degrees(),
+            kept_share: choice.chosen.coherence.kept_share,
+            continuous_share: choice.chosen.coherence.continuous_share,
+            row_share: choice.chosen.coherence.row_share,
+            coherence: choice.chosen.coherence.score,
+        }
+    }
 }
 
 impl ScanRecord {
@@ -91,6 +138,7 @@ impl ScanRecord {
                 .map(|t| TrunkRecord::new(t, origin_m))
                 .collect(),
             stats: ex.stats,
+            virtual_rows: None,
         }
     }
 }

@@ -12,8 +12,8 @@
 
 use super::extra_bytes::{ExtraBytes, ExtraType};
 use crate::scan::{
-    build_virtual_rows, estimate_angular_step, rows_from_rings, tidy_row, Point, Projection, Row,
-    RowSource, Scan, ScanBuilder, VirtualGrid,
+    build_virtual_rows, choose_grid, rows_from_rings, tidy_row, GridChoice, GridRequest, Point,
+    Projection, Row, RowSource, Scan, ScanBuilder, VirtualGrid,
 };
 use crate::{Error, Result};
 use std::io::{BufWriter, Seek};
@@ -31,8 +31,9 @@ const BATCH: u64 = 4_096;
 pub struct ReadOptions {
     /// Sensor origin in file coordinates, metres; points are returned relative to it.
     pub origin_m: [f64; 3],
-    /// Projection for virtual rows.
-    pub projection: Projection,
+    /// Projection for virtual rows; `None` = the more coherent one for the cloud
+    /// ([`crate::scan::choose_grid`]).
+    pub projection: Option<Projection>,
     /// Row step for virtual rows, radians; `None` = estimated from the cloud.
     pub row_step_rad: Option<f64>,
     /// Column step for virtual rows, radians; `None` = estimated from the cloud.
@@ -45,7 +46,7 @@ impl Default for ReadOptions {
     fn default() -> Self {
         ReadOptions {
             origin_m: [0.0; 3],
-            projection: Projection::Spinning,
+            projection: None,
             row_step_rad: None,
             col_step_rad: None,
             force_virtual: false,
@@ -81,6 +82,9 @@ pub struct LasScan {
     pub info: LasInfo,
     /// The grid used when rows are virtual.
     pub grid: Option<VirtualGrid>,
+    /// How the virtual-row grid was chosen and how much of the cloud it keeps (rows
+    /// binned from the origin only, not rows from rings).
+    pub virtual_choice: Option<GridChoice>,
 }
 
 fn las_err(path: &Path, e: las::Error) -> Error {
@@ -462,6 +466,7 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
             scan,
             info,
             grid: Some(grid),
+            virtual_choice: None,
         }));
     }
     if use_rows {
@@ -471,35 +476,37 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
             scan,
             info,
             grid: None,
+            virtual_choice: None,
         }));
     }
     // Virtual rows: points are already relative to the origin.
-    let steps = match (opts.row_step_rad, opts.col_step_rad) {
-        (Some(r), Some(c)) => Some((r, c)),
-        (r, c) => estimate_angular_step(&xyz, [0.0; 3], opts.projection)
-            .map(|s| (r.unwrap_or(s.row_step_rad), c.unwrap_or(s.col_step_rad))),
-    };
-    let Some((row_step_rad, col_step_rad)) = steps else {
-        return Err(Error::format(path, "too few points to build virtual rows"));
-    };
-    let grid = VirtualGrid {
-        projection: opts.projection,
-        origin_m: [0.0; 3],
-        row_step_rad,
-        col_step_rad,
-    };
-    let mut scan =
-        build_virtual_rows(&xyz, &grid).map_err(|e| Error::format(path, e.to_string()))?;
-    scan.origin_m = opts.origin_m;
-    let grid = VirtualGrid {
-        origin_m: opts.origin_m,
-        ..grid
-    };
+    let (scan, choice) =
+        virtual_rows_of(&xyz, opts).map_err(|e| Error::format(path, e.to_string()))?;
     Ok(Decoded::Scan(LasScan {
         scan,
         info,
-        grid: Some(grid),
+        grid: Some(choice.chosen.grid),
+        virtual_choice: Some(choice),
     }))
+}
+
+/// Virtual rows of points given relative to the sensor origin, on the grid of `opts` or
+/// the one chosen from the cloud. The scan and the grids of the choice carry
+/// `opts.origin_m`.
+pub(crate) fn virtual_rows_of(xyz: &[[f64; 3]], opts: &ReadOptions) -> Result<(Scan, GridChoice)> {
+    let request = GridRequest {
+        projection: opts.projection,
+        row_step_rad: opts.row_step_rad,
+        col_step_rad: opts.col_step_rad,
+    };
+    let mut choice = choose_grid(xyz, [0.0; 3], &request)?;
+    let mut scan = build_virtual_rows(xyz, &choice.chosen.grid)?;
+    scan.origin_m = opts.origin_m;
+    choice.chosen.grid.origin_m = opts.origin_m;
+    if let Some(o) = choice.other.as_mut() {
+        o.grid.origin_m = opts.origin_m;
+    }
+    Ok((scan, choice))
 }
 
 /// Writes `scan` as LAS 1.4 (LAZ when `path` ends in `.laz`), with extra bytes `row` and

@@ -26,13 +26,11 @@
 //! Every size is checked against the bytes actually present before anything is
 //! allocated: a message announcing billions of points costs no more than its length.
 
-use crate::scan::{
-    build_virtual_rows, estimate_angular_step, rows_from_rings, Point, RowSource, Scan, VirtualGrid,
-};
+use crate::scan::{rows_from_rings, GridChoice, Point, RowSource, Scan, VirtualGrid};
 use crate::{Error, Result};
 use std::borrow::Cow;
 
-use super::las::{ReadOptions, MAX_OFFSET_M};
+use super::las::{virtual_rows_of, ReadOptions, MAX_OFFSET_M};
 
 /// Schema name of the message in MCAP files (`ros2msg` encoding).
 pub const SCHEMA_NAME: &str = "sensor_msgs/msg/PointCloud2";
@@ -742,6 +740,8 @@ pub struct CloudScan {
     pub points_announced: usize,
     /// Missing returns (NaN, infinite or exactly zero) skipped.
     pub points_missing: usize,
+    /// With virtual rows: how their grid was chosen and how much of the cloud it keeps.
+    pub virtual_choice: Option<GridChoice>,
 }
 
 /// Turns a decoded cloud into a scan (rows as in the module docs), honouring `opts`
@@ -803,37 +803,16 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
             points.push(p);
         }
     }
+    let mut virtual_choice = None;
     let (mut scan, rows) = if organised {
         (organised_scan(points), CloudRows::Organised)
     } else if use_ring {
         let (scan, col_step_rad) = rows_from_rings(points, opts.col_step_rad)?;
         (scan, CloudRows::Rings { col_step_rad })
     } else {
-        let steps = match (opts.row_step_rad, opts.col_step_rad) {
-            (Some(r), Some(c)) => Some((r, c)),
-            (r, c) => estimate_angular_step(&xyz, [0.0; 3], opts.projection)
-                .map(|s| (r.unwrap_or(s.row_step_rad), c.unwrap_or(s.col_step_rad))),
-        };
-        let Some((row_step_rad, col_step_rad)) = steps else {
-            return Err(Error::Input(format!(
-                "{} valid points: too few to build virtual rows",
-                xyz.len()
-            )));
-        };
-        let grid = VirtualGrid {
-            projection: opts.projection,
-            origin_m: [0.0; 3],
-            row_step_rad,
-            col_step_rad,
-        };
-        let scan = build_virtual_rows(&xyz, &grid)?;
-        (
-            scan,
-            CloudRows::Virtual(VirtualGrid {
-                origin_m: opts.origin_m,
-                ..grid
-            }),
-        )
+        let (scan, choice) = virtual_rows_of(&xyz, opts)?;
+        virtual_choice = Some(choice);
+        (scan, CloudRows::Virtual(choice.chosen.grid))
     };
     scan.origin_m = opts.origin_m;
     scan.timestamp_s = Some(cloud.stamp_s());
@@ -843,6 +822,7 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
         frame_id: cloud.frame_id.clone(),
         points_announced: lay.points(),
         points_missing: missing,
+        virtual_choice,
     })
 }
 

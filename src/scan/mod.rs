@@ -8,11 +8,16 @@
 //! - nodding scanner: row 0 is the first nod, φ = +90° (looking up), the last row
 //!   φ = −90°, i.e. descending φ as in paper 003 §II;
 //! - spinning LiDAR: row 0 is the lowest ring (most negative elevation), ascending;
-//! - virtual rows: see [`virtual_rows`].
+//! - virtual rows: see [`virtual_rows`]; their grid is chosen from the cloud by
+//!   [`grid_choice`].
 
+pub mod grid_choice;
 pub mod sensor;
 pub mod virtual_rows;
 
+pub use grid_choice::{
+    choose_grid, grid_coherence, GridCandidate, GridChoice, GridCoherence, GridRequest,
+};
 pub use sensor::{NoddingSensor, Sensor, SpinningSensor};
 pub use virtual_rows::{
     build_virtual_rows, estimate_angular_step, rows_from_rings, Projection, VirtualGrid,

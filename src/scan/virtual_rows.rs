@@ -61,6 +61,32 @@ fn angles(projection: Projection, x: f64, y: f64, z: f64) -> (f64, f64) {
 ///
 /// Errors: non-positive or non-finite steps, a non-finite origin or point.
 pub fn build_virtual_rows(points: &[[f64; 3]], grid: &VirtualGrid) -> Result<Scan> {
+    let pts = bin_cells(points, grid)?
+        .into_iter()
+        .map(|c| {
+            let [x, y, z] = c.xyz;
+            Point::new(x as f32, y as f32, z as f32, c.row, c.column)
+        })
+        .collect();
+    let mut scan = Scan::from_points(pts, RowSource::Virtual)?;
+    scan.origin_m = grid.origin_m;
+    Ok(scan)
+}
+
+/// A point placed on a virtual-row grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Cell {
+    /// Row index.
+    pub row: u32,
+    /// Column index.
+    pub column: u32,
+    /// The point relative to the grid's origin, metres.
+    pub xyz: [f64; 3],
+}
+
+/// Each point's cell on `grid`, as [`build_virtual_rows`] places it (points at the origin
+/// are skipped; several points may share a cell).
+pub(crate) fn bin_cells(points: &[[f64; 3]], grid: &VirtualGrid) -> Result<Vec<Cell>> {
     for (name, v) in [
         ("row_step_rad", grid.row_step_rad),
         ("col_step_rad", grid.col_step_rad),
@@ -98,17 +124,14 @@ pub fn build_virtual_rows(points: &[[f64; 3]], grid: &VirtualGrid) -> Result<Sca
         col_min = col_min.min(ca);
         rel.push((x, y, z, key, ca));
     }
-    let pts = rel
+    Ok(rel
         .into_iter()
-        .map(|(x, y, z, key, ca)| {
-            let row = ((row_extreme - key) / grid.row_step_rad).round() as u32;
-            let column = ((ca - col_min) / grid.col_step_rad).round() as u32;
-            Point::new(x as f32, y as f32, z as f32, row, column)
+        .map(|(x, y, z, key, ca)| Cell {
+            row: ((row_extreme - key) / grid.row_step_rad).round() as u32,
+            column: ((ca - col_min) / grid.col_step_rad).round() as u32,
+            xyz: [x, y, z],
         })
-        .collect();
-    let mut scan = Scan::from_points(pts, RowSource::Virtual)?;
-    scan.origin_m = grid.origin_m;
-    Ok(scan)
+        .collect())
 }
 
 /// Angular steps estimated from a cloud's own spacing, radians.
@@ -189,24 +212,40 @@ pub fn estimate_angular_step(
     for a in &ang {
         hist[(((a.0 - lo) / bin) as usize).min(nbins - 1)] += 1;
     }
-    let mut centres = Vec::new();
+    // Runs of occupied bins: (centre, samples).
+    let mut runs: Vec<(f64, u32)> = Vec::new();
     let mut empty = 0usize;
-    let mut run: Option<(usize, usize)> = None;
+    let mut run: Option<(usize, usize, u32)> = None;
     for (i, &c) in hist.iter().enumerate() {
         match (c > 0, run) {
-            (true, None) => run = Some((i, i)),
-            (true, Some((s, _))) => run = Some((s, i)),
-            (false, Some((s, e))) => {
-                centres.push((s + e) as f64 / 2.0 * bin);
+            (true, None) => run = Some((i, i, c)),
+            (true, Some((s, _, n))) => run = Some((s, i, n + c)),
+            (false, Some((s, e, n))) => {
+                runs.push(((s + e) as f64 / 2.0 * bin, n));
                 run = None;
                 empty += 1;
             }
             (false, None) => empty += 1,
         }
     }
-    if let Some((s, e)) = run {
-        centres.push((s + e) as f64 / 2.0 * bin);
+    if let Some((s, e, n)) = run {
+        runs.push(((s + e) as f64 / 2.0 * bin, n));
     }
+    // A ring holds many samples; a few stray returns between rings (angles poorly
+    // defined near the projection's pole, mixed pixels) make runs of their own that
+    // would halve the gaps: keep runs holding at least a tenth of the median run.
+    let mut counts: Vec<u32> = runs.iter().map(|r| r.1).collect();
+    let median_count = if counts.is_empty() {
+        0
+    } else {
+        let m = counts.len() / 2;
+        *counts.select_nth_unstable(m).1
+    };
+    let centres: Vec<f64> = runs
+        .iter()
+        .filter(|r| r.1 as f64 >= 0.1 * median_count as f64)
+        .map(|r| r.0)
+        .collect();
     let ringed = centres.len() >= 2 && empty as f64 > 0.5 * nbins as f64;
     let row_step = if ringed {
         let mut d: Vec<f64> = centres.windows(2).map(|w| w[1] - w[0]).collect();
