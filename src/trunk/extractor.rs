@@ -8,6 +8,7 @@ use super::axis::{fit_section, SectionFit, SectionOutcome};
 use super::cluster::cluster_sections;
 use super::cross::{fit_cross_lines, CrossCounts, CrossLines};
 use super::integrate::{integrate_cluster, Trunk};
+use super::seam::{open_seam, row_wraps};
 use super::section::{Section, SectionAssembler};
 use super::segment::{segment_row, Segment};
 use crate::params::Params;
@@ -105,7 +106,15 @@ pub struct Extractor {
     deferred: Vec<Section>,
     /// Steep points for the cross-line pass, when it is on.
     cross: Option<CrossLines>,
+    /// Rows that told whether they wrap round in azimuth: (wrap, do not).
+    wrap_votes: (u32, u32),
+    /// A row rotated to open its azimuth seam.
+    seam_row: Row,
 }
+
+/// Rows asked whether they wrap round in azimuth before the scan is taken for a
+/// spinning LiDAR's (full revolutions) or not; a majority decides.
+const WRAP_VOTES: u32 = 8;
 
 impl Extractor {
     /// An extractor with validated parameters.
@@ -125,6 +134,8 @@ impl Extractor {
             clean: Row::default(),
             max_column: None,
             deferred: Vec::new(),
+            wrap_votes: (0, 0),
+            seam_row: Row::default(),
         })
     }
 
@@ -184,15 +195,37 @@ impl Extractor {
             self.stats.points_nonfinite += (row.points.len() - self.clean.points.len()) as u64;
             &self.clean
         };
+        if let Some(cross) = &mut self.cross {
+            cross.push_row(row);
+        }
+        let (yes, no) = self.wrap_votes;
+        if yes + no < WRAP_VOTES {
+            match row_wraps(&row.points) {
+                Some(true) => self.wrap_votes.0 += 1,
+                Some(false) => self.wrap_votes.1 += 1,
+                None => {}
+            }
+            if self.wrap_votes.0 > WRAP_VOTES / 2 && !self.assembler.full_revolution() {
+                self.assembler.set_full_revolution();
+            }
+        }
+        let row = if self.assembler.full_revolution()
+            && open_seam(
+                &row.points,
+                self.params.max_trunk_radius_m,
+                &mut self.seam_row.points,
+            ) {
+            self.seam_row.index = row.index;
+            &self.seam_row
+        } else {
+            row
+        };
         self.segments.clear();
         segment_row(
             &row.points,
             self.params.max_trunk_radius_m,
             &mut self.segments,
         );
-        if let Some(cross) = &mut self.cross {
-            cross.push_row(row);
-        }
         self.assembler
             .push_row(row, &self.segments, &mut self.closed);
         self.stats.timings.segment_assemble_s += t0.elapsed().as_secs_f64();
@@ -207,7 +240,10 @@ impl Extractor {
         let t0 = Instant::now();
         let params = &self.params;
         let mut tall: Vec<Section> = std::mem::take(&mut self.closed);
-        if let (None, Some(max)) = (self.assembler.columns(), self.max_column) {
+        let full_revolution = self.assembler.full_revolution();
+        if let (None, Some(max), false) =
+            (self.assembler.columns(), self.max_column, full_revolution)
+        {
             // Beam count unknown: a segment ending below the highest column seen is not
             // at the last edge (the assembler marked column 0 only); one ending on it may
             // be, which only the end of the scan tells.
@@ -248,8 +284,10 @@ impl Extractor {
             let columns = self.max_column.map(|m| m.saturating_add(1));
             self.assembler.set_columns(columns);
             self.closed.append(&mut self.deferred);
-            for s in &mut self.closed {
-                s.mark_fov_edges(columns);
+            if !self.assembler.full_revolution() {
+                for s in &mut self.closed {
+                    s.mark_fov_edges(columns);
+                }
             }
         }
         self.fit_closed();

@@ -1,7 +1,8 @@
 //! The trunk extraction pipeline of paper 003 (Song, Sun & Iagnemma), DESIGN.md §2.
 //!
 //! Per row, as the rows stream in:
-//! 1. [`segment`] — split each row at missing beams and by the occlusion distance D_t;
+//! 1. [`segment`] — split each row at missing beams and by the occlusion distance D_t
+//!    (a spinning LiDAR's ring first has its azimuth seam moved to a break, [`seam`]);
 //! 2. [`section`] — keep segments narrower than 2 R_max and stack them into tree
 //!    sections over adjacent rows; close a section when a row passes it by, drop it if
 //!    it is not tall enough.
@@ -27,6 +28,7 @@ pub mod cluster;
 pub mod cross;
 pub mod extractor;
 pub mod integrate;
+pub mod seam;
 pub mod section;
 pub mod segment;
 

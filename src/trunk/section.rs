@@ -142,6 +142,7 @@ pub struct SectionAssembler {
     max_width_m: f64,
     filter: SectionParams,
     columns: Option<u32>,
+    full_revolution: bool,
     spare: Vec<Section>,
     open: Vec<OpenSection>,
     next_id: u32,
@@ -165,6 +166,7 @@ impl SectionAssembler {
             max_width_m: 2.0 * max_trunk_radius_m,
             filter,
             columns: None,
+            full_revolution: false,
             spare: Vec::new(),
             open: Vec::new(),
             next_id: 0,
@@ -194,6 +196,22 @@ impl SectionAssembler {
     /// The number of beams per row, if set.
     pub fn columns(&self) -> Option<u32> {
         self.columns
+    }
+
+    /// Rows are full revolutions (a spinning LiDAR's rings, [`super::seam`]): no segment
+    /// touches a field-of-view edge, from now on and in the open sections.
+    pub fn set_full_revolution(&mut self) {
+        self.full_revolution = true;
+        for o in &mut self.open {
+            for g in &mut o.section.segments {
+                g.at_fov_edge = false;
+            }
+        }
+    }
+
+    /// Whether rows are full revolutions.
+    pub fn full_revolution(&self) -> bool {
+        self.full_revolution
     }
 
     /// Adds the segments of `row` (from [`super::segment::segment_row`]) and moves every
@@ -319,6 +337,11 @@ impl SectionAssembler {
             o.last_center = s.center_xy_m;
             o.last_width = s.width_m;
             append_segment(&mut o.section, row, s, self.columns);
+            if self.full_revolution {
+                if let Some(g) = o.section.segments.last_mut() {
+                    g.at_fov_edge = false;
+                }
+            }
         }
     }
 
