@@ -21,6 +21,8 @@ pub struct Params {
     /// D_t (stage 1, eq. 1), the width filter w < 2 R_max (stage 2, eq. 2) and bounds
     /// valid circles (stage 3). Default 0.5 (paper §III-A).
     pub max_trunk_radius_m: f64,
+    /// Stage 1, row segmentation (beyond R_max).
+    pub segment: SegmentParams,
     /// Stage 2, tree-section assembly.
     pub section: SectionParams,
     /// Stage 3, circle per segment.
@@ -33,6 +35,29 @@ pub struct Params {
     pub integrate: IntegrateParams,
     /// Cross lines for nodding scanners (stages 1–4 along columns; our addition).
     pub cross: CrossParams,
+}
+
+/// Stage 1 (§III-A): row segmentation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SegmentParams {
+    /// Consecutive beams without return that do not split a segment when the points on
+    /// both sides pass the occlusion test and the gap matches the segment's beam spacing
+    /// ([`crate::trunk::segment::segment_row_bridging`]); our addition, for returns lost on
+    /// the bark (dropouts, mixed pixels) that cut a thin trunk's segment and its section in
+    /// two. Default 0: the paper splits at every missing beam. With 1, on the validation
+    /// scans of an independent simulator the OS1-64-like recall rose 0.833 → 0.852 and the
+    /// unorganised one 0.925 → 0.962, but on our simulator's cluttered scenes mean |e_k|
+    /// rose (nodding 2.65 → 3.48 mm, OS1-64 3.28 → 4.40 mm).
+    pub bridge_missing_beams: u32,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        SegmentParams {
+            bridge_missing_beams: 0,
+        }
+    }
 }
 
 /// Stage 2 (§III-B): which closed sections are tall enough to be trunks.
@@ -117,6 +142,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             max_trunk_radius_m: 0.5,
+            segment: SegmentParams::default(),
             section: SectionParams::default(),
             circle: CircleParams::default(),
             axis: AxisParams::default(),

@@ -10,7 +10,7 @@ use super::cross::{fit_cross_lines, CrossCounts, CrossLines};
 use super::integrate::{integrate_cluster, Trunk};
 use super::seam::{open_seam, row_wraps};
 use super::section::{Section, SectionAssembler};
-use super::segment::{segment_row, Segment};
+use super::segment::{segment_row_bridging, Segment};
 use crate::params::Params;
 use crate::scan::{Row, Scan};
 use crate::{Error, Result};
@@ -213,6 +213,7 @@ impl Extractor {
             && open_seam(
                 &row.points,
                 self.params.max_trunk_radius_m,
+                self.params.segment.bridge_missing_beams,
                 &mut self.seam_row.points,
             ) {
             self.seam_row.index = row.index;
@@ -221,9 +222,10 @@ impl Extractor {
             row
         };
         self.segments.clear();
-        segment_row(
+        segment_row_bridging(
             &row.points,
             self.params.max_trunk_radius_m,
+            self.params.segment.bridge_missing_beams,
             &mut self.segments,
         );
         self.assembler

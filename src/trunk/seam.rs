@@ -89,10 +89,16 @@ pub fn row_wraps(points: &[Point]) -> Option<bool> {
 
 /// For a row that wraps: when its last and first points are neighbouring beams on one
 /// surface (the seam cuts a segment in two), writes to `out` the row rotated to start at
-/// its first stage-1 break (a missing beam or an occlusion split), the points moved from
+/// its first stage-1 break (more than `max_missing_beams` missing beams, or an occlusion
+/// split), the points moved from
 /// the start to the end numbered on from the last column. Returns false (and leaves `out`
 /// alone) when the seam cuts nothing or the row has no break.
-pub fn open_seam(points: &[Point], r_max_m: f64, out: &mut Vec<Point>) -> bool {
+pub fn open_seam(
+    points: &[Point],
+    r_max_m: f64,
+    max_missing_beams: u32,
+    out: &mut Vec<Point>,
+) -> bool {
     let n = points.len();
     if n < 4 {
         return false;
@@ -119,7 +125,7 @@ pub fn open_seam(points: &[Point], r_max_m: f64, out: &mut Vec<Point>) -> bool {
     }
     let Some(j) = (1..n).find(|&j| {
         let (a, b) = (&points[j - 1], &points[j]);
-        b.column > a.column + 1 || !same_surface(xy(a), xy(b), r_max_m)
+        b.column > a.column + 1 + max_missing_beams || !same_surface(xy(a), xy(b), r_max_m)
     }) else {
         return false;
     };
@@ -192,7 +198,7 @@ mod tests {
         let cut = narrow(&ring);
         assert_eq!(cut.len(), 2, "{cut:?}");
         let mut out = Vec::new();
-        assert!(open_seam(&ring, 0.5, &mut out));
+        assert!(open_seam(&ring, 0.5, 0, &mut out));
         assert_eq!(out.len(), ring.len());
         assert!(out.windows(2).all(|w| w[0].column < w[1].column));
         let whole = narrow(&out);
@@ -212,9 +218,9 @@ mod tests {
         // are split by the missing beam as any row would be).
         let gap: Vec<Point> = ring[1..].to_vec();
         let mut out = Vec::new();
-        assert!(!open_seam(&gap, 0.5, &mut out));
+        assert!(!open_seam(&gap, 0.5, 0, &mut out));
         assert!(out.is_empty());
         // A 270° row: its ends are far apart.
-        assert!(!open_seam(&ring[..768], 0.5, &mut out));
+        assert!(!open_seam(&ring[..768], 0.5, 0, &mut out));
     }
 }

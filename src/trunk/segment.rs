@@ -105,11 +105,26 @@ fn same_surface_at(a: [f64; 2], ra: f64, b: [f64; 2], rb: f64, r_max_m: f64) -> 
     dt >= 0.0 && gap2 <= dt * dt
 }
 
-/// Splits a row (points in ascending column order) into segments, appending to `out`.
+/// Splits a row (points in ascending column order) into segments, appending to `out`:
+/// the paper's stage 1, a split at every beam without return.
 ///
 /// Allocation-free apart from `out`'s growth; one pass, one square root per point, no
 /// trigonometry.
 pub fn segment_row(points: &[Point], r_max_m: f64, out: &mut Vec<Segment>) {
+    segment_row_bridging(points, r_max_m, 0, out);
+}
+
+/// [`segment_row`], except that up to `max_missing_beams` consecutive beams without
+/// return between two points do not split them when the points pass the occlusion test
+/// and their gap is at most 1.5 × (missing + 1) times the spacing of the segment's last
+/// two neighbouring beams (so the segment must have such a pair): a dropout on the bark
+/// does not cut a trunk's segment in two, a jump to another surface still does.
+pub fn segment_row_bridging(
+    points: &[Point],
+    r_max_m: f64,
+    max_missing_beams: u32,
+    out: &mut Vec<Segment>,
+) {
     let Some(first) = points.first() else {
         return;
     };
@@ -130,15 +145,27 @@ pub fn segment_row(points: &[Point], r_max_m: f64, out: &mut Vec<Segment>) {
     let mut prev_r = range(prev);
     let mut prev_col = first.column;
     let (mut sx, mut sy) = (prev[0], prev[1]);
+    // Squared XY spacing of the last two neighbouring beams in the current segment.
+    let mut step2 = f64::INFINITY;
     for (j, q) in points.iter().enumerate().skip(1) {
         let p = xy(q);
         let r = range(p);
-        let gap = q.column.saturating_sub(prev_col) > 1;
-        if gap || !same_surface_at(prev, prev_r, p, r, r_max_m) {
+        let beams = q.column.saturating_sub(prev_col);
+        let d2 = (p[0] - prev[0]).powi(2) + (p[1] - prev[1]).powi(2);
+        // A bridged gap must also look like missing beams on the same surface: no wider
+        // than the segment's own beam spacing times the beams it spans (with 50 % slack).
+        let bridged = beams > 1
+            && beams <= max_missing_beams.saturating_add(1)
+            && d2 <= (1.5 * beams as f64).powi(2) * step2;
+        let split = (beams > 1 && !bridged) || !same_surface_at(prev, prev_r, p, r, r_max_m);
+        if split {
             close(start, j, sx, sy, out);
             start = j;
             sx = 0.0;
             sy = 0.0;
+            step2 = f64::INFINITY;
+        } else if beams == 1 {
+            step2 = d2;
         }
         sx += p[0];
         sy += p[1];
@@ -298,5 +325,48 @@ mod tests {
         assert_eq!((segs[1].start, segs[1].end), (10, 20));
         assert_eq!(segs[2].len(), 4);
         assert!(segs[0].width_m > 0.19 && segs[0].width_m < 0.2);
+    }
+
+    #[test]
+    fn bridging_keeps_a_dropout_inside_a_trunk_and_splits_the_rest() {
+        // Beams every 0.35° on a circle of radius 0.15 m centred 6 m away, and a wall
+        // at 12 m beyond it.
+        let step = 0.35f64.to_radians();
+        let (cx, rad) = (6.0f64, 0.15f64);
+        let mut row: Vec<Point> = (0..40u32)
+            .map(|c| {
+                let a = (c as f64 - 20.0) * step;
+                let (dx, dy) = (a.cos(), a.sin());
+                let b = dx * cx;
+                let disc = b * b - (cx * cx - rad * rad);
+                let r = if disc >= 0.0 { b - disc.sqrt() } else { 12.0 };
+                Point::new((r * dx) as f32, (r * dy) as f32, 0.0, 0, c)
+            })
+            .collect();
+        let on_trunk = |p: &Point| (p.x as f64) < 7.0;
+        let n_trunk = row.iter().filter(|p| on_trunk(p)).count();
+        assert!(n_trunk >= 5, "{n_trunk}");
+        // Drop one beam in the middle of the trunk.
+        let mid = row.iter().position(on_trunk).unwrap() + n_trunk / 2;
+        row.remove(mid);
+        let trunk_segments = |max_missing: u32| {
+            let mut segs = Vec::new();
+            segment_row_bridging(&row, 0.5, max_missing, &mut segs);
+            segs.iter()
+                .filter(|s| on_trunk(&row[s.start]))
+                .map(|s| s.len())
+                .collect::<Vec<_>>()
+        };
+        // The paper's rule splits the trunk at the dropout; one bridged beam keeps it.
+        assert_eq!(trunk_segments(0).len(), 2);
+        assert_eq!(trunk_segments(1), vec![n_trunk - 1]);
+        // The jump from the trunk to the wall still splits, dropout or not.
+        let mut segs = Vec::new();
+        segment_row_bridging(&row, 0.5, 1, &mut segs);
+        assert_eq!(segs.len(), 3);
+        // Two missing beams are not bridged with a limit of one.
+        row.remove(mid);
+        assert_eq!(trunk_segments(1).len(), 2);
+        assert_eq!(trunk_segments(2), vec![n_trunk - 2]);
     }
 }
