@@ -38,7 +38,7 @@ pub struct Params {
 }
 
 /// Stage 1 (§III-A): row segmentation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SegmentParams {
     /// Consecutive beams without return that do not split a segment when the points on
@@ -50,14 +50,6 @@ pub struct SegmentParams {
     /// unorganised one 0.925 → 0.962, but on our simulator's cluttered scenes mean |e_k|
     /// rose (nodding 2.65 → 3.48 mm, OS1-64 3.28 → 4.40 mm).
     pub bridge_missing_beams: u32,
-}
-
-impl Default for SegmentParams {
-    fn default() -> Self {
-        SegmentParams {
-            bridge_missing_beams: 0,
-        }
-    }
 }
 
 /// Stage 2 (§III-B): which closed sections are tall enough to be trunks.

@@ -162,7 +162,7 @@ fn read_las_info_here(path: &Path) -> Result<LasInfo> {
 /// not an integer, or no usable point for virtual rows.
 pub fn read_las(path: &Path, opts: &ReadOptions) -> Result<LasScan> {
     match on_decoder_stack(path, || decode(path, opts, None))? {
-        Decoded::Scan(s) => Ok(s),
+        Decoded::Scan(s) => Ok(*s),
         Decoded::Streamed(_) | Decoded::NotStreamable => unreachable!("no row sink given"),
     }
 }
@@ -222,7 +222,7 @@ pub fn stream_las_rows(
 /// What [`decode`] produced.
 enum Decoded {
     /// The whole scan (no row sink).
-    Scan(LasScan),
+    Scan(Box<LasScan>),
     /// Every row went to the sink.
     Streamed(LasInfo),
     /// The file cannot be streamed.
@@ -462,32 +462,32 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
             row_step_rad: 0.0,
             col_step_rad,
         };
-        return Ok(Decoded::Scan(LasScan {
+        return Ok(Decoded::Scan(Box::new(LasScan {
             scan,
             info,
             grid: Some(grid),
             virtual_choice: None,
-        }));
+        })));
     }
     if use_rows {
         let mut scan = builder.finish(RowSource::Real);
         scan.origin_m = opts.origin_m;
-        return Ok(Decoded::Scan(LasScan {
+        return Ok(Decoded::Scan(Box::new(LasScan {
             scan,
             info,
             grid: None,
             virtual_choice: None,
-        }));
+        })));
     }
     // Virtual rows: points are already relative to the origin.
     let (scan, choice) =
         virtual_rows_of(&xyz, opts).map_err(|e| Error::format(path, e.to_string()))?;
-    Ok(Decoded::Scan(LasScan {
+    Ok(Decoded::Scan(Box::new(LasScan {
         scan,
         info,
         grid: Some(choice.chosen.grid),
         virtual_choice: Some(choice),
-    }))
+    })))
 }
 
 /// Virtual rows of points given relative to the sensor origin, on the grid of `opts` or

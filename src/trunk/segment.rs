@@ -349,24 +349,24 @@ mod tests {
         // Drop one beam in the middle of the trunk.
         let mid = row.iter().position(on_trunk).unwrap() + n_trunk / 2;
         row.remove(mid);
-        let trunk_segments = |max_missing: u32| {
+        let trunk_segments = |row: &[Point], max_missing: u32| {
             let mut segs = Vec::new();
-            segment_row_bridging(&row, 0.5, max_missing, &mut segs);
+            segment_row_bridging(row, 0.5, max_missing, &mut segs);
             segs.iter()
                 .filter(|s| on_trunk(&row[s.start]))
                 .map(|s| s.len())
                 .collect::<Vec<_>>()
         };
         // The paper's rule splits the trunk at the dropout; one bridged beam keeps it.
-        assert_eq!(trunk_segments(0).len(), 2);
-        assert_eq!(trunk_segments(1), vec![n_trunk - 1]);
+        assert_eq!(trunk_segments(&row, 0).len(), 2);
+        assert_eq!(trunk_segments(&row, 1), vec![n_trunk - 1]);
         // The jump from the trunk to the wall still splits, dropout or not.
         let mut segs = Vec::new();
         segment_row_bridging(&row, 0.5, 1, &mut segs);
         assert_eq!(segs.len(), 3);
         // Two missing beams are not bridged with a limit of one.
         row.remove(mid);
-        assert_eq!(trunk_segments(1).len(), 2);
-        assert_eq!(trunk_segments(2), vec![n_trunk - 2]);
+        assert_eq!(trunk_segments(&row, 1).len(), 2);
+        assert_eq!(trunk_segments(&row, 2), vec![n_trunk - 2]);
     }
 }
