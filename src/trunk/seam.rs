@@ -189,8 +189,9 @@ mod tests {
         let narrow = |pts: &[Point]| {
             let mut segs = Vec::new();
             segment_row(pts, 0.5, &mut segs);
+            // The trunk's pieces; the wall's segment spans most of the ring.
             segs.into_iter()
-                .filter(|s| s.width_m < 1.0)
+                .filter(|s| s.width_m < 1.0 && s.len() < 100)
                 .map(|s| s.len())
                 .collect::<Vec<_>>()
         };
@@ -205,7 +206,7 @@ mod tests {
         // Brute force: the beams that hit the trunk.
         let on_trunk = ring
             .iter()
-            .filter(|p| (p.x as f64 + 5.0).abs() < 0.5)
+            .filter(|p| (p.x as f64).hypot(p.y as f64) < 6.0)
             .count();
         assert_eq!(whole, vec![on_trunk]);
         assert_eq!(cut.iter().sum::<usize>(), on_trunk);
