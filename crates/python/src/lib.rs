@@ -19,8 +19,8 @@ use std::time::Instant;
 use trunkline_core::localize::{landmarks_from_scan, register, register_trunks, RegisterParams};
 use trunkline_core::params::Params;
 use trunkline_core::scan::{
-    build_virtual_rows, estimate_angular_step, rows_from_rings, Point, Projection, Row, RowSource,
-    Scan, VirtualGrid,
+    build_virtual_rows, choose_grid, rows_from_rings, GridRequest, Point, Projection, Row,
+    RowSource, Scan,
 };
 use trunkline_core::trunk::{Extraction, Extractor, Trunk};
 use trunkline_core::Error;
@@ -35,7 +35,7 @@ fn py_err(py: Python<'_>, e: &Error) -> PyErr {
         Error::Io { .. } => "TrunklineIOError",
         Error::Format { .. } => "FormatError",
         Error::Param { .. } => "ParamError",
-        Error::Input(_) | Error::RowOrder { .. } => "InputError",
+        _ => "InputError",
     };
     let message = e.to_string();
     match py
@@ -101,8 +101,8 @@ impl PyParams {
     }
 
     /// Every value as TOML.
-    fn to_toml(&self) -> String {
-        self.inner.to_toml_string()
+    fn to_toml(&self, py: Python<'_>) -> PyResult<String> {
+        self.inner.to_toml_string().map_err(|e| py_err(py, &e))
     }
 
     /// Every value as a JSON object.
@@ -120,7 +120,10 @@ impl PyParams {
     }
 
     fn __repr__(&self) -> String {
-        format!("Params.from_toml('''{}''')", self.inner.to_toml_string())
+        format!(
+            "Params.from_toml('''{}''')",
+            self.inner.to_toml_string().unwrap_or_default()
+        )
     }
 }
 
@@ -244,12 +247,14 @@ struct FileOptions {
     messages: Option<(usize, usize)>,
 }
 
-fn projection_of(name: &str) -> PyResult<Projection> {
+/// `None` for `auto`: the more coherent projection for the cloud, as the command line.
+fn projection_of(name: &str) -> PyResult<Option<Projection>> {
     match name {
-        "spinning" => Ok(Projection::Spinning),
-        "nodding" => Ok(Projection::Nodding),
+        "auto" => Ok(None),
+        "spinning" => Ok(Some(Projection::Spinning)),
+        "nodding" => Ok(Some(Projection::Nodding)),
         other => Err(PyValueError::new_err(format!(
-            "projection: expected `spinning` or `nodding`, got `{other}`"
+            "projection: expected `auto`, `spinning` or `nodding`, got `{other}`"
         ))),
     }
 }
@@ -437,7 +442,7 @@ fn file_options(
 
 /// Trunks of a LAS/LAZ or MCAP file, read as `trunkline extract` reads it.
 #[pyfunction]
-#[pyo3(signature = (path, params=None, *, origin=None, projection="spinning", row_step_deg=None,
+#[pyo3(signature = (path, params=None, *, origin=None, projection="auto", row_step_deg=None,
     col_step_deg=None, virtual_rows=false, topics=None, messages=None))]
 #[allow(clippy::too_many_arguments)]
 fn extract_file(
@@ -498,7 +503,7 @@ fn mcap_scan_count(py: Python<'_>, path: PathBuf, topics: Option<Vec<String>>) -
 /// columns uint32, origin)`, rows as the pipeline sees them (virtual rows built when the
 /// file has none).
 #[pyfunction]
-#[pyo3(signature = (path, *, origin=None, projection="spinning", row_step_deg=None,
+#[pyo3(signature = (path, *, origin=None, projection="auto", row_step_deg=None,
     col_step_deg=None, virtual_rows=false))]
 #[allow(clippy::type_complexity)]
 fn read_points<'py>(
@@ -674,7 +679,7 @@ fn scan_of_arrays(
     rows: Option<&Bound<'_, PyAny>>,
     columns: Option<&Bound<'_, PyAny>>,
     origin: [f64; 3],
-    projection: Projection,
+    projection: Option<Projection>,
     row_step_rad: Option<f64>,
     col_step_rad: Option<f64>,
 ) -> PyResult<Scan> {
@@ -718,23 +723,16 @@ fn scan_of_arrays(
             let mut pts = Vec::with_capacity(n);
             xyz.for_each(origin, |_, x, y, z| pts.push([x, y, z]));
             py.detach(|| -> Result<Scan, Error> {
-                let steps = match (row_step_rad, col_step_rad) {
-                    (Some(r), Some(c)) => Some((r, c)),
-                    (r, c) => estimate_angular_step(&pts, [0.0; 3], projection)
-                        .map(|s| (r.unwrap_or(s.row_step_rad), c.unwrap_or(s.col_step_rad))),
-                };
-                let Some((row_step_rad, col_step_rad)) = steps else {
-                    return Err(Error::Input("too few points to build virtual rows".into()));
-                };
-                build_virtual_rows(
+                let choice = choose_grid(
                     &pts,
-                    &VirtualGrid {
+                    [0.0; 3],
+                    &GridRequest {
                         projection,
-                        origin_m: [0.0; 3],
                         row_step_rad,
                         col_step_rad,
                     },
-                )
+                )?;
+                build_virtual_rows(&pts, &choice.chosen.grid)
             })
             .map_err(|e| py_err(py, &e))?
         }
@@ -746,7 +744,7 @@ fn scan_of_arrays(
 /// Trunks of points given as NumPy arrays.
 #[pyfunction]
 #[pyo3(signature = (xyz, rows=None, columns=None, origin=None, params=None, *,
-    projection="spinning", row_step_deg=None, col_step_deg=None, timestamp=None, source="<array>"))]
+    projection="auto", row_step_deg=None, col_step_deg=None, timestamp=None, source="<array>"))]
 #[allow(clippy::too_many_arguments)]
 fn extract_points(
     py: Python<'_>,
@@ -918,7 +916,7 @@ fn read_scan(path: &Path, index: usize, opts: &FileOptions) -> Result<Scan, Erro
 /// with ground feet, or from extracted trunks (first scan of each extraction).
 #[pyfunction]
 #[pyo3(signature = (a, b, params=None, register_toml=None, *, a_index=0, b_index=0,
-    origin=None, projection="spinning", row_step_deg=None, col_step_deg=None,
+    origin=None, projection="auto", row_step_deg=None, col_step_deg=None,
     virtual_rows=false, topics=None))]
 #[allow(clippy::too_many_arguments)]
 fn register_scans<'py>(
