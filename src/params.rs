@@ -33,6 +33,19 @@ pub struct Params {
     pub integrate: IntegrateParams,
     /// Cross lines for nodding scanners (stages 1–4 along columns; our addition).
     pub cross: CrossParams,
+    /// Which method runs: ours, or the paper's steps alone.
+    pub mode: ModeParams,
+}
+
+/// The method as a whole (see docs/additions.md).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModeParams {
+    /// Reproduce the method of Song, Sun & Iagnemma, "Natural Landmark Extraction in
+    /// Cluttered Forested Environments", exactly: every addition of ours is off (the
+    /// circle end checks, the kink split, the tilt limit, the clump rule, the common
+    /// radius, the cross lines …), whatever its own parameter says. Default false.
+    pub paper: bool,
 }
 
 /// Stage 2 (§III-B): which closed sections are tall enough to be trunks.
@@ -57,6 +70,14 @@ pub struct CircleParams {
     /// (eqs. 3–5) assume both ends are silhouette edges, so a circle with an occluded end
     /// is invalid. Our addition (the paper is silent); default 0.05 (5σ of the UTM-30LX).
     pub occlusion_margin_m: f64,
+    /// A section with too few circles of two silhouettes gets its radius from the circles
+    /// tangent to their one visible silhouette (our addition) only when their visible
+    /// chords are on average at least this many radii long: a shorter arc does not fix
+    /// the radius (1 = an arc of 60°). Chosen on our simulator (10 seeds per scene, radius
+    /// RMSE normal / cluttered / sloped): 0 gives 9.2 / 7.9 / 10.3 mm, 0.8 7.7 / 7.4 /
+    /// 6.2 mm, 1.0 5.9 / 6.5 / 6.2 mm, 1.2 5.7 / 6.5 / 5.8 mm but recall 0.951 instead of
+    /// 0.969 on normal scenes. Default 1.0.
+    pub one_sided_min_chord_ratio: f64,
 }
 
 /// Stage 4 (§IV-B): axis fit and the circle/axis iteration.
@@ -123,7 +144,23 @@ impl Default for Params {
             cluster: ClusterParams::default(),
             integrate: IntegrateParams::default(),
             cross: CrossParams::default(),
+            mode: ModeParams::default(),
         }
+    }
+}
+
+impl Params {
+    /// The paper's method alone (`mode.paper = true`, everything else default).
+    pub fn paper() -> Self {
+        Params {
+            mode: ModeParams { paper: true },
+            ..Params::default()
+        }
+    }
+
+    /// Whether our additions to the paper run (false in paper mode).
+    pub fn additions(&self) -> bool {
+        !self.mode.paper
     }
 }
 
@@ -141,6 +178,7 @@ impl Default for CircleParams {
         CircleParams {
             min_segment_points: 3,
             occlusion_margin_m: 0.05,
+            one_sided_min_chord_ratio: 1.0,
         }
     }
 }
@@ -211,6 +249,10 @@ impl Params {
             ));
         }
         non_negative("circle.occlusion_margin_m", self.circle.occlusion_margin_m)?;
+        non_negative(
+            "circle.one_sided_min_chord_ratio",
+            self.circle.one_sided_min_chord_ratio,
+        )?;
         positive("axis.convergence_rad", self.axis.convergence_rad)?;
         if self.axis.max_iterations == 0 {
             return Err(Error::param("axis.max_iterations", "must be at least 1"));

@@ -82,11 +82,21 @@ fn trunk_rows(cut: u32) -> Vec<Row> {
 
 #[test]
 fn a_section_on_the_highest_column_waits_until_the_edge_is_known() {
-    // The trunk cut at column 1002 on every row: the field-of-view edge, no trunk.
+    // The trunk cut at column 1002 on every row: the field-of-view edge, so no circle
+    // measures the radius; the trunk comes from its one visible silhouette alone.
     let cut = trunk_rows(1002);
     let n = Some(1003);
     let known = run(cut.iter(), n);
-    assert!(known.trunks.is_empty(), "{:?}", known.trunks);
+    let measured = |e: &Extraction| {
+        e.sections
+            .iter()
+            .flat_map(|f| f.circles.iter())
+            .filter(|c| c.radius_valid)
+            .count()
+    };
+    assert_eq!(known.trunks.len(), 1, "{:?}", known.trunks);
+    assert_eq!(measured(&known), 0);
+    assert!((known.trunks[0].radius_m - 0.2).abs() < 0.02);
     assert_eq!(run(cut.iter(), None), known);
     // The same rows, but a last row reaches column 1100: column 1002 is no edge and the
     // sections that touched it (closed before that row came) are fitted as such.
@@ -97,6 +107,7 @@ fn a_section_on_the_highest_column_waits_until_the_edge_is_known() {
     });
     let known = run(longer.iter(), Some(1101));
     assert_eq!(known.trunks.len(), 1, "{:?}", known.trunks);
+    assert!(measured(&known) >= 50);
     assert_eq!(run(longer.iter(), None), known);
 }
 

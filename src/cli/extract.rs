@@ -29,7 +29,7 @@ pub struct ExtractArgs {
     #[command(flatten)]
     pub pipeline: PipelineArgs,
     /// Print the parameters as TOML and exit: the defaults, or those of `--params`
-    /// merged over them (and `--cross-lines`).
+    /// merged over them (and `--cross-lines`, `--paper`).
     #[arg(long)]
     pub print_params: bool,
     /// MCAP topic to read (repeatable) [default: every PointCloud2 topic].
@@ -55,10 +55,15 @@ pub struct PipelineArgs {
     /// time). Same as `[cross] enabled = true` in `--params`.
     #[arg(long)]
     pub cross_lines: bool,
+    /// Run the method of Song, Sun & Iagnemma, "Natural Landmark Extraction in Cluttered
+    /// Forested Environments", exactly as published: every addition of ours is off
+    /// (docs/additions.md lists them), the cross lines too. Same as `[mode] paper = true`.
+    #[arg(long)]
+    pub paper: bool,
 }
 
 impl PipelineArgs {
-    /// `--params` (or the defaults) with `--cross-lines` applied.
+    /// `--params` (or the defaults) with `--cross-lines` and `--paper` applied.
     pub fn load(&self) -> Result<Params> {
         let mut params = match &self.params {
             None => Params::default(),
@@ -69,6 +74,7 @@ impl PipelineArgs {
             }
         };
         params.cross.enabled |= self.cross_lines;
+        params.mode.paper |= self.paper;
         Ok(params)
     }
 }

@@ -9,6 +9,7 @@
 //! silhouette edges (our addition, since the bounds assume them): not hidden behind a
 //! nearer return, not next to a dropout inside the surface, not at the field-of-view edge.
 
+use super::one_sided::TangentRay;
 use super::section::SectionSegment;
 use super::segment::same_surface;
 use crate::geometry::{fit_circle_fixed_radius, Basis, Vec2, Vec3};
@@ -33,6 +34,11 @@ pub struct SegmentCircle {
     /// but gives no reliable centre; leaving it out would bias far, thin trees, seen
     /// with two or three points per row, towards the rows that happened to show three.
     pub radius_valid: bool,
+    /// When exactly one end is a silhouette and the other is hidden (behind a nearer
+    /// return, cut by the field of view, or next to a dropout) on a convex contour with
+    /// enough points: the ray the trunk is tangent to at the silhouette, for
+    /// [`super::one_sided`]. `None` otherwise.
+    pub tangent: Option<TangentRay>,
 }
 
 /// R_sub = r_sub tan α (eq. 3), α half the angular span of the segment, r_sub the mean
@@ -75,6 +81,8 @@ pub struct SegmentContext<'a> {
     pub next_beyond_m: Option<[f32; 3]>,
     /// An end lies on the first or last beam of the field of view.
     pub at_fov_edge: bool,
+    /// Column of the first point (column 0 puts the first end on the field-of-view edge).
+    pub first_column: u32,
     /// Column of the last point minus column of the first.
     pub column_span: u32,
     /// R_max, metres.
@@ -85,6 +93,8 @@ pub struct SegmentContext<'a> {
     pub occlusion_margin_m: f64,
     /// Radius to fit the centre with (eq. 7), metres; `None`: the segment's own R (eq. 6).
     pub centre_radius_m: Option<f64>,
+    /// Check that both ends are silhouettes (our addition; off in paper mode).
+    pub end_checks: bool,
 }
 
 impl<'a> SegmentContext<'a> {
@@ -102,11 +112,13 @@ impl<'a> SegmentContext<'a> {
             prev_beyond_m: s.prev_beyond_m,
             next_beyond_m: s.next_beyond_m,
             at_fov_edge: s.at_fov_edge,
+            first_column: s.first_column,
             column_span: s.last_column.saturating_sub(s.first_column),
             max_radius_m: params.max_trunk_radius_m,
             min_points: params.circle.min_segment_points as usize,
             occlusion_margin_m: params.circle.occlusion_margin_m,
             centre_radius_m,
+            end_checks: params.additions(),
         }
     }
 }
@@ -126,6 +138,7 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
         r_sup_m: 0.0,
         valid: false,
         radius_valid: false,
+        tangent: None,
     };
     if points.len() < 2 {
         return invalid;
@@ -165,11 +178,17 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
             same_surface([end.x, end.y], [q.x, q.y], ctx.max_radius_m)
         })
     };
-    let ends_visible = !ctx.at_fov_edge
-        && !occluded(ctx.prev_m, first)
-        && !occluded(ctx.next_m, last)
-        && !interrupted(ctx.prev_beyond_m, first)
-        && !interrupted(ctx.next_beyond_m, last);
+    let fov_first = ctx.at_fov_edge && ctx.first_column == 0;
+    let fov_last = ctx.at_fov_edge && !fov_first;
+    // A beam without return between the end and a nearer return may have hit that
+    // occluder too (a dropout at its edge): the end is hidden as well.
+    let hidden_first = fov_first
+        || occluded(ctx.prev_m.or(ctx.prev_beyond_m), first)
+        || interrupted(ctx.prev_beyond_m, first);
+    let hidden_last = fov_last
+        || occluded(ctx.next_m.or(ctx.next_beyond_m), last)
+        || interrupted(ctx.next_beyond_m, last);
+    let ends_visible = !ctx.end_checks || (!hidden_first && !hidden_last);
     let d_first = outside(ctx.prev_m, first, true);
     let d_last = outside(ctx.next_m, last, false);
     let alpha_sub = 0.5 * span;
@@ -234,6 +253,30 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
         convex && ends_visible && radius.is_finite() && radius > 0.0 && radius <= ctx.max_radius_m;
     let valid =
         radius_valid && points.len() >= ctx.min_points && center_m.iter().all(|v| v.is_finite());
+    // One silhouette: the true tangent beam lies between the end beam and its outside
+    // neighbour; take the bisector, as eq. 6 takes the middle of R_sub and R_sup.
+    let tangent = (ctx.end_checks
+        && hidden_first != hidden_last
+        && convex
+        && points.len() >= ctx.min_points
+        && center_m.iter().all(|v| v.is_finite()))
+    .then(|| {
+        let rot = |a: Vec2, t: f64| {
+            let (s, c) = t.sin_cos();
+            Vec2::new(c * a.x - s * a.y, s * a.x + c * a.y)
+        };
+        let (end, turn, inward) = if hidden_last {
+            (first, -sign * 0.5 * d_first, sign)
+        } else {
+            (last, sign * 0.5 * d_last, -sign)
+        };
+        let direction = rot(end / end.norm(), turn);
+        TangentRay {
+            direction,
+            inward: rot(direction, inward * std::f64::consts::FRAC_PI_2),
+            start_m: end.norm(),
+        }
+    });
     SegmentCircle {
         center_m,
         radius_m: radius,
@@ -241,6 +284,7 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
         r_sup_m: r_sup,
         valid,
         radius_valid,
+        tangent,
     }
 }
 
@@ -279,11 +323,13 @@ mod tests {
             prev_beyond_m: None,
             next_beyond_m: None,
             at_fov_edge: false,
+            first_column: 1,
             column_span: span,
             max_radius_m: 0.5,
             min_points: 3,
             occlusion_margin_m: 0.05,
             centre_radius_m: None,
+            end_checks: true,
         };
         fit_segment_circle(&pts, &ctx)
     }
@@ -351,11 +397,13 @@ mod tests {
             prev_beyond_m: None,
             next_beyond_m: None,
             at_fov_edge: false,
+            first_column: 1,
             column_span: 2,
             max_radius_m: 0.5,
             min_points: 3,
             occlusion_margin_m: 0.05,
             centre_radius_m: None,
+            end_checks: true,
         };
         // The far side of a circle centred at (4.7, 0): concave as seen from O.
         let pts: Vec<[f32; 3]> = [-0.4f64, -0.2, 0.0, 0.2, 0.4]

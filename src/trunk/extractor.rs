@@ -9,7 +9,7 @@ use super::cluster::cluster_sections;
 use super::cross::{fit_cross_lines, CrossCounts, CrossLines};
 use super::integrate::{integrate_cluster, Trunk};
 use super::section::{Section, SectionAssembler};
-use super::segment::{segment_row, Segment};
+use super::segment::{segment_row, segment_row_paper, Segment};
 use crate::params::Params;
 use crate::scan::{Row, Scan};
 use crate::{Error, Result};
@@ -111,7 +111,7 @@ impl Extractor {
     /// An extractor with validated parameters.
     pub fn new(params: Params) -> Result<Self> {
         params.validate()?;
-        let cross = params.cross.enabled.then(CrossLines::new);
+        let cross = (params.cross.enabled && params.additions()).then(CrossLines::new);
         Ok(Extractor {
             cross,
             assembler: SectionAssembler::new(params.max_trunk_radius_m, params.section.clone()),
@@ -185,11 +185,19 @@ impl Extractor {
             &self.clean
         };
         self.segments.clear();
-        segment_row(
-            &row.points,
-            self.params.max_trunk_radius_m,
-            &mut self.segments,
-        );
+        if self.params.additions() {
+            segment_row(
+                &row.points,
+                self.params.max_trunk_radius_m,
+                &mut self.segments,
+            );
+        } else {
+            segment_row_paper(
+                &row.points,
+                self.params.max_trunk_radius_m,
+                &mut self.segments,
+            );
+        }
         if let Some(cross) = &mut self.cross {
             cross.push_row(row);
         }
@@ -267,7 +275,12 @@ impl Extractor {
         self.stats.sections = counts.sections;
         self.stats.sections_dropped_height = counts.sections_dropped_height;
         self.fits.sort_by_key(|f| f.id);
-        let clusters = cluster_sections(&self.fits, &self.params.cluster);
+        let mut cluster_params = self.params.cluster.clone();
+        if !self.params.additions() {
+            // The paper's insertion rule 1 compares heights without a tolerance.
+            cluster_params.above_tolerance_m = 0.0;
+        }
+        let clusters = cluster_sections(&self.fits, &cluster_params);
         let mut trunks: Vec<Trunk> = clusters
             .iter()
             .filter_map(|c| integrate_cluster(c, &self.fits, &self.params.integrate))

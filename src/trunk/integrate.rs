@@ -91,12 +91,20 @@ pub fn integrate_cluster(
         }
         merged.push(w[1]);
     }
+    // One-sided circles (valid centres without a radius measurement, see
+    // `super::one_sided`) were centred with their own section's radius: where circles with
+    // two silhouettes exist, the axis is theirs.
+    let two_sided = merged
+        .iter()
+        .flat_map(|&k| fits[k].circles.iter())
+        .filter(|c| c.valid && c.radius_valid)
+        .count();
     let centres = || {
-        merged.iter().flat_map(|&k| {
+        merged.iter().flat_map(move |&k| {
             fits[k]
                 .circles
                 .iter()
-                .filter(|c| c.valid)
+                .filter(move |c| c.valid && (c.radius_valid || two_sided < 2))
                 .map(|c| c.center_m)
         })
     };
@@ -112,10 +120,24 @@ pub fn integrate_cluster(
             circles += 1;
         }
     }
-    if circles == 0 {
-        return None;
-    }
-    let radius_m = rsum / circles as f64;
+    let radius_m = if circles > 0 {
+        rsum / circles as f64
+    } else {
+        // No segment with two silhouettes (a trunk seen beside an occluder or the
+        // field-of-view edge throughout): the sections' one-sided radii, weighted by
+        // their valid circles.
+        let (mut wsum, mut w) = (0.0, 0u32);
+        for &k in &merged {
+            let n = fits[k].valid_circles() as u32;
+            wsum += fits[k].radius_m * n as f64;
+            w += n;
+        }
+        if w == 0 {
+            return None;
+        }
+        circles = w;
+        wsum / w as f64
+    };
     let lo = merged
         .iter()
         .map(|&k| fits[k].lowest_z_m)
@@ -161,6 +183,7 @@ mod tests {
                 r_sup_m: f.radius_m,
                 valid: true,
                 radius_valid: true,
+                tangent: None,
             })
             .collect();
         f.points = f

@@ -27,6 +27,7 @@ pub mod cluster;
 pub mod cross;
 pub mod extractor;
 pub mod integrate;
+pub mod one_sided;
 pub mod section;
 pub mod segment;
 

@@ -105,11 +105,42 @@ fn same_surface_at(a: [f64; 2], ra: f64, b: [f64; 2], rb: f64, r_max_m: f64) -> 
     dt >= 0.0 && gap2 <= dt * dt
 }
 
+/// The paper's test alone: |a b| ≤ D_t with `a`, the earlier point of the row, as the
+/// tangent point (the symmetric [`same_surface`] is our addition).
+pub fn same_surface_paper(a: [f64; 2], b: [f64; 2], r_max_m: f64) -> bool {
+    let ra = (a[0] * a[0] + a[1] * a[1]).sqrt();
+    let rb = (b[0] * b[0] + b[1] * b[1]).sqrt();
+    if ra < 1e-9 || rb < 1e-9 {
+        return false;
+    }
+    let gap2 = (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+    let inv = 1.0 / (ra * rb);
+    let cos_d = ((a[0] * b[0] + a[1] * b[1]) * inv).clamp(-1.0, 1.0);
+    let sin_d = ((a[0] * b[1] - a[1] * b[0]).abs() * inv).min(1.0);
+    occlusion_distance_m(ra, cos_d, sin_d, r_max_m).is_some_and(|dt| gap2 <= dt * dt)
+}
+
+/// [`segment_row`] with the paper's one-sided occlusion test ([`same_surface_paper`]).
+pub fn segment_row_paper(points: &[Point], r_max_m: f64, out: &mut Vec<Segment>) {
+    segment_row_by(points, out, |a, _, b, _| same_surface_paper(a, b, r_max_m));
+}
+
 /// Splits a row (points in ascending column order) into segments, appending to `out`.
 ///
 /// Allocation-free apart from `out`'s growth; one pass, one square root per point, no
 /// trigonometry.
 pub fn segment_row(points: &[Point], r_max_m: f64, out: &mut Vec<Segment>) {
+    segment_row_by(points, out, |a, ra, b, rb| {
+        same_surface_at(a, ra, b, rb, r_max_m)
+    });
+}
+
+#[inline(always)]
+fn segment_row_by(
+    points: &[Point],
+    out: &mut Vec<Segment>,
+    same: impl Fn([f64; 2], f64, [f64; 2], f64) -> bool,
+) {
     let Some(first) = points.first() else {
         return;
     };
@@ -134,7 +165,7 @@ pub fn segment_row(points: &[Point], r_max_m: f64, out: &mut Vec<Segment>) {
         let p = xy(q);
         let r = range(p);
         let gap = q.column.saturating_sub(prev_col) > 1;
-        if gap || !same_surface_at(prev, prev_r, p, r, r_max_m) {
+        if gap || !same(prev, prev_r, p, r) {
             close(start, j, sx, sy, out);
             start = j;
             sx = 0.0;

@@ -163,6 +163,7 @@ mod tests {
             r_sup_m: 0.21,
             valid,
             radius_valid: valid,
+            tangent: None,
         }
     }
 
