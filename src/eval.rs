@@ -29,6 +29,9 @@ pub struct TrunkMatch {
     pub position_error_m: f64,
     /// Angle between the trunk's direction and the nearest true trunk piece, radians.
     pub axis_error_rad: f64,
+    /// Whether the tree counts for recall (a match to another tree is neutral for the
+    /// independent truth's precision, see [`evaluate_independent`]).
+    pub detectable: bool,
 }
 
 /// Accuracy of one extraction against its truth.
@@ -46,6 +49,25 @@ pub struct Evaluation {
     pub matches: Vec<TrunkMatch>,
 }
 
+/// Nearest pairs first, one-to-one: the (distance, trunk, tree, …) candidates that are
+/// kept, in order of distance.
+fn greedy_one_to_one<T>(mut pairs: Vec<(f64, usize, u32, T)>) -> Vec<(f64, usize, u32, T)> {
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut used_trunk = std::collections::HashSet::new();
+    let mut used_tree = std::collections::HashSet::new();
+    pairs
+        .into_iter()
+        .filter(|p| {
+            if used_trunk.contains(&p.1) || used_tree.contains(&p.2) {
+                return false;
+            }
+            used_trunk.insert(p.1);
+            used_tree.insert(p.2);
+            true
+        })
+        .collect()
+}
+
 impl Evaluation {
     /// detected / detectable (1 when nothing is detectable).
     pub fn recall(&self) -> f64 {
@@ -53,6 +75,19 @@ impl Evaluation {
             1.0
         } else {
             self.detected as f64 / self.detectable as f64
+        }
+    }
+
+    /// Matches to detectable trees over those plus the unmatched trunks: a match to a tree
+    /// that need not be found is neutral (the independent truth's rule; 1 when nothing
+    /// counts).
+    pub fn precision_detectable(&self) -> f64 {
+        let tp = self.matches.iter().filter(|m| m.detectable).count();
+        let fp = self.trunks - self.matched_trunks;
+        if tp + fp == 0 {
+            1.0
+        } else {
+            tp as f64 / (tp + fp) as f64
         }
     }
 
@@ -206,19 +241,13 @@ pub fn evaluate_detectable(trunks: &[Trunk], truth: &Truth, detectable: &[bool])
             }
             if best <= (1.5 * tree.radius_m).max(0.3) {
                 let radius = true_radius_over(tree, t);
-                pairs.push((best, ti, tree.id, dir, radius));
+                pairs.push((best, ti, tree.id, (dir, radius)));
             }
         }
     }
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut used_trunk = vec![false; trunks.len()];
     let mut used_tree = std::collections::HashSet::new();
     let mut matches = Vec::new();
-    for (d, ti, id, dir, radius) in pairs {
-        if used_trunk[ti] || used_tree.contains(&id) {
-            continue;
-        }
-        used_trunk[ti] = true;
+    for (d, ti, id, (dir, radius)) in greedy_one_to_one(pairs) {
         used_tree.insert(id);
         let t = &trunks[ti];
         matches.push(TrunkMatch {
@@ -227,6 +256,7 @@ pub fn evaluate_detectable(trunks: &[Trunk], truth: &Truth, detectable: &[bool])
             radius_error_m: t.radius_m - radius,
             position_error_m: d,
             axis_error_rad: t.direction.dot(&dir).abs().clamp(0.0, 1.0).acos(),
+            detectable: detectable.get(id as usize).copied().unwrap_or(false),
         });
     }
     let detectable: Vec<u32> = truth
@@ -241,6 +271,118 @@ pub fn evaluate_detectable(trunks: &[Trunk], truth: &Truth, detectable: &[bool])
             .iter()
             .filter(|id| used_tree.contains(*id))
             .count(),
+        trunks: trunks.len(),
+        matched_trunks: matches.len(),
+        matches,
+    }
+}
+
+/// Truth of a scan from an independent simulator (`STEM.gt.json`): trees as straight
+/// cylinder pieces, in the sensor frame.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+pub struct IndependentTruth {
+    /// The trees.
+    pub trees: Vec<IndependentTree>,
+}
+
+/// One tree of [`IndependentTruth`].
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+pub struct IndependentTree {
+    /// Tree id.
+    pub id: u32,
+    /// Form (`straight`, `tilted`, `bent`, `branched`).
+    #[serde(default)]
+    pub form: String,
+    /// Trunk radius, metres.
+    pub radius: f64,
+    /// The trunk as straight cylinders.
+    pub pieces: Vec<IndependentPiece>,
+    /// Rows with at least one return on the trunk.
+    pub rows_hit: u32,
+    /// Returns on the trunk pieces.
+    #[serde(default)]
+    pub points: u64,
+}
+
+/// One straight cylinder of an [`IndependentTree`].
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+pub struct IndependentPiece {
+    /// Bottom centre, metres.
+    pub base: [f64; 3],
+    /// Unit direction, up.
+    pub direction: [f64; 3],
+    /// Radius, metres.
+    pub radius: f64,
+    /// Length along `direction`, metres.
+    pub length: f64,
+}
+
+impl IndependentTruth {
+    /// Parses `STEM.gt.json`.
+    pub fn from_json_str(text: &str) -> crate::Result<Self> {
+        serde_json::from_str(text).map_err(|e| crate::Error::Input(format!("truth: {e}")))
+    }
+}
+
+/// Matches `trunks` against independent truth by its own rule: a trunk matches a tree
+/// when the midpoint of its bottom–top segment lies within 0.5 R + 0.15 m of one of the
+/// tree's pieces; one-to-one, nearest first. Trees hit on ≥ `min_rows` rows must be found;
+/// a match to another tree is neutral (see [`Evaluation::precision_detectable`]); the
+/// radius error is against the tree's radius, the axis error against the nearest piece.
+pub fn evaluate_independent(
+    trunks: &[Trunk],
+    truth: &IndependentTruth,
+    min_rows: u32,
+) -> Evaluation {
+    let mut pairs = Vec::new();
+    for (ti, t) in trunks.iter().enumerate() {
+        let mid = (t.bottom_m + t.top_m) * 0.5;
+        for tree in &truth.trees {
+            let nearest = tree
+                .pieces
+                .iter()
+                .map(|p| {
+                    let a = v(p.base);
+                    let dir = v(p.direction);
+                    (point_segment_distance(&mid, &a, &(a + dir * p.length)), dir)
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((d, dir)) = nearest {
+                if d <= 0.5 * tree.radius + 0.15 {
+                    pairs.push((
+                        d,
+                        ti,
+                        tree.id,
+                        (dir, tree.radius, tree.rows_hit >= min_rows),
+                    ));
+                }
+            }
+        }
+    }
+    let matches: Vec<TrunkMatch> = greedy_one_to_one(pairs)
+        .into_iter()
+        .map(|(d, ti, id, (dir, radius, detectable))| {
+            let t = &trunks[ti];
+            let axis = t.top_m - t.bottom_m;
+            let cos = axis.try_normalize(1e-12).map_or(1.0, |a| a.dot(&dir).abs());
+            TrunkMatch {
+                trunk: ti,
+                tree: id,
+                radius_error_m: t.radius_m - radius,
+                position_error_m: d,
+                axis_error_rad: cos.clamp(0.0, 1.0).acos(),
+                detectable,
+            }
+        })
+        .collect();
+    let detectable = truth
+        .trees
+        .iter()
+        .filter(|t| t.rows_hit >= min_rows)
+        .count();
+    Evaluation {
+        detectable,
+        detected: matches.iter().filter(|m| m.detectable).count(),
         trunks: trunks.len(),
         matched_trunks: matches.len(),
         matches,
@@ -303,5 +445,79 @@ impl AccuracySummary {
                 .count() as f64
                 / k,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trunk::Label;
+
+    fn trunk(x: f64, y: f64, radius_m: f64) -> Trunk {
+        Trunk {
+            id: 0,
+            bottom_m: Vec3::new(x, y, 0.0),
+            top_m: Vec3::new(x, y, 2.0),
+            direction: Vec3::z(),
+            radius_m,
+            fitting_error_m: 0.0,
+            label: Label::Whole,
+            sections: 1,
+            circles: 5,
+            points: 50,
+            section_ids: vec![0],
+        }
+    }
+
+    fn tree(id: u32, x: f64, radius: f64, rows_hit: u32) -> IndependentTree {
+        IndependentTree {
+            id,
+            form: "straight".into(),
+            radius,
+            pieces: vec![IndependentPiece {
+                base: [x, 0.0, -1.0],
+                direction: [0.0, 0.0, 1.0],
+                radius,
+                length: 8.0,
+            }],
+            rows_hit,
+            points: 100,
+        }
+    }
+
+    #[test]
+    fn independent_truth_matching_follows_its_rule() {
+        let truth = IndependentTruth {
+            trees: vec![
+                tree(0, 5.0, 0.2, 40),
+                tree(1, 8.0, 0.1, 5),
+                tree(2, 12.0, 0.3, 30),
+            ],
+        };
+        // Within 0.5 R + 0.15 = 0.25 m of tree 0 (at 0.2 m); a duplicate of it nearer
+        // still is kept instead; one near the non-detectable tree 1; one far from all.
+        let trunks = vec![
+            trunk(5.2, 0.0, 0.21),
+            trunk(5.05, 0.0, 0.19),
+            trunk(8.1, 0.0, 0.1),
+            trunk(20.0, 0.0, 0.2),
+        ];
+        let e = evaluate_independent(&trunks, &truth, DETECTABLE_MIN_ROWS);
+        assert_eq!(
+            (e.detectable, e.detected, e.trunks, e.matched_trunks),
+            (2, 1, 4, 2)
+        );
+        let m0 = e.matches.iter().find(|m| m.tree == 0).unwrap();
+        assert_eq!(m0.trunk, 1, "nearest first");
+        assert!((m0.radius_error_m + 0.01).abs() < 1e-12);
+        assert!(m0.detectable && m0.axis_error_rad.abs() < 1e-9);
+        let m1 = e.matches.iter().find(|m| m.tree == 1).unwrap();
+        assert!(!m1.detectable);
+        // Tree 1's match is neutral; the duplicate and the far trunk are false positives.
+        assert!((e.precision_detectable() - 1.0 / 3.0).abs() < 1e-12);
+        assert!((e.recall() - 0.5).abs() < 1e-12);
+        // Just outside the radius of the rule: no match.
+        let out = evaluate_independent(&[trunk(5.26, 0.0, 0.2)], &truth, DETECTABLE_MIN_ROWS);
+        assert_eq!(out.matched_trunks, 0);
     }
 }

@@ -1,0 +1,149 @@
+//! The organised nodding scans of the independent simulator (`../shared/data/validation`
+//! beside the crate), scored by their README's rule through `eval::evaluate_independent`
+//! with default parameters, and in paper mode. Skipped, with a line on stderr, when the
+//! data are not there.
+use std::path::{Path, PathBuf};
+use trunkline::eval::{evaluate_independent, Evaluation, IndependentTruth, DETECTABLE_MIN_ROWS};
+use trunkline::io::{read_las, ReadOptions};
+use trunkline::params::Params;
+use trunkline::trunk::extract;
+
+fn validation_dir() -> Option<PathBuf> {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/validation");
+    d.is_dir().then_some(d)
+}
+
+/// The organised nodding scans: `*_nod_*.laz` with row/column, each with its truth.
+fn nodding_scans(dir: &Path) -> Vec<(PathBuf, PathBuf)> {
+    let mut out: Vec<(PathBuf, PathBuf)> = std::fs::read_dir(dir)
+        .map(|r| {
+            r.filter_map(|e| e.ok().map(|e| e.path()))
+                .collect::<Vec<_>>()
+        })
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|p| {
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            name.ends_with(".laz") && name.contains("_nod_") && !name.contains("unorganised")
+        })
+        .map(|p| {
+            let gt = p.with_extension("gt.json");
+            (p, gt)
+        })
+        .filter(|(_, gt)| gt.exists())
+        .collect();
+    out.sort();
+    out
+}
+
+struct Score {
+    ev: Evaluation,
+    fitting_errors_m: Vec<f64>,
+}
+
+impl Score {
+    fn radius_rmse_m(&self) -> f64 {
+        let e: Vec<f64> = self
+            .ev
+            .matches
+            .iter()
+            .filter(|m| m.detectable)
+            .map(|m| m.radius_error_m)
+            .collect();
+        (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt()
+    }
+
+    fn median_axis_deg(&self) -> f64 {
+        let mut a: Vec<f64> = self
+            .ev
+            .matches
+            .iter()
+            .filter(|m| m.detectable)
+            .map(|m| m.axis_error_rad.to_degrees())
+            .collect();
+        a.sort_by(f64::total_cmp);
+        a.get(a.len() / 2).copied().unwrap_or(f64::NAN)
+    }
+}
+
+fn score(scans: &[(PathBuf, PathBuf)], params: &Params) -> Score {
+    let mut ev = Evaluation::default();
+    let mut fitting_errors_m = Vec::new();
+    for (laz, gt) in scans {
+        let scan = read_las(laz, &ReadOptions::default()).unwrap().scan;
+        let truth = IndependentTruth::from_json_str(&std::fs::read_to_string(gt).unwrap()).unwrap();
+        let ex = extract(&scan, params).unwrap();
+        let e = evaluate_independent(&ex.trunks, &truth, DETECTABLE_MIN_ROWS);
+        fitting_errors_m.extend(
+            e.matches
+                .iter()
+                .filter(|m| m.detectable)
+                .map(|m| ex.trunks[m.trunk].fitting_error_m),
+        );
+        eprintln!(
+            "{}: {} of {} detectable trees, {} trunks",
+            laz.file_name().unwrap().to_string_lossy(),
+            e.detected,
+            e.detectable,
+            e.trunks
+        );
+        ev.absorb(&e);
+    }
+    Score {
+        ev,
+        fitting_errors_m,
+    }
+}
+
+#[test]
+fn organised_nodding_scans_of_the_independent_simulator() {
+    let Some(dir) = validation_dir() else {
+        eprintln!("SKIPPED: no validation data at ../shared/data/validation beside the crate");
+        return;
+    };
+    let scans = nodding_scans(&dir);
+    if scans.is_empty() {
+        eprintln!(
+            "SKIPPED: no organised nodding scan with truth in {}",
+            dir.display()
+        );
+        return;
+    }
+    let ours = score(&scans, &Params::default());
+    let paper = score(&scans, &Params::paper());
+    for (name, s) in [("default", &ours), ("paper", &paper)] {
+        let ek = &s.fitting_errors_m;
+        eprintln!(
+            "{name}: {} detectable, recall {:.3}, precision {:.3}, radius RMSE {:.1} mm, median axis {:.2}°, mean |e_k| {:.2} mm, {:.1} % below 5 mm",
+            s.ev.detectable,
+            s.ev.recall(),
+            s.ev.precision_detectable(),
+            s.radius_rmse_m() * 1e3,
+            s.median_axis_deg(),
+            ek.iter().map(|e| e.abs()).sum::<f64>() / ek.len().max(1) as f64 * 1e3,
+            ek.iter().filter(|e| e.abs() < 0.005).count() as f64 / ek.len().max(1) as f64 * 100.0
+        );
+    }
+    // Measured on the 9 shared scans: recall 0.937 (118 of 126), precision 1.000, radius
+    // RMSE 6.2 mm, median axis 0.05°, mean |e_k| 1.44 mm, 94.1 % below 5 mm; paper mode
+    // 0.960, 1.000, 34.5 mm, 0.22°, 4.51 mm, 74.4 %. The paper keeps three trees more,
+    // seen on one silhouette with 3–4 points a row, whose radius it misses by 36–190 mm.
+    let mean_abs = |s: &Score| {
+        s.fitting_errors_m.iter().map(|e| e.abs()).sum::<f64>()
+            / s.fitting_errors_m.len().max(1) as f64
+    };
+    let share = |s: &Score| {
+        s.fitting_errors_m
+            .iter()
+            .filter(|e| e.abs() < 0.005)
+            .count() as f64
+            / s.fitting_errors_m.len().max(1) as f64
+    };
+    assert!(ours.ev.recall() >= 0.93, "recall {}", ours.ev.recall());
+    assert!(ours.ev.precision_detectable() >= 0.99);
+    assert!(ours.radius_rmse_m() <= 0.0065, "{}", ours.radius_rmse_m());
+    assert!(ours.median_axis_deg() <= 0.1);
+    assert!(mean_abs(&ours) <= 0.0015 && share(&ours) >= 0.92);
+    assert!(paper.ev.recall() >= 0.95);
+    assert!(paper.radius_rmse_m() >= 0.03, "{}", paper.radius_rmse_m());
+}
