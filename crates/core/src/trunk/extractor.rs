@@ -10,7 +10,7 @@ use super::cross::{fit_cross_lines, CrossCounts, CrossLines};
 use super::integrate::{integrate_cluster, Trunk};
 use super::seam::{open_seam, row_wraps};
 use super::section::{Section, SectionAssembler};
-use super::segment::{segment_row_bridging, Segment};
+use super::segment::{segment_row_bridging, segment_row_paper, Segment};
 use crate::params::Params;
 use crate::scan::{Row, Scan};
 use crate::{Error, Result};
@@ -129,7 +129,7 @@ impl Extractor {
     /// An extractor with validated parameters.
     pub fn new(params: Params) -> Result<Self> {
         params.validate()?;
-        let cross = params.cross.enabled.then(CrossLines::new);
+        let cross = (params.cross.enabled && params.additions()).then(CrossLines::new);
         Ok(Extractor {
             cross,
             assembler: SectionAssembler::new(params.max_trunk_radius_m, params.section.clone()),
@@ -218,7 +218,8 @@ impl Extractor {
                 self.assembler.set_full_revolution();
             }
         }
-        let row = if self.assembler.full_revolution()
+        let row = if self.params.additions()
+            && self.assembler.full_revolution()
             && open_seam(
                 &row.points,
                 self.params.max_trunk_radius_m,
@@ -231,12 +232,20 @@ impl Extractor {
             row
         };
         self.segments.clear();
-        segment_row_bridging(
-            &row.points,
-            self.params.max_trunk_radius_m,
-            self.params.segment.bridge_missing_beams,
-            &mut self.segments,
-        );
+        if self.params.additions() {
+            segment_row_bridging(
+                &row.points,
+                self.params.max_trunk_radius_m,
+                self.params.segment.bridge_missing_beams,
+                &mut self.segments,
+            );
+        } else {
+            segment_row_paper(
+                &row.points,
+                self.params.max_trunk_radius_m,
+                &mut self.segments,
+            );
+        }
         self.assembler
             .push_row(row, &self.segments, &mut self.closed);
         self.stats.timings.segment_assemble_s += t0.elapsed().as_secs_f64();
@@ -316,7 +325,12 @@ impl Extractor {
         self.stats.sections = counts.sections;
         self.stats.sections_dropped_height = counts.sections_dropped_height;
         self.fits.sort_by_key(|f| f.id);
-        let clusters = cluster_sections(&self.fits, &self.params.cluster);
+        let mut cluster_params = self.params.cluster.clone();
+        if !self.params.additions() {
+            // The paper's insertion rule 1 compares heights without a tolerance.
+            cluster_params.above_tolerance_m = 0.0;
+        }
+        let clusters = cluster_sections(&self.fits, &cluster_params);
         let mut trunks: Vec<Trunk> = clusters
             .iter()
             .filter_map(|c| integrate_cluster(c, &self.fits, &self.params.integrate))
