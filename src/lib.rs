@@ -20,6 +20,7 @@ pub mod params;
 pub mod report;
 pub mod scan;
 pub mod sim;
+pub mod stems;
 pub mod trunk;
 
 pub use error::{Error, Result};

@@ -33,6 +33,9 @@ pub struct Params {
     pub integrate: IntegrateParams,
     /// Cross lines for nodding scanners (stages 1–4 along columns; our addition).
     pub cross: CrossParams,
+    /// The multi-view stem pipeline for registered plots and SLAM submaps (ground,
+    /// slices, stacking, DBH; our addition after the TLS inventory tools).
+    pub stems: crate::stems::StemParams,
 }
 
 /// Stage 2 (§III-B): which closed sections are tall enough to be trunks.
@@ -123,6 +126,7 @@ impl Default for Params {
             cluster: ClusterParams::default(),
             integrate: IntegrateParams::default(),
             cross: CrossParams::default(),
+            stems: crate::stems::StemParams::default(),
         }
     }
 }
@@ -231,6 +235,7 @@ impl Params {
         }
         non_negative("cluster.above_tolerance_m", self.cluster.above_tolerance_m)?;
         positive("integrate.max_turn_rad", self.integrate.max_turn_rad)?;
+        self.stems.validate()?;
         Ok(())
     }
 

@@ -24,6 +24,14 @@ pub struct ScanInput {
     /// Build virtual rows even when the file has row/column dimensions.
     #[arg(long)]
     pub virtual_rows: bool,
+    /// LAS/LAZ clouds without row/column: always run the multi-view stem pipeline
+    /// (ground, slices, stacking, DBH) for registered plots and SLAM submaps [default:
+    /// decided per cloud by the occlusion test, `[stems] view` in --params].
+    #[arg(long, conflicts_with = "single_view")]
+    pub multiview: bool,
+    /// LAS/LAZ clouds without row/column: always build virtual rows from the origin.
+    #[arg(long)]
+    pub single_view: bool,
 }
 
 impl ScanInput {
@@ -49,6 +57,18 @@ impl ScanInput {
             col_step_rad: step(self.col_step_deg, "--col-step-deg")?,
             force_virtual: self.virtual_rows,
         })
+    }
+}
+
+impl ScanInput {
+    /// The multi-view choice: the flags, else `[stems] view` of the parameters.
+    pub fn view_mode(&self, from_params: trunkline::stems::ViewMode) -> trunkline::stems::ViewMode {
+        use trunkline::stems::ViewMode;
+        match (self.multiview, self.single_view) {
+            (true, _) => ViewMode::Multiview,
+            (_, true) => ViewMode::SingleView,
+            _ => from_params,
+        }
     }
 }
 

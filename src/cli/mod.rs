@@ -10,6 +10,7 @@ mod register;
 mod report;
 mod robot;
 mod simulate;
+mod stems;
 
 use clap::{Parser, Subcommand};
 

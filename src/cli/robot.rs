@@ -83,6 +83,9 @@ pub fn extract_las(
     input: &ScanInput,
     params: &Params,
 ) -> Result<(SourceRecord, LasScan, Extraction)> {
+    if let Some(multiview) = super::stems::extract_multiview(path, input, params)? {
+        return Ok(multiview);
+    }
     let opts = input.read_options()?;
     let read = trunkline::io::read_las(path, &opts)?;
     if let Some(g) = &read.grid {

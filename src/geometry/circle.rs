@@ -1,4 +1,14 @@
-//! Circle centre by least squares with a fixed radius (paper 003 eq. 7).
+//! Circle fits in a 2D frame.
+//!
+//! - [`fit_circle_fixed_radius`]: centre by least squares with a fixed radius (paper 003
+//!   eq. 7), for the row pipeline's silhouette segments.
+//! - [`fit_circle_kasa`]: the algebraic fit of Kåsa ("A circle fitting procedure and its
+//!   error analysis", 1976), closed form, a start for the geometric fit.
+//! - [`fit_circle_geometric`]: geometric least squares Σ(|pᵢ − c| − R)² over centre and
+//!   radius, Gauss–Newton with Huber weights (iteratively reweighted).
+//! - [`fit_circle_robust`]: RANSAC consensus (Fischler & Bolles 1981) over 3-point
+//!   circles, Kåsa on the consensus, then the Huber geometric fit; with the arc coverage
+//!   ([`arc_coverage_rad`]) of the inliers, for slices of registered point clouds.
 
 use super::Vec2;
 
@@ -86,6 +96,267 @@ pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) ->
         radius_m,
         rms_m: (ss / points.len() as f64).sqrt(),
         iterations,
+    })
+}
+
+/// Kåsa's algebraic circle: minimises Σ(x² + y² + D x + E y + F)² in closed form
+/// (coordinates centred on the mean for conditioning). Biased towards small radii on
+/// short noisy arcs, so it is a start for [`fit_circle_geometric`]; `rms_m` is the
+/// geometric residual of the result and `iterations` is 0.
+///
+/// Returns `None` for fewer than three points, non-finite input or collinear points.
+///
+/// # Examples
+/// ```
+/// use trunkline::geometry::{fit_circle_kasa, Vec2};
+/// let pts: Vec<Vec2> = (0..8).map(|i| { let a = i as f64; Vec2::new(1.0 + 0.3 * a.cos(), 2.0 + 0.3 * a.sin()) }).collect();
+/// let fit = fit_circle_kasa(&pts).unwrap();
+/// assert!((fit.radius_m - 0.3).abs() < 1e-9);
+/// ```
+pub fn fit_circle_kasa(points: &[Vec2]) -> Option<CircleFit> {
+    if points.len() < 3 || points.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
+        return None;
+    }
+    let n = points.len() as f64;
+    let mean = points.iter().fold(Vec2::zeros(), |a, p| a + p) / n;
+    // Normal equations of [x y 1]·[D E F]ᵀ = −(x² + y²) in centred coordinates.
+    let mut m = nalgebra::Matrix3::<f64>::zeros();
+    let mut b = nalgebra::Vector3::<f64>::zeros();
+    for p in points {
+        let (x, y) = (p.x - mean.x, p.y - mean.y);
+        let row = nalgebra::Vector3::new(x, y, 1.0);
+        m += row * row.transpose();
+        b -= row * (x * x + y * y);
+    }
+    let sol = m.lu().solve(&b)?;
+    let c = Vec2::new(-0.5 * sol[0], -0.5 * sol[1]);
+    let r2 = c.norm_squared() - sol[2];
+    if !(r2.is_finite() && r2 > 0.0) {
+        return None;
+    }
+    let center_m = c + mean;
+    let radius_m = r2.sqrt();
+    Some(CircleFit {
+        center_m,
+        radius_m,
+        rms_m: rms_of(points, center_m, radius_m),
+        iterations: 0,
+    })
+}
+
+/// Root-mean-square of `|p − c| − R`, metres.
+fn rms_of(points: &[Vec2], c: Vec2, r: f64) -> f64 {
+    if points.is_empty() {
+        return 0.0;
+    }
+    let ss: f64 = points.iter().map(|p| ((p - c).norm() - r).powi(2)).sum();
+    (ss / points.len() as f64).sqrt()
+}
+
+/// Geometric circle fit: minimises Σ ρ(|pᵢ − c| − R) over centre and radius by
+/// Gauss–Newton from `start`, with ρ the Huber loss of threshold `huber_m` (residuals
+/// beyond it weigh `huber_m / |r|`, iteratively reweighted); `huber_m = ∞` is plain
+/// least squares. `rms_m` is the unweighted residual over all points.
+///
+/// Returns `None` for fewer than three points, a non-positive threshold, a singular
+/// system or a diverging radius.
+///
+/// # Examples
+/// ```
+/// use trunkline::geometry::{fit_circle_geometric, fit_circle_kasa, Vec2};
+/// let pts: Vec<Vec2> = (0..10).map(|i| { let a = 0.2 * i as f64; Vec2::new(0.25 * a.cos(), 0.25 * a.sin()) }).collect();
+/// let start = fit_circle_kasa(&pts).unwrap();
+/// let fit = fit_circle_geometric(&pts, &start, f64::INFINITY).unwrap();
+/// assert!((fit.radius_m - 0.25).abs() < 1e-9 && fit.center_m.norm() < 1e-9);
+/// ```
+pub fn fit_circle_geometric(points: &[Vec2], start: &CircleFit, huber_m: f64) -> Option<CircleFit> {
+    if points.len() < 3 || !(huber_m > 0.0) {
+        return None;
+    }
+    let (mut c, mut r) = (start.center_m, start.radius_m);
+    let mut iterations = 0;
+    while iterations < MAX_ITERATIONS {
+        iterations += 1;
+        let mut jtj = nalgebra::Matrix3::<f64>::zeros();
+        let mut jtr = nalgebra::Vector3::<f64>::zeros();
+        for p in points {
+            let d = p - c;
+            let n = d.norm();
+            if n < 1e-12 {
+                continue;
+            }
+            let res = n - r;
+            let w = if res.abs() <= huber_m {
+                1.0
+            } else {
+                huber_m / res.abs()
+            };
+            let j = nalgebra::Vector3::new(-d.x / n, -d.y / n, -1.0);
+            jtj += j * j.transpose() * w;
+            jtr += j * (res * w);
+        }
+        let step = jtj.lu().solve(&(-jtr))?;
+        c += Vec2::new(step[0], step[1]);
+        r += step[2];
+        if !(c.x.is_finite() && c.y.is_finite() && r.is_finite() && r > 0.0) {
+            return None;
+        }
+        if step.norm() < STEP_TOLERANCE_M {
+            break;
+        }
+    }
+    Some(CircleFit {
+        center_m: c,
+        radius_m: r,
+        rms_m: rms_of(points, c, r),
+        iterations,
+    })
+}
+
+/// The circle through three points, `None` when they are (nearly) collinear.
+pub fn circle_through_3(a: Vec2, b: Vec2, c: Vec2) -> Option<(Vec2, f64)> {
+    let (bx, by) = (b.x - a.x, b.y - a.y);
+    let (cx, cy) = (c.x - a.x, c.y - a.y);
+    let d = 2.0 * (bx * cy - by * cx);
+    let scale = (bx * bx + by * by).max(cx * cx + cy * cy);
+    if !(d.abs() > 1e-12 * scale.max(1e-300)) {
+        return None;
+    }
+    let (b2, c2) = (bx * bx + by * by, cx * cx + cy * cy);
+    let ux = (cy * b2 - by * c2) / d;
+    let uy = (bx * c2 - cx * b2) / d;
+    let center = Vec2::new(a.x + ux, a.y + uy);
+    Some((center, (ux * ux + uy * uy).sqrt()))
+}
+
+/// Share of the circle around `center_m` that has points, radians in [0, 2π]: the
+/// bearings of the points are binned into `bins` equal sectors and the occupied ones
+/// counted (ITSMe's `arc_coverage` and 3DFin's sector test use the same idea).
+pub fn arc_coverage_rad(points: &[Vec2], center_m: Vec2, bins: usize) -> f64 {
+    if bins == 0 || points.is_empty() {
+        return 0.0;
+    }
+    let mut seen = vec![false; bins];
+    for p in points {
+        let a = (p.y - center_m.y).atan2(p.x - center_m.x) + std::f64::consts::PI;
+        let k = ((a / std::f64::consts::TAU) * bins as f64) as usize;
+        seen[k.min(bins - 1)] = true;
+    }
+    seen.iter().filter(|&&s| s).count() as f64 / bins as f64 * std::f64::consts::TAU
+}
+
+/// Settings of [`fit_circle_robust`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobustCircleOptions {
+    /// A point is an inlier within this distance of the circle, metres.
+    pub inlier_m: f64,
+    /// RANSAC samples (3-point circles) drawn.
+    pub samples: u32,
+    /// Radii accepted, metres.
+    pub min_radius_m: f64,
+    /// Radii accepted, metres.
+    pub max_radius_m: f64,
+    /// Sectors of [`arc_coverage_rad`].
+    pub coverage_bins: usize,
+    /// RNG seed (the fit is deterministic for a seed).
+    pub seed: u64,
+}
+
+/// Result of [`fit_circle_robust`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustCircle {
+    /// The geometric fit over the inliers.
+    pub fit: CircleFit,
+    /// Indices of the inliers in the input.
+    pub inliers: Vec<usize>,
+    /// Arc coverage of the inliers, radians.
+    pub arc_coverage_rad: f64,
+}
+
+/// Robust circle: RANSAC over 3-point circles with radius in range keeps the largest
+/// consensus (within `inlier_m`), Kåsa on it starts a Huber geometric fit (threshold
+/// `inlier_m`) over the points within 2 × `inlier_m` of the consensus circle, and the
+/// inliers of that fit are returned with their arc coverage.
+///
+/// Returns `None` for fewer than three points, bad options, or when no sample gives a
+/// circle in the radius range with at least three inliers.
+pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<RobustCircle> {
+    use rand::{Rng, SeedableRng};
+    let n = points.len();
+    if n < 3
+        || !(opts.inlier_m > 0.0
+            && opts.min_radius_m >= 0.0
+            && opts.max_radius_m > opts.min_radius_m)
+    {
+        return None;
+    }
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(opts.seed ^ n as u64);
+    let inliers_of = |c: Vec2, r: f64, tol: f64| -> Vec<usize> {
+        (0..n)
+            .filter(|&i| ((points[i] - c).norm() - r).abs() <= tol)
+            .collect()
+    };
+    let count_of = |c: Vec2, r: f64| -> usize {
+        points
+            .iter()
+            .filter(|p| ((*p - c).norm() - r).abs() <= opts.inlier_m)
+            .count()
+    };
+    let mut best: Option<(usize, Vec2, f64)> = None;
+    for _ in 0..opts.samples.max(1) {
+        let i = rng.random_range(0..n);
+        let j = rng.random_range(0..n);
+        let k = rng.random_range(0..n);
+        if i == j || j == k || i == k {
+            continue;
+        }
+        let Some((c, r)) = circle_through_3(points[i], points[j], points[k]) else {
+            continue;
+        };
+        if !(r >= opts.min_radius_m && r <= opts.max_radius_m) {
+            continue;
+        }
+        let votes = count_of(c, r);
+        if best.is_none_or(|b| votes > b.0) {
+            best = Some((votes, c, r));
+        }
+    }
+    let (votes, c, r) = best?;
+    if votes < 3 {
+        return None;
+    }
+    let near: Vec<Vec2> = inliers_of(c, r, 2.0 * opts.inlier_m)
+        .into_iter()
+        .map(|i| points[i])
+        .collect();
+    let start = fit_circle_kasa(&near).unwrap_or(CircleFit {
+        center_m: c,
+        radius_m: r,
+        rms_m: 0.0,
+        iterations: 0,
+    });
+    let fit = fit_circle_geometric(&near, &start, opts.inlier_m)
+        .filter(|f| f.radius_m >= opts.min_radius_m && f.radius_m <= opts.max_radius_m)
+        .unwrap_or(CircleFit {
+            center_m: c,
+            radius_m: r,
+            rms_m: 0.0,
+            iterations: 0,
+        });
+    let inliers = inliers_of(fit.center_m, fit.radius_m, opts.inlier_m);
+    if inliers.len() < 3 {
+        return None;
+    }
+    let kept: Vec<Vec2> = inliers.iter().map(|&i| points[i]).collect();
+    let fit = CircleFit {
+        rms_m: rms_of(&kept, fit.center_m, fit.radius_m),
+        ..fit
+    };
+    let arc = arc_coverage_rad(&kept, fit.center_m, opts.coverage_bins);
+    Some(RobustCircle {
+        fit,
+        inliers,
+        arc_coverage_rad: arc,
     })
 }
 

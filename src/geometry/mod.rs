@@ -10,7 +10,10 @@ pub mod line3;
 pub mod mesh;
 pub mod polyline;
 
-pub use circle::{fit_circle_fixed_radius, CircleFit};
+pub use circle::{
+    arc_coverage_rad, circle_through_3, fit_circle_fixed_radius, fit_circle_geometric,
+    fit_circle_kasa, fit_circle_robust, CircleFit, RobustCircle, RobustCircleOptions,
+};
 pub use frame::{orthonormal_basis, rotation_y_to, Basis};
 pub use homography::{fit_homography_dlt, mean_registration_error, Homography};
 pub use line3::{fit_line3, fit_line3_iter, Line3, LineFit, LineMoments, MomentLine};

@@ -29,6 +29,36 @@ pub struct TrunkRecord {
     pub circles: u32,
     /// Points.
     pub points: u32,
+    /// Diameter at breast height, metres (multi-view stems; absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dbh_m: Option<f64>,
+    /// Axis point at breast height, metres (file coordinates).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dbh_position: Option<[f64; 3]>,
+    /// Breast height above the ground used, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub breast_height_m: Option<f64>,
+    /// Ground height at the stem (uphill side), metres (file coordinates).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_z_m: Option<f64>,
+    /// Whether ground points were measured near the stem (else interpolated).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_seen: Option<bool>,
+    /// Degrees of the breast-height circle with points (0–360).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dbh_arc_coverage_deg: Option<f64>,
+    /// Slice circles that gave the DBH (0: none in the band, DBH from the stem radius).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dbh_circles: Option<u32>,
+    /// Inlier points of the breast-height fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dbh_points: Option<u32>,
+    /// RMS residual of the breast-height fit, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dbh_residual_m: Option<f64>,
+    /// Lean of the axis from vertical, degrees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt_deg: Option<f64>,
 }
 
 impl TrunkRecord {
@@ -47,6 +77,19 @@ impl TrunkRecord {
             sections: t.sections,
             circles: t.circles,
             points: t.points,
+            dbh_m: t.dbh.as_ref().map(|d| d.diameter_m),
+            dbh_position: t.dbh.as_ref().map(|d| shift(&d.position_m)),
+            breast_height_m: t.dbh.as_ref().map(|d| d.height_m),
+            ground_z_m: t.dbh.as_ref().map(|d| d.ground_z_m + origin_m[2]),
+            ground_seen: t.dbh.as_ref().map(|d| d.ground_seen),
+            dbh_arc_coverage_deg: t.dbh.as_ref().map(|d| d.arc_coverage_deg),
+            dbh_circles: t.dbh.as_ref().map(|d| d.circles),
+            dbh_points: t.dbh.as_ref().map(|d| d.points),
+            dbh_residual_m: t.dbh.as_ref().map(|d| d.residual_m),
+            tilt_deg: t
+                .dbh
+                .as_ref()
+                .map(|_| t.direction.z.clamp(-1.0, 1.0).acos().to_degrees()),
         }
     }
 }
@@ -105,7 +148,7 @@ pub struct SourceRecord {
 }
 
 /// CSV header matching [`csv_row`].
-pub const CSV_HEADER: [&str; 19] = [
+pub const CSV_HEADER: [&str; 29] = [
     "source",
     "scan",
     "timestamp",
@@ -125,6 +168,16 @@ pub const CSV_HEADER: [&str; 19] = [
     "sections",
     "circles",
     "points",
+    "dbh_m",
+    "dbh_x",
+    "dbh_y",
+    "dbh_z",
+    "ground_z_m",
+    "ground_seen",
+    "dbh_arc_coverage_deg",
+    "dbh_circles",
+    "dbh_points",
+    "dbh_residual_m",
 ];
 
 /// One CSV row for a trunk.
@@ -152,5 +205,17 @@ pub fn csv_row(source: &str, scan: &ScanRecord, t: &TrunkRecord) -> Vec<String> 
         t.sections.to_string(),
         t.circles.to_string(),
         t.points.to_string(),
+        t.dbh_m.map(f).unwrap_or_default(),
+        t.dbh_position.map(|p| f(p[0])).unwrap_or_default(),
+        t.dbh_position.map(|p| f(p[1])).unwrap_or_default(),
+        t.dbh_position.map(|p| f(p[2])).unwrap_or_default(),
+        t.ground_z_m.map(f).unwrap_or_default(),
+        t.ground_seen.map(|b| b.to_string()).unwrap_or_default(),
+        t.dbh_arc_coverage_deg
+            .map(|v| format!("{v:.1}"))
+            .unwrap_or_default(),
+        t.dbh_circles.map(|v| v.to_string()).unwrap_or_default(),
+        t.dbh_points.map(|v| v.to_string()).unwrap_or_default(),
+        t.dbh_residual_m.map(f).unwrap_or_default(),
     ]
 }

@@ -36,6 +36,9 @@ pub struct Trunk {
     pub points: u32,
     /// Identifiers of the merged sections (see [`super::Extraction::sections`]).
     pub section_ids: Vec<u32>,
+    /// Diameter at breast height and its quality flags, where the ground is known (the
+    /// multi-view stem pipeline, [`crate::stems`]); `None` from the row pipeline.
+    pub dbh: Option<crate::stems::Dbh>,
 }
 
 impl Trunk {
@@ -142,6 +145,7 @@ pub fn integrate_cluster(
         circles,
         points: merged.iter().map(|&k| fits[k].points.len() as u32).sum(),
         section_ids: merged.iter().map(|&k| fits[k].id).collect(),
+        dbh: None,
     })
 }
 

@@ -1,0 +1,86 @@
+//! The points of a LAS/LAZ file as plain coordinates, for pipelines that need no rows
+//! (the multi-view stem pipeline, [`crate::stems`]).
+
+use super::las::{read_las_info, LasInfo};
+use crate::{Error, Result};
+use std::path::Path;
+
+/// Points decoded per batch.
+const BATCH: u64 = 4_096;
+
+/// Stack of the decoding thread (see the LAS reader: corrupt LAZ streams recurse deep).
+const DECODER_STACK_BYTES: usize = 512 << 20;
+
+/// Reads every point of `path` as `[x, y, z]` relative to `origin_m`, metres, with the
+/// header summary.
+///
+/// Errors (each naming the file): not LAS, truncated or corrupt data, a non-finite
+/// coordinate, or a point farther than 10 km from the origin.
+pub fn read_las_xyz(path: &Path, origin_m: [f64; 3]) -> Result<(Vec<[f64; 3]>, LasInfo)> {
+    let info = read_las_info(path)?;
+    let decoded = std::thread::scope(|s| {
+        std::thread::Builder::new()
+            .name("las-xyz".into())
+            .stack_size(DECODER_STACK_BYTES)
+            .spawn_scoped(s, || decode(path, origin_m, info.points))
+            .map_err(|e| Error::io(path, e))?
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })?;
+    Ok((decoded, info))
+}
+
+fn decode(path: &Path, [ox, oy, oz]: [f64; 3], announced: u64) -> Result<Vec<[f64; 3]>> {
+    let corrupt = || Error::format(path, "corrupt compressed LAZ data (the decoder failed)");
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut reader = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        super::las_guard::check_raw_header(path, &mut file)?;
+        las::Reader::new(std::io::BufReader::new(file))
+            .map_err(|e| Error::format(path, format!("not a readable LAS/LAZ file: {e}")))
+    }))
+    .map_err(|_| corrupt())??;
+    let header = reader.header().clone();
+    let file_len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    let mut out = Vec::with_capacity(announced.min(file_len).min(50_000_000) as usize);
+    let mut pd = las::PointDataBuilder::new().for_header(&header).build();
+    loop {
+        let n = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            reader.fill_points(BATCH, &mut pd)
+        }))
+        .map_err(|_| corrupt())?
+        .map_err(|e| Error::format(path, format!("cannot decode points: {e}")))?;
+        if n == 0 {
+            break;
+        }
+        for ((x, y), z) in pd.x().zip(pd.y()).zip(pd.z()) {
+            let q = [x - ox, y - oy, z - oz];
+            if !q.iter().all(|v| v.is_finite()) {
+                return Err(Error::format(
+                    path,
+                    format!("point {} has a non-finite coordinate", out.len()),
+                ));
+            }
+            if q.iter().any(|v| v.abs() > super::las::MAX_OFFSET_M) {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "point {} lies more than {} m from the origin: give one near the cloud with --origin X,Y,Z",
+                        out.len(),
+                        super::las::MAX_OFFSET_M
+                    ),
+                ));
+            }
+            out.push(q);
+        }
+    }
+    if (out.len() as u64) < announced {
+        return Err(Error::format(
+            path,
+            format!(
+                "header promises {announced} points, file holds {}",
+                out.len()
+            ),
+        ));
+    }
+    Ok(out)
+}

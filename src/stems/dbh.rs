@@ -1,0 +1,171 @@
+//! Stage 4 — diameter at breast height per stem, with the quality flags foresters
+//! filter on (after 3DFin's quality tiers and ITSMe's `arc_coverage`).
+//!
+//! Breast height is `breast_height_m` (1.3 m, IUFRO) above the ground on the stem's
+//! uphill side: the highest DTM value on the stem's circle at its foot. The DBH comes
+//! from the inliers of the slice circles in the band ±`dbh_band_half_m` around it,
+//! projected onto the plane perpendicular to the axis and fitted as one circle (robust
+//! fit, centre and radius free), not from one slice.
+
+use super::ground::Dtm;
+use super::params::StemParams;
+use super::slices::SliceCircle;
+use super::stack::Stem;
+use crate::geometry::{fit_circle_robust, orthonormal_basis, RobustCircleOptions, Vec2, Vec3};
+
+/// Breast-height measurement of a stem, in the frame of the points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dbh {
+    /// Diameter at breast height, metres.
+    pub diameter_m: f64,
+    /// Axis point at breast height, metres.
+    pub position_m: Vec3,
+    /// Breast height used above the ground, metres.
+    pub height_m: f64,
+    /// Ground height at the stem (uphill side), metres.
+    pub ground_z_m: f64,
+    /// Whether ground points were measured within 1 m of the stem (else the DTM there is
+    /// interpolated).
+    pub ground_seen: bool,
+    /// Degrees of the breast-height circle with points (0–360).
+    pub arc_coverage_deg: f64,
+    /// Slice circles of the band that gave the diameter (0: none in the band; the
+    /// diameter is then twice the stem's median radius).
+    pub circles: u32,
+    /// Inlier points of the breast-height fit.
+    pub points: u32,
+    /// RMS residual of the breast-height fit, metres.
+    pub residual_m: f64,
+}
+
+/// Measures the DBH of `stem`.
+pub fn measure_dbh(stem: &Stem, circles: &[SliceCircle], dtm: &Dtm, p: &StemParams) -> Dbh {
+    let axis = &stem.axis;
+    let foot_z = stem
+        .circles
+        .first()
+        .map(|&k| circles[k].z_m - circles[k].height_m)
+        .unwrap_or(axis.point_m.z);
+    let foot = axis.at_height(foot_z).unwrap_or(axis.point_m);
+    let r = stem.radius_m;
+    let ground_z_m = (0..16)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 16.0;
+            dtm.height_at(foot.x + r * a.cos(), foot.y + r * a.sin())
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    let bh_z = ground_z_m + p.breast_height_m;
+    let position_m = axis.at_height(bh_z).unwrap_or(axis.point_m);
+    let ground_seen = dtm.seen_near(foot.x, foot.y, 1.0);
+    let fallback = Dbh {
+        diameter_m: 2.0 * r,
+        position_m,
+        height_m: p.breast_height_m,
+        ground_z_m,
+        ground_seen,
+        arc_coverage_deg: 0.0,
+        circles: 0,
+        points: 0,
+        residual_m: 0.0,
+    };
+    let t_bh = axis.param_of(&position_m);
+    let band: Vec<usize> = stem
+        .circles
+        .iter()
+        .copied()
+        .filter(|&k| {
+            let c = &circles[k];
+            let t = axis.param_of(&Vec3::new(c.center_m.x, c.center_m.y, c.z_m));
+            (t - t_bh).abs() <= p.dbh_band_half_m
+        })
+        .collect();
+    let Some(b) = orthonormal_basis(axis.direction) else {
+        return fallback;
+    };
+    let xy: Vec<Vec2> = band
+        .iter()
+        .flat_map(|&k| circles[k].points.iter())
+        .map(|q| {
+            let d = Vec3::new(q[0], q[1], q[2]) - position_m;
+            Vec2::new(d.dot(&b.u), d.dot(&b.v))
+        })
+        .collect();
+    let opts = RobustCircleOptions {
+        inlier_m: p.circle_inlier_m,
+        samples: p.ransac_samples.max(100),
+        min_radius_m: p.min_radius_m,
+        max_radius_m: p.max_radius_m,
+        coverage_bins: 36,
+        seed: 0xdb4,
+    };
+    match fit_circle_robust(&xy, &opts) {
+        Some(rc) if rc.fit.center_m.norm() < r => Dbh {
+            diameter_m: 2.0 * rc.fit.radius_m,
+            arc_coverage_deg: rc.arc_coverage_rad.to_degrees(),
+            circles: band.len() as u32,
+            points: rc.inliers.len() as u32,
+            residual_m: rc.fit.rms_m,
+            ..fallback
+        },
+        _ => fallback,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Line3;
+
+    #[test]
+    fn breast_height_is_taken_from_the_uphill_side_of_a_sloped_plot() {
+        // Ground z = 0.5·x (26.6°), a vertical stem of radius 0.2 at x = 4 whose
+        // diameter grows with height: 0.40 m at 1.3 m above the uphill ground.
+        let g = 0.5;
+        let mut ground = Vec::new();
+        for i in 0..80 {
+            for j in 0..80 {
+                let (x, y) = (i as f64 * 0.1, j as f64 * 0.1);
+                ground.push([x, y, g * x]);
+            }
+        }
+        let p = StemParams::default();
+        let dtm = super::super::ground::build_dtm(&ground, &p).unwrap();
+        let (cx, cy) = (4.0, 4.0);
+        let uphill = g * (cx + 0.2);
+        let radius_at = |z: f64| 0.2 + 0.01 * (z - (uphill + 1.3));
+        let mut circles = Vec::new();
+        for s in 0..30u32 {
+            let z = g * cx + 0.35 + s as f64 * 0.1;
+            let r = radius_at(z);
+            circles.push(SliceCircle {
+                slice: s,
+                center_m: Vec2::new(cx, cy),
+                z_m: z,
+                height_m: z - g * cx,
+                radius_m: r,
+                rms_m: 0.0,
+                arc_coverage_rad: 6.28,
+                points: (0..40)
+                    .map(|k| {
+                        let a = k as f64 * 0.157;
+                        [cx + r * a.cos(), cy + r * a.sin(), z]
+                    })
+                    .collect(),
+            });
+        }
+        let stem = Stem {
+            circles: (0..30).collect(),
+            axis: Line3::new(Vec3::new(cx, cy, 0.0), Vec3::z()).unwrap(),
+            radii_m: circles.iter().map(|c| c.radius_m).collect(),
+            radius_m: 0.2,
+            chains: 1,
+        };
+        let d = measure_dbh(&stem, &circles, &dtm, &p);
+        assert!((d.ground_z_m - uphill).abs() < 0.03, "{}", d.ground_z_m);
+        assert!((d.position_m.z - (uphill + 1.3)).abs() < 0.03);
+        // Band ±0.25 m: the slices around breast height average the taper.
+        assert!((d.diameter_m - 0.40).abs() < 0.002, "{}", d.diameter_m);
+        assert!((4..=6).contains(&d.circles), "{}", d.circles);
+        assert!(d.arc_coverage_deg > 350.0 && d.ground_seen);
+    }
+}

@@ -1,0 +1,403 @@
+//! Stage 1 — ground model: a grid DTM by a progressive morphological filter (Zhang et
+//! al., "A progressive morphological filter for removing nonground measurements from
+//! airborne LIDAR data", 2003), and the height of each point above it.
+//!
+//! Per cell the lowest point; empty cells filled from their neighbours; openings
+//! (erosion then dilation, square windows 3, 5, 9, 17 … cells, each opening the last) flag
+//! cells whose lowest point rises above the opened surface by more than
+//! dh_k = dh₀ + s·(w_k − w_{k−1})·cell (capped at dh_max), s the slope parameter. The
+//! lowest points, not the previous opening, are compared, so a wide patch of low
+//! vegetation lowered step by step is still caught by the last window. Openings keep
+//! planar slopes of any steepness. Ground cells then get the height at their centre of a
+//! least-squares plane through their lowest points (the cell minimum alone sits low on a
+//! slope), and the others are filled from the ground cells around them.
+
+use super::params::StemParams;
+use crate::{Error, Result};
+
+/// Largest grid the model builds, cells (tiles beyond it).
+const MAX_CELLS: usize = 40_000_000;
+
+/// Half-height of the band of ground points around a cell's plane, metres.
+const PLANE_BAND_M: f64 = 0.1;
+
+/// A digital terrain model on a regular grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dtm {
+    /// X of the centre of cell (0, 0), metres.
+    pub x0_m: f64,
+    /// Y of the centre of cell (0, 0), metres.
+    pub y0_m: f64,
+    /// Cell size, metres.
+    pub cell_m: f64,
+    /// Cells along X.
+    pub nx: usize,
+    /// Cells along Y.
+    pub ny: usize,
+    /// Ground height per cell (row-major, y then x), metres.
+    pub z_m: Vec<f64>,
+    /// Whether the cell's height was measured (ground points in it) or filled.
+    pub measured: Vec<bool>,
+}
+
+impl Dtm {
+    fn index(&self, ix: usize, iy: usize) -> usize {
+        iy * self.nx + ix
+    }
+
+    /// Cell coordinates of (x, y), clamped to the grid.
+    fn cell_of(&self, x: f64, y: f64) -> (usize, usize) {
+        let fx = ((x - self.x0_m) / self.cell_m).round();
+        let fy = ((y - self.y0_m) / self.cell_m).round();
+        (
+            fx.clamp(0.0, (self.nx - 1) as f64) as usize,
+            fy.clamp(0.0, (self.ny - 1) as f64) as usize,
+        )
+    }
+
+    /// Ground height at (x, y) by bilinear interpolation of the cell centres, extended
+    /// linearly over the outer half cells (and clamped beyond), metres.
+    pub fn height_at(&self, x: f64, y: f64) -> f64 {
+        let axis = |v: f64, n: usize| -> (usize, usize, f64) {
+            if n < 2 {
+                return (0, 0, 0.0);
+            }
+            let f = v.clamp(-0.5, n as f64 - 0.5);
+            let i = (f.floor().max(0.0) as usize).min(n - 2);
+            (i, i + 1, f - i as f64)
+        };
+        let (ix, jx, tx) = axis((x - self.x0_m) / self.cell_m, self.nx);
+        let (iy, jy, ty) = axis((y - self.y0_m) / self.cell_m, self.ny);
+        let z = |a, b| self.z_m[self.index(a, b)];
+        (z(ix, iy) * (1.0 - tx) + z(jx, iy) * tx) * (1.0 - ty)
+            + (z(ix, jy) * (1.0 - tx) + z(jx, jy) * tx) * ty
+    }
+
+    /// Whether a measured ground cell lies within `radius_m` of (x, y).
+    pub fn seen_near(&self, x: f64, y: f64, radius_m: f64) -> bool {
+        let k = (radius_m / self.cell_m).ceil() as isize;
+        let (cx, cy) = self.cell_of(x, y);
+        for dy in -k..=k {
+            for dx in -k..=k {
+                let (ix, iy) = (cx as isize + dx, cy as isize + dy);
+                if ix >= 0 && iy >= 0 && (ix as usize) < self.nx && (iy as usize) < self.ny {
+                    if self.measured[self.index(ix as usize, iy as usize)] {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+}
+
+/// Fills NaN cells with the mean of their filled neighbours, ring by ring.
+fn fill_gaps(z: &mut [f64], nx: usize, ny: usize) {
+    if z.iter().all(|v| v.is_nan()) {
+        return;
+    }
+    loop {
+        let mut next = z.to_vec();
+        let mut missing = 0usize;
+        for iy in 0..ny {
+            for ix in 0..nx {
+                if !z[iy * nx + ix].is_nan() {
+                    continue;
+                }
+                let (mut s, mut n) = (0.0, 0);
+                for (dx, dy) in [
+                    (-1i64, 0i64),
+                    (1, 0),
+                    (0, -1),
+                    (0, 1),
+                    (-1, -1),
+                    (1, 1),
+                    (-1, 1),
+                    (1, -1),
+                ] {
+                    let (jx, jy) = (ix as i64 + dx, iy as i64 + dy);
+                    if jx >= 0 && jy >= 0 && (jx as usize) < nx && (jy as usize) < ny {
+                        let v = z[jy as usize * nx + jx as usize];
+                        if !v.is_nan() {
+                            s += v;
+                            n += 1;
+                        }
+                    }
+                }
+                if n > 0 {
+                    next[iy * nx + ix] = s / n as f64;
+                } else {
+                    missing += 1;
+                }
+            }
+        }
+        z.copy_from_slice(&next);
+        if missing == 0 {
+            return;
+        }
+    }
+}
+
+/// Square-window minimum (`max = false`) or maximum of half-width `k` cells, separable.
+fn window_extreme(z: &[f64], nx: usize, ny: usize, k: usize, max: bool) -> Vec<f64> {
+    let pick = |a: f64, b: f64| if max { a.max(b) } else { a.min(b) };
+    let mut rows = vec![0.0; z.len()];
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let (lo, hi) = (ix.saturating_sub(k), (ix + k).min(nx - 1));
+            let row = &z[iy * nx..(iy + 1) * nx];
+            rows[iy * nx + ix] = row[lo..=hi]
+                .iter()
+                .copied()
+                .reduce(pick)
+                .unwrap_or(f64::NAN);
+        }
+    }
+    let mut out = vec![0.0; z.len()];
+    for iy in 0..ny {
+        let (lo, hi) = (iy.saturating_sub(k), (iy + k).min(ny - 1));
+        for ix in 0..nx {
+            out[iy * nx + ix] = (lo..=hi)
+                .map(|jy| rows[jy * nx + ix])
+                .reduce(pick)
+                .unwrap_or(f64::NAN);
+        }
+    }
+    out
+}
+
+/// Builds the DTM of `points` (metres, any frame with Z up).
+///
+/// Errors: no finite point, or a grid larger than 40 M cells (tile the cloud).
+pub fn build_dtm(points: &[[f64; 3]], p: &StemParams) -> Result<Dtm> {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for q in points.iter().filter(|q| q.iter().all(|v| v.is_finite())) {
+        for a in 0..2 {
+            lo[a] = lo[a].min(q[a]);
+            hi[a] = hi[a].max(q[a]);
+        }
+    }
+    if !(lo[0] <= hi[0]) {
+        return Err(Error::Input("ground model: no finite point".into()));
+    }
+    let cell = p.ground_cell_m;
+    let nx = ((hi[0] - lo[0]) / cell).floor() as usize + 1;
+    let ny = ((hi[1] - lo[1]) / cell).floor() as usize + 1;
+    if nx.saturating_mul(ny) > MAX_CELLS {
+        return Err(Error::Input(format!(
+            "ground model: {nx} × {ny} cells of {cell} m exceed {MAX_CELLS}; split the cloud into tiles"
+        )));
+    }
+    let mut dtm = Dtm {
+        x0_m: lo[0] + 0.5 * cell,
+        y0_m: lo[1] + 0.5 * cell,
+        cell_m: cell,
+        nx,
+        ny,
+        z_m: vec![f64::NAN; nx * ny],
+        measured: vec![false; nx * ny],
+    };
+    let cell_index = |q: &[f64; 3]| -> usize {
+        let ix = (((q[0] - lo[0]) / cell) as usize).min(nx - 1);
+        let iy = (((q[1] - lo[1]) / cell) as usize).min(ny - 1);
+        iy * nx + ix
+    };
+    let mut min_z = vec![f64::NAN; nx * ny];
+    for q in points.iter().filter(|q| q.iter().all(|v| v.is_finite())) {
+        let i = cell_index(q);
+        if !(min_z[i] <= q[2]) {
+            min_z[i] = q[2];
+        }
+    }
+    let occupied: Vec<bool> = min_z.iter().map(|v| !v.is_nan()).collect();
+    let mut surface = min_z.clone();
+    fill_gaps(&mut surface, nx, ny);
+    let lowest_surface = surface.clone();
+    // Progressive openings.
+    let slope = p.ground_max_slope_rad.tan();
+    let mut flagged = vec![false; nx * ny];
+    let (mut k, mut prev_w) = (1usize, 1usize);
+    while ((2 * k + 1) as f64) * cell <= p.ground_max_window_m.max(3.0 * cell) {
+        let w = 2 * k + 1;
+        let opened = window_extreme(&window_extreme(&surface, nx, ny, k, false), nx, ny, k, true);
+        let dh = if w <= 3 {
+            p.ground_initial_dh_m
+        } else {
+            (p.ground_initial_dh_m + slope * (w - prev_w) as f64 * cell).min(p.ground_max_dh_m)
+        };
+        for i in 0..nx * ny {
+            if lowest_surface[i] - opened[i] > dh {
+                flagged[i] = true;
+            }
+        }
+        surface = opened;
+        prev_w = w;
+        k *= 2;
+    }
+    // Plane through each ground cell's lowest points. The local gradient (central
+    // differences of the neighbouring ground minima, bounded by the slope parameter)
+    // levels the cell; its points within `PLANE_BAND_M` of the lowest levelled one are
+    // the ground points the plane is fitted to.
+    let ground = |ix: i64, iy: i64| -> Option<f64> {
+        if ix < 0 || iy < 0 || ix as usize >= nx || iy as usize >= ny {
+            return None;
+        }
+        let j = iy as usize * nx + ix as usize;
+        (occupied[j] && !flagged[j]).then_some(min_z[j])
+    };
+    let mut gradient = vec![[0.0f64; 2]; nx * ny];
+    for iy in 0..ny as i64 {
+        for ix in 0..nx as i64 {
+            let Some(z0) = ground(ix, iy) else { continue };
+            let diff = |a: Option<f64>, b: Option<f64>| match (a, b) {
+                (Some(a), Some(b)) => (a - b) / (2.0 * cell),
+                (Some(a), None) => (a - z0) / cell,
+                (None, Some(b)) => (z0 - b) / cell,
+                (None, None) => 0.0,
+            };
+            let gx = diff(ground(ix + 1, iy), ground(ix - 1, iy)).clamp(-slope, slope);
+            let gy = diff(ground(ix, iy + 1), ground(ix, iy - 1)).clamp(-slope, slope);
+            gradient[iy as usize * nx + ix as usize] = [gx, gy];
+        }
+    }
+    let local = |q: &[f64; 3]| -> (usize, f64, f64) {
+        let i = cell_index(q);
+        let (ix, iy) = (i % nx, i / nx);
+        (
+            i,
+            q[0] - (dtm.x0_m + ix as f64 * cell),
+            q[1] - (dtm.y0_m + iy as f64 * cell),
+        )
+    };
+    let finite = || points.iter().filter(|q| q.iter().all(|v| v.is_finite()));
+    let mut lowest = vec![f64::INFINITY; nx * ny];
+    for q in finite() {
+        let (i, x, y) = local(q);
+        let g = gradient[i];
+        lowest[i] = lowest[i].min(q[2] - g[0] * x - g[1] * y);
+    }
+    let mut sums = vec![[0.0f64; 9]; nx * ny]; // n, x, y, z, xx, xy, yy, xz, yz
+    for q in finite() {
+        let (i, x, y) = local(q);
+        let g = gradient[i];
+        if flagged[i] || q[2] - g[0] * x - g[1] * y > lowest[i] + PLANE_BAND_M {
+            continue;
+        }
+        let z = q[2];
+        for (v, a) in sums[i]
+            .iter_mut()
+            .zip([1.0, x, y, z, x * x, x * y, y * y, x * z, y * z])
+        {
+            *v += a;
+        }
+    }
+    let mut planes: Vec<Option<[f64; 3]>> = vec![None; nx * ny];
+    for i in 0..nx * ny {
+        let s = sums[i];
+        if !occupied[i] || flagged[i] || s[0] == 0.0 {
+            continue;
+        }
+        let m = nalgebra::Matrix3::new(s[0], s[1], s[2], s[1], s[4], s[5], s[2], s[5], s[6]);
+        let b = nalgebra::Vector3::new(s[3], s[7], s[8]);
+        planes[i] = match m.lu().solve(&b) {
+            Some(c) if s[0] >= 6.0 && c.iter().all(|v| v.is_finite()) => Some([c[0], c[1], c[2]]),
+            _ => Some([lowest[i] + 0.5 * PLANE_BAND_M, 0.0, 0.0]),
+        };
+    }
+    let tol: Vec<f64> = (0..nx * ny)
+        .map(|i| PLANE_BAND_M + (gradient[i][0].abs() + gradient[i][1].abs()) * cell)
+        .collect();
+    for i in 0..nx * ny {
+        if let Some(c) = planes[i] {
+            // A plane extrapolated from a corner can leave the cell's range of points.
+            dtm.z_m[i] = c[0].clamp(min_z[i], min_z[i] + tol[i]);
+            dtm.measured[i] = true;
+        }
+    }
+    if dtm.measured.iter().all(|m| !m) {
+        dtm.z_m.copy_from_slice(&min_z);
+    }
+    fill_gaps(&mut dtm.z_m, nx, ny);
+    Ok(dtm)
+}
+
+/// Height of each point above `dtm`, metres (NaN for a non-finite point).
+pub fn heights_above(points: &[[f64; 3]], dtm: &Dtm) -> Vec<f64> {
+    points
+        .iter()
+        .map(|q| {
+            if q.iter().all(|v| v.is_finite()) {
+                q[2] - dtm.height_at(q[0], q[1])
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Ground on a plane of slope `deg` with a 0.4 m box (a stump) and a 6 m tall,
+    /// 0.3 m wide trunk column standing on it.
+    fn sloped_cloud(deg: f64) -> (Vec<[f64; 3]>, f64) {
+        let g = deg.to_radians().tan();
+        let mut pts = Vec::new();
+        for i in 0..100 {
+            for j in 0..100 {
+                let (x, y) = (i as f64 * 0.1 + 0.013 * (j % 3) as f64, j as f64 * 0.1);
+                pts.push([x, y, g * x]);
+            }
+        }
+        for k in 0..300 {
+            let (a, z) = (k as f64 * 0.7, (k % 60) as f64 * 0.1);
+            pts.push([5.0 + 0.15 * a.cos(), 5.0 + 0.15 * a.sin(), g * 5.0 + z]);
+        }
+        for i in 0..8 {
+            for j in 0..8 {
+                pts.push([2.0 + i as f64 * 0.05, 7.0 + j as f64 * 0.05, g * 2.0 + 0.4]);
+            }
+        }
+        (pts, g)
+    }
+
+    #[test]
+    fn slope_of_30_degrees_survives_and_objects_do_not() {
+        for deg in [0.0, 15.0, 30.0] {
+            let (pts, g) = sloped_cloud(deg);
+            let dtm = build_dtm(&pts, &StemParams::default()).unwrap();
+            let mut worst = 0.0f64;
+            for i in 1..19 {
+                for j in 1..19 {
+                    let (x, y) = (i as f64 * 0.5, j as f64 * 0.5);
+                    worst = worst.max((dtm.height_at(x, y) - g * x).abs());
+                }
+            }
+            assert!(worst < 0.06, "slope {deg}°: DTM off by {worst} m");
+            // Trunk and box are not ground.
+            assert!((dtm.height_at(5.0, 5.0) - g * 5.0).abs() < 0.06);
+            assert!((dtm.height_at(2.2, 7.2) - g * 2.2).abs() < 0.06);
+            let h = heights_above(&pts, &dtm);
+            assert!(h[..10_000].iter().all(|v| v.abs() < 0.08), "slope {deg}°");
+        }
+    }
+
+    #[test]
+    fn gaps_are_filled_and_measured_cells_flagged() {
+        let mut pts = Vec::new();
+        for i in 0..40 {
+            for j in 0..40 {
+                if !(15..25).contains(&i) {
+                    pts.push([i as f64 * 0.1, j as f64 * 0.1, 1.0]);
+                }
+            }
+        }
+        let dtm = build_dtm(&pts, &StemParams::default()).unwrap();
+        assert!((dtm.height_at(2.0, 2.0) - 1.0).abs() < 1e-9);
+        assert!(dtm.seen_near(0.5, 0.5, 0.1));
+        assert!(!dtm.seen_near(2.2, 2.0, 0.0));
+        assert!(build_dtm(&[], &StemParams::default()).is_err());
+    }
+}

@@ -1,0 +1,186 @@
+//! Stems of clouds without a single viewpoint (registered TLS plots, SLAM submaps):
+//! ground, slices, stacking, DBH — the approach shared by 3DFin, TreeLS and other TLS
+//! inventory tools, giving the row pipeline's [`Trunk`] records (with a [`Dbh`]).
+//!
+//! 1. [`ground`]: a grid DTM (progressive morphological filter), heights above it.
+//! 2. [`slices`]: slices above the ground, DBSCAN per slice, a robust circle per cluster.
+//! 3. [`stack`]: circles chained upwards into stems; one axis each; radii re-fitted.
+//! 4. [`dbh`]: diameter at breast height from a band of circles, with quality flags.
+//!
+//! [`detect`] decides whether a cloud needs this pipeline (the occlusion test).
+//!
+//! # Examples
+//! ```
+//! use trunkline::stems::{extract_stems, StemParams};
+//! // A flat floor and one stem of radius 0.15 m seen from all sides.
+//! let mut pts = Vec::new();
+//! for i in 0..60 { for j in 0..60 { pts.push([i as f64 * 0.1, j as f64 * 0.1, 0.0]); } }
+//! for k in 0..6000 {
+//!     let a = k as f64 * 0.61;
+//!     pts.push([3.0 + 0.15 * a.cos(), 3.0 + 0.15 * a.sin(), k as f64 * 0.001]);
+//! }
+//! let run = extract_stems(&pts, &StemParams::default()).unwrap();
+//! assert_eq!(run.extraction.trunks.len(), 1);
+//! let dbh = run.extraction.trunks[0].dbh.as_ref().unwrap();
+//! assert!((dbh.diameter_m - 0.30).abs() < 0.005);
+//! ```
+
+pub mod dbh;
+pub mod detect;
+pub mod ground;
+pub mod params;
+pub mod slices;
+pub mod stack;
+
+pub use dbh::{measure_dbh, Dbh};
+pub use detect::{detect_multiview, ViewEvidence};
+pub use ground::{build_dtm, heights_above, Dtm};
+pub use params::{StemParams, ViewMode};
+pub use slices::{slice_circles, SliceCircle, SliceCounts};
+pub use stack::{chain_circles, fit_stem, join_chains, Stem};
+
+use crate::trunk::integrate::fitting_error_m;
+use crate::trunk::{Extraction, Label, Stats, Trunk};
+use crate::Result;
+use std::time::Instant;
+
+/// Counts and timings of a stem run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct StemStats {
+    /// The slice stage.
+    pub slices: SliceCounts,
+    /// Chains of at least two circles before joining.
+    pub chains: u64,
+    /// Stems kept.
+    pub stems: u64,
+    /// Ground model, seconds.
+    pub ground_s: f64,
+    /// Slices and circles, seconds.
+    pub slices_s: f64,
+    /// Stacking and DBH, seconds.
+    pub stack_s: f64,
+}
+
+/// Result of [`extract_stems`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct StemRun {
+    /// Trunks (nearest the origin first), each with its DBH; `sections` is empty.
+    pub extraction: Extraction,
+    /// The ground model.
+    pub dtm: Dtm,
+    /// Counts and timings.
+    pub stats: StemStats,
+}
+
+/// Runs the stem pipeline on `points` (metres, Z up, relative to the scan origin).
+///
+/// Errors: invalid parameters, no finite point, a grid too large for one tile.
+pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun> {
+    params.validate()?;
+    let t0 = Instant::now();
+    let dtm = build_dtm(points, params)?;
+    let heights = heights_above(points, &dtm);
+    let ground_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let (circles, slice_counts) = slice_circles(points, &heights, params);
+    let slices_s = t1.elapsed().as_secs_f64();
+    let t2 = Instant::now();
+    let chains = chain_circles(&circles, params);
+    let n_chains = chains.iter().filter(|c| c.len() >= 2).count() as u64;
+    let joined = join_chains(chains, &circles, params);
+    let mut stems: Vec<Stem> = joined
+        .into_iter()
+        .filter_map(|(c, n)| fit_stem(c, n, &circles, params))
+        .collect();
+    stems.sort_by(|a, b| b.circles.len().cmp(&a.circles.len()));
+    let mut trunks: Vec<Trunk> = Vec::new();
+    for s in &stems {
+        let dbh = measure_dbh(s, &circles, &dtm, params);
+        // One stem per place: a shorter duplicate at the same breast-height position
+        // (a branch stub chained beside the stem) is dropped.
+        let dup = trunks.iter().any(|t| {
+            t.dbh.as_ref().is_some_and(|d| {
+                (d.position_m - dbh.position_m).xy().norm() < (t.radius_m + s.radius_m).max(0.1)
+            })
+        });
+        if !dup {
+            if let Some(t) = stem_trunk(s, &circles, dbh) {
+                if t.fitting_error_m.abs() <= params.max_fitting_error_m {
+                    trunks.push(t);
+                }
+            }
+        }
+    }
+    trunks.sort_by(|a, b| {
+        let da = a.dbh.as_ref().map_or(0.0, |d| d.position_m.xy().norm());
+        let db = b.dbh.as_ref().map_or(0.0, |d| d.position_m.xy().norm());
+        da.total_cmp(&db)
+    });
+    for (i, t) in trunks.iter_mut().enumerate() {
+        t.id = i as u32;
+    }
+    let stack_s = t2.elapsed().as_secs_f64();
+    let stats = StemStats {
+        slices: slice_counts,
+        chains: n_chains,
+        stems: trunks.len() as u64,
+        ground_s,
+        slices_s,
+        stack_s,
+    };
+    let mut ex_stats = Stats {
+        points: points.len() as u64,
+        trunks: trunks.len() as u64,
+        circles_valid: slice_counts.circles,
+        clusters: slice_counts.clusters,
+        ..Stats::default()
+    };
+    ex_stats.timings.segment_assemble_s = ground_s;
+    ex_stats.timings.circle_axis_s = slices_s;
+    ex_stats.timings.cluster_integrate_s = stack_s;
+    Ok(StemRun {
+        extraction: Extraction {
+            trunks,
+            sections: Vec::new(),
+            stats: ex_stats,
+        },
+        dtm,
+        stats,
+    })
+}
+
+/// The [`Trunk`] record of a stem: axis between its lowest and highest inlier, radius
+/// the median re-fitted radius, e_k over its inliers as in the row pipeline (eq. 13 of
+/// Song, Sun & Iagnemma).
+fn stem_trunk(s: &Stem, circles: &[SliceCircle], dbh: Dbh) -> Option<Trunk> {
+    let pts: Vec<[f32; 3]> = s
+        .circles
+        .iter()
+        .flat_map(|&k| circles[k].points.iter())
+        .map(|q| [q[0] as f32, q[1] as f32, q[2] as f32])
+        .collect();
+    let (lo, hi) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+            (lo.min(q[2] as f64), hi.max(q[2] as f64))
+        });
+    let fitting_error_m = fitting_error_m(&s.axis, s.radius_m, pts.iter())?;
+    Some(Trunk {
+        id: 0,
+        bottom_m: s.axis.at_height(lo)?,
+        top_m: s.axis.at_height(hi)?,
+        direction: s.axis.direction,
+        radius_m: s.radius_m,
+        fitting_error_m,
+        label: if s.chains > 1 {
+            Label::NonBranched
+        } else {
+            Label::Whole
+        },
+        sections: s.chains,
+        circles: s.circles.len() as u32,
+        points: pts.len() as u32,
+        section_ids: Vec::new(),
+        dbh: Some(dbh),
+    })
+}
