@@ -170,7 +170,7 @@ fn rms_of(points: &[Vec2], c: Vec2, r: f64) -> f64 {
 /// assert!((fit.radius_m - 0.25).abs() < 1e-9 && fit.center_m.norm() < 1e-9);
 /// ```
 pub fn fit_circle_geometric(points: &[Vec2], start: &CircleFit, huber_m: f64) -> Option<CircleFit> {
-    if points.len() < 3 || !(huber_m > 0.0) {
+    if points.len() < 3 || huber_m.is_nan() || huber_m <= 0.0 {
         return None;
     }
     let (mut c, mut r) = (start.center_m, start.radius_m);
@@ -219,7 +219,7 @@ pub fn circle_through_3(a: Vec2, b: Vec2, c: Vec2) -> Option<(Vec2, f64)> {
     let (cx, cy) = (c.x - a.x, c.y - a.y);
     let d = 2.0 * (bx * cy - by * cx);
     let scale = (bx * bx + by * by).max(cx * cx + cy * cy);
-    if !(d.abs() > 1e-12 * scale.max(1e-300)) {
+    if d.is_nan() || d.abs() <= 1e-12 * scale.max(1e-300) {
         return None;
     }
     let (b2, c2) = (bx * bx + by * by, cx * cx + cy * cy);
@@ -229,20 +229,22 @@ pub fn circle_through_3(a: Vec2, b: Vec2, c: Vec2) -> Option<(Vec2, f64)> {
     Some((center, (ux * ux + uy * uy).sqrt()))
 }
 
-/// Share of the circle around `center_m` that has points, radians in [0, 2π]: the
-/// bearings of the points are binned into `bins` equal sectors and the occupied ones
-/// counted (ITSMe's `arc_coverage` and 3DFin's sector test use the same idea).
-pub fn arc_coverage_rad(points: &[Vec2], center_m: Vec2, bins: usize) -> f64 {
-    if bins == 0 || points.is_empty() {
+/// Arc of the circle around `center_m` that the points cover, radians in [0, 2π]: the
+/// full turn minus the largest gap between consecutive bearings (ITSMe's `arc_coverage`
+/// and 3DFin's sector test measure the same; a gap measure does not saturate at the
+/// point count as sector counting does on sparse slices). 0 for fewer than two points.
+pub fn arc_coverage_rad(points: &[Vec2], center_m: Vec2) -> f64 {
+    if points.len() < 2 {
         return 0.0;
     }
-    let mut seen = vec![false; bins];
-    for p in points {
-        let a = (p.y - center_m.y).atan2(p.x - center_m.x) + std::f64::consts::PI;
-        let k = ((a / std::f64::consts::TAU) * bins as f64) as usize;
-        seen[k.min(bins - 1)] = true;
-    }
-    seen.iter().filter(|&&s| s).count() as f64 / bins as f64 * std::f64::consts::TAU
+    let mut a: Vec<f64> = points
+        .iter()
+        .map(|p| (p.y - center_m.y).atan2(p.x - center_m.x))
+        .collect();
+    a.sort_by(f64::total_cmp);
+    let wrap = a[0] + std::f64::consts::TAU - a[a.len() - 1];
+    let gap = a.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max);
+    std::f64::consts::TAU - gap
 }
 
 /// Settings of [`fit_circle_robust`].
@@ -256,8 +258,6 @@ pub struct RobustCircleOptions {
     pub min_radius_m: f64,
     /// Radii accepted, metres.
     pub max_radius_m: f64,
-    /// Sectors of [`arc_coverage_rad`].
-    pub coverage_bins: usize,
     /// RNG seed (the fit is deterministic for a seed).
     pub seed: u64,
 }
@@ -352,7 +352,7 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
         rms_m: rms_of(&kept, fit.center_m, fit.radius_m),
         ..fit
     };
-    let arc = arc_coverage_rad(&kept, fit.center_m, opts.coverage_bins);
+    let arc = arc_coverage_rad(&kept, fit.center_m);
     Some(RobustCircle {
         fit,
         inliers,
@@ -404,5 +404,114 @@ mod tests {
         assert!(fit_circle_fixed_radius(&p[..1], 1.0, Vec2::zeros()).is_none());
         assert!(fit_circle_fixed_radius(&p, -1.0, Vec2::zeros()).is_none());
         assert!(fit_circle_fixed_radius(&p, f64::NAN, Vec2::zeros()).is_none());
+    }
+
+    fn arc(c: Vec2, r: f64, a0: f64, a1: f64, n: usize, noise_m: f64) -> Vec<Vec2> {
+        (0..n)
+            .map(|i| {
+                let a = a0 + (a1 - a0) * i as f64 / (n - 1) as f64;
+                // Deterministic ± noise.
+                let e = noise_m * ((i * 7919 % 13) as f64 / 6.0 - 1.0);
+                c + Vec2::new(a.cos(), a.sin()) * (r + e)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn kasa_is_exact_on_noiseless_arcs() {
+        let c = Vec2::new(3.0, -2.0);
+        for (a0, a1) in [(0.0, 6.0), (1.0, 2.2)] {
+            let f = fit_circle_kasa(&arc(c, 0.2, a0, a1, 12, 0.0)).unwrap();
+            assert!((f.center_m - c).norm() < 1e-9 && (f.radius_m - 0.2).abs() < 1e-9);
+        }
+        let line: Vec<Vec2> = (0..5).map(|i| Vec2::new(i as f64, 1.0)).collect();
+        assert!(fit_circle_kasa(&line).is_none());
+        assert!(fit_circle_kasa(&line[..2]).is_none());
+    }
+
+    #[test]
+    fn geometric_fit_matches_a_brute_force_minimum() {
+        // Noisy 100° arc: for a centre c the best radius is the mean |p − c|, so the
+        // cost over a fine grid of centres gives the least-squares optimum.
+        let pts = arc(Vec2::new(1.0, 1.0), 0.15, 0.3, 2.05, 20, 0.003);
+        let start = fit_circle_kasa(&pts).unwrap();
+        let f = fit_circle_geometric(&pts, &start, f64::INFINITY).unwrap();
+        let cost = |c: Vec2| {
+            let r = pts.iter().map(|p| (p - c).norm()).sum::<f64>() / pts.len() as f64;
+            pts.iter()
+                .map(|p| ((p - c).norm() - r).powi(2))
+                .sum::<f64>()
+        };
+        let mut best = (f64::INFINITY, Vec2::zeros());
+        for i in -200..=200 {
+            for j in -200..=200 {
+                let c = f.center_m + Vec2::new(i as f64, j as f64) * 2e-4;
+                let v = cost(c);
+                if v < best.0 {
+                    best = (v, c);
+                }
+            }
+        }
+        assert!(
+            (best.1 - f.center_m).norm() < 3e-4,
+            "{:?} vs {:?}",
+            best.1,
+            f.center_m
+        );
+        assert!(cost(f.center_m) <= best.0 + 1e-12);
+    }
+
+    #[test]
+    fn robust_fit_ignores_outliers_and_reports_coverage() {
+        let c = Vec2::new(-4.0, 2.5);
+        let mut pts = arc(c, 0.12, -1.0, 2.0, 40, 0.002);
+        // A branch stub: 15 points on a line leaving the stem.
+        pts.extend((0..15).map(|i| c + Vec2::new(0.13 + 0.01 * i as f64, 0.02)));
+        let opts = RobustCircleOptions {
+            inlier_m: 0.01,
+            samples: 200,
+            min_radius_m: 0.02,
+            max_radius_m: 0.5,
+            seed: 3,
+        };
+        let r = fit_circle_robust(&pts, &opts).unwrap();
+        assert!((r.fit.center_m - c).norm() < 3e-3, "{:?}", r.fit);
+        assert!((r.fit.radius_m - 0.12).abs() < 2e-3);
+        assert!(
+            r.inliers.len() >= 40 && r.inliers.len() <= 42,
+            "{}",
+            r.inliers.len()
+        );
+        assert!(
+            (r.arc_coverage_rad - 3.0).abs() < 0.05,
+            "{}",
+            r.arc_coverage_rad
+        );
+        // Huber alone (from Kåsa over all points) is pulled about 1 cm by the stub: the
+        // reason RANSAC runs first.
+        let start = fit_circle_kasa(&pts).unwrap();
+        let h = fit_circle_geometric(&pts, &start, 0.01).unwrap();
+        assert!((h.center_m - c).norm() < 0.015, "{h:?}");
+        assert!(fit_circle_robust(&pts[..2], &opts).is_none());
+    }
+
+    #[test]
+    fn circle_through_three_points_and_arc_coverage() {
+        let (c, r) = circle_through_3(
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::new(-1.0, 0.0),
+        )
+        .unwrap();
+        assert!(c.norm() < 1e-12 && (r - 1.0).abs() < 1e-12);
+        assert!(circle_through_3(Vec2::zeros(), Vec2::x(), Vec2::x() * 2.0).is_none());
+        let half = arc(Vec2::zeros(), 1.0, 0.0, std::f64::consts::PI, 50, 0.0);
+        assert!((arc_coverage_rad(&half, Vec2::zeros()) - std::f64::consts::PI).abs() < 1e-9);
+        let full = arc(Vec2::zeros(), 1.0, 0.0, 6.2, 63, 0.0);
+        // The largest gap is one step, 0.1 rad.
+        assert!(
+            (arc_coverage_rad(&full, Vec2::zeros()) - (std::f64::consts::TAU - 0.1)).abs() < 1e-9
+        );
+        assert_eq!(arc_coverage_rad(&full[..1], Vec2::zeros()), 0.0);
     }
 }

@@ -95,7 +95,6 @@ pub fn measure_dbh(stem: &Stem, circles: &[SliceCircle], dtm: &Dtm, p: &StemPara
         samples: p.ransac_samples.max(100),
         min_radius_m: p.min_radius_m,
         max_radius_m: p.max_radius_m,
-        coverage_bins: 36,
         seed: 0xdb4,
     };
     match fit_circle_robust(&xy, &opts) {
@@ -144,7 +143,7 @@ mod tests {
                 height_m: z - g * cx,
                 radius_m: r,
                 rms_m: 0.0,
-                arc_coverage_rad: 6.28,
+                arc_coverage_rad: std::f64::consts::TAU,
                 points: (0..40)
                     .map(|k| {
                         let a = k as f64 * 0.157;

@@ -80,10 +80,13 @@ impl Dtm {
         for dy in -k..=k {
             for dx in -k..=k {
                 let (ix, iy) = (cx as isize + dx, cy as isize + dy);
-                if ix >= 0 && iy >= 0 && (ix as usize) < self.nx && (iy as usize) < self.ny {
-                    if self.measured[self.index(ix as usize, iy as usize)] {
-                        return true;
-                    }
+                if ix >= 0
+                    && iy >= 0
+                    && (ix as usize) < self.nx
+                    && (iy as usize) < self.ny
+                    && self.measured[self.index(ix as usize, iy as usize)]
+                {
+                    return true;
                 }
             }
         }
@@ -178,7 +181,7 @@ pub fn build_dtm(points: &[[f64; 3]], p: &StemParams) -> Result<Dtm> {
             hi[a] = hi[a].max(q[a]);
         }
     }
-    if !(lo[0] <= hi[0]) {
+    if lo[0] > hi[0] || lo[0].is_nan() {
         return Err(Error::Input("ground model: no finite point".into()));
     }
     let cell = p.ground_cell_m;
@@ -206,7 +209,7 @@ pub fn build_dtm(points: &[[f64; 3]], p: &StemParams) -> Result<Dtm> {
     let mut min_z = vec![f64::NAN; nx * ny];
     for q in points.iter().filter(|q| q.iter().all(|v| v.is_finite())) {
         let i = cell_index(q);
-        if !(min_z[i] <= q[2]) {
+        if min_z[i].is_nan() || min_z[i] > q[2] {
             min_z[i] = q[2];
         }
     }
@@ -363,11 +366,18 @@ mod tests {
         (pts, g)
     }
 
+    /// Windows clipped at the grid's uphill edge cut a slope's top off over half the
+    /// largest window, so this 10 m plot uses windows up to 4.5 m; see
+    /// `wide_slope_keeps_its_interior_with_the_default_windows` for the defaults.
     #[test]
     fn slope_of_30_degrees_survives_and_objects_do_not() {
+        let p = StemParams {
+            ground_max_window_m: 4.5,
+            ..StemParams::default()
+        };
         for deg in [0.0, 15.0, 30.0] {
             let (pts, g) = sloped_cloud(deg);
-            let dtm = build_dtm(&pts, &StemParams::default()).unwrap();
+            let dtm = build_dtm(&pts, &p).unwrap();
             let mut worst = 0.0f64;
             for i in 1..19 {
                 for j in 1..19 {
@@ -381,6 +391,23 @@ mod tests {
             assert!((dtm.height_at(2.2, 7.2) - g * 2.2).abs() < 0.06);
             let h = heights_above(&pts, &dtm);
             assert!(h[..10_000].iter().all(|v| v.abs() < 0.08), "slope {deg}°");
+        }
+    }
+
+    #[test]
+    fn wide_slope_keeps_its_interior_with_the_default_windows() {
+        let g = 30f64.to_radians().tan();
+        let mut pts = Vec::new();
+        for i in 0..240 {
+            for j in 0..240 {
+                let (x, y) = (i as f64 * 0.1, j as f64 * 0.1);
+                pts.push([x, y, g * x]);
+            }
+        }
+        let dtm = build_dtm(&pts, &StemParams::default()).unwrap();
+        // Within 8.5 m of the uphill edge (x = 24) the top is cut.
+        for x in [1.0, 5.0, 10.0, 15.0] {
+            assert!((dtm.height_at(x, 12.0) - g * x).abs() < 0.06, "x {x}");
         }
     }
 

@@ -92,7 +92,7 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
         .into_iter()
         .filter_map(|(c, n)| fit_stem(c, n, &circles, params))
         .collect();
-    stems.sort_by(|a, b| b.circles.len().cmp(&a.circles.len()));
+    stems.sort_by_key(|s| std::cmp::Reverse(s.circles.len()));
     let mut trunks: Vec<Trunk> = Vec::new();
     for s in &stems {
         let dbh = measure_dbh(s, &circles, &dtm, params);
@@ -104,8 +104,12 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
             })
         });
         if !dup {
+            // Trees are tallied once they reach breast height (IUFRO).
+            let ground_z_m = dbh.ground_z_m;
             if let Some(t) = stem_trunk(s, &circles, dbh) {
-                if t.fitting_error_m.abs() <= params.max_fitting_error_m {
+                if t.fitting_error_m.abs() <= params.max_fitting_error_m
+                    && t.top_m.z >= ground_z_m + params.breast_height_m
+                {
                     trunks.push(t);
                 }
             }

@@ -39,6 +39,9 @@ pub struct StemParams {
     /// ground are taken for ground. Default 17.0 (our choice: windows of 3, 5, 9, 17 and
     /// 33 cells; plots with the ground removed under the crowns keep it only near the
     /// stems, and crown-only areas up to 16 m across are then not taken for ground).
+    /// Windows are clipped at the cloud's edges: on a slope steeper than
+    /// `ground_max_dh_m` over half a window the strip along the uphill edge loses its
+    /// top (30°: up to the last 8 m of a plot); lower it for small steep plots.
     pub ground_max_window_m: f64,
     /// Initial elevation threshold dh₀ of the filter, metres. Default 0.3 (our choice).
     pub ground_initial_dh_m: f64,
@@ -55,7 +58,8 @@ pub struct StemParams {
     pub cluster_eps_m: f64,
     /// DBSCAN core-point neighbours (the point itself included). Default 4.
     pub cluster_min_points: u32,
-    /// Fewest inliers of a slice circle. Default 8.
+    /// Fewest inliers of a slice circle. Default 5 (our choice: a stem 7 m from a robot's
+    /// nodding scanner gives 5–9 points per 0.1 m slice).
     pub min_circle_points: u32,
     /// Inlier distance of the robust circle fit (RANSAC threshold and Huber scale),
     /// metres. Default 0.02 (registration error plus bark roughness).
@@ -81,9 +85,12 @@ pub struct StemParams {
     pub max_radius_change: f64,
     /// Stacking: slices a chain may skip (occlusion). Default 4.
     pub max_gap_slices: u32,
-    /// Fewest circles of a stem. Default 6.
+    /// Fewest circles of a stem. Default 8 (our choice: 0.8 m of 0.1 m slices; shrubs and
+    /// branch clusters chained into 6–7 circles in the plots tried).
     pub min_stem_circles: u32,
-    /// Largest stem lean from vertical, radians. Default 35° = 0.611.
+    /// Largest stem lean from vertical, radians. Default 20° = 0.349 (our choice: low
+    /// shrubs chain into short leaning columns of 22–34° in simulated plots; the stems
+    /// of the real plots lean under 5°, simulated ones up to 15°).
     pub max_tilt_rad: f64,
     /// Largest |e_k| of a stem (the mean signed distance of its points to its axis
     /// cylinder, eq. 13 of Song, Sun & Iagnemma), metres: the points are inliers of
@@ -123,7 +130,7 @@ impl Default for StemParams {
             slice_thickness_m: 0.1,
             cluster_eps_m: 0.08,
             cluster_min_points: 4,
-            min_circle_points: 8,
+            min_circle_points: 5,
             circle_inlier_m: 0.02,
             ransac_samples: 150,
             min_radius_m: 0.025,
@@ -134,8 +141,8 @@ impl Default for StemParams {
             max_centre_shift_m: 0.08,
             max_radius_change: 0.25,
             max_gap_slices: 4,
-            min_stem_circles: 6,
-            max_tilt_rad: 35f64.to_radians(),
+            min_stem_circles: 8,
+            max_tilt_rad: 20f64.to_radians(),
             max_fitting_error_m: 0.025,
             breast_height_m: 1.3,
             dbh_band_half_m: 0.25,
@@ -185,7 +192,7 @@ impl StemParams {
         ] {
             positive(name, v)?;
         }
-        if !(self.ground_max_slope_rad < std::f64::consts::FRAC_PI_2) {
+        if self.ground_max_slope_rad >= std::f64::consts::FRAC_PI_2 {
             return Err(Error::param(
                 "stems.ground_max_slope_rad",
                 "must be below 90°",

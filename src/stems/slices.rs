@@ -151,7 +151,6 @@ fn fit_slice(
         samples: p.ransac_samples,
         min_radius_m: p.min_radius_m,
         max_radius_m: p.max_radius_m,
-        coverage_bins: 36,
         seed: 0x5eed_0000 + slice as u64,
     };
     let mut out = Vec::new();

@@ -1,0 +1,178 @@
+//! The multi-view stem pipeline against simulated ground truth: merged submaps of
+//! several scans from different poses (sensor-free world coordinates) over a slope.
+
+use trunkline::geometry::Vec3;
+use trunkline::scan::{NoddingSensor, Sensor};
+use trunkline::sim::{
+    generate_scene_with, pose_on_ground, simulate, PieceRole, Scene, SceneKind, SceneParams,
+    SimOptions,
+};
+use trunkline::stems::{detect_multiview, extract_stems, StemParams};
+
+/// A plot of radius 9 m on a 25° slope, dense enough for ~15 stems.
+fn plot(seed: u64) -> Scene {
+    let p = SceneParams {
+        tree_density_per_100m2: 6.0,
+        max_tree_distance_m: 9.0,
+        clear_radius_m: 0.5,
+        ground_slope_rad: 25f64.to_radians(),
+        ..SceneParams::for_kind(SceneKind::Sloped)
+    };
+    generate_scene_with(&p, seed).unwrap()
+}
+
+/// `n` nodding scans (1 to 5): the plot centre, then four stations 5.5 m around it,
+/// each with its own heading; points merged in world coordinates.
+fn submap(scene: &Scene, n: usize) -> Vec<[f64; 3]> {
+    let stations = [
+        (0.0, 0.0, 0.0),
+        (5.5, 0.0, 2.0),
+        (0.0, 5.5, -1.0),
+        (-5.5, 0.0, 0.7),
+        (0.0, -5.5, 2.6),
+    ];
+    let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
+    let mut out = Vec::new();
+    for (k, &(x, y, yaw)) in stations.iter().take(n).enumerate() {
+        let pose = pose_on_ground(scene, x, y, yaw, 0.0, 0.0);
+        let sim = simulate(scene, &sensor, &pose, &SimOptions::default(), 11 + k as u64).unwrap();
+        for row in &sim.scan.rows {
+            for p in &row.points {
+                let w = pose * nalgebra::Point3::new(p.x as f64, p.y as f64, p.z as f64);
+                out.push([w.x, w.y, w.z]);
+            }
+        }
+    }
+    out
+}
+
+/// Axis point and radius of the main stem at `z_m`.
+fn stem_at(scene: &Scene, id: usize, z_m: f64) -> Option<(Vec3, f64)> {
+    let t = &scene.trees[id];
+    let piece = t
+        .pieces
+        .iter()
+        .filter(|p| p.role == PieceRole::Trunk)
+        .find(|p| p.bottom_m.z.min(p.top_m.z) <= z_m && z_m <= p.bottom_m.z.max(p.top_m.z))?;
+    let d = piece.top_m - piece.bottom_m;
+    let s = (z_m - piece.bottom_m.z) / d.z;
+    Some((piece.bottom_m + d * s, piece.radius_m))
+}
+
+/// Scores on one plot: (found, to find, detections, false detections, DBH errors in m).
+struct Score {
+    found: usize,
+    trees: usize,
+    detections: usize,
+    false_detections: usize,
+    dbh_errors_m: Vec<f64>,
+}
+
+fn score(scene: &Scene, cloud: &[[f64; 3]], params: &StemParams) -> Score {
+    let run = extract_stems(cloud, params).unwrap();
+    // Trees to find: foot within 7 m of the centre (inside the stations' ring).
+    let targets: Vec<usize> = (0..scene.trees.len())
+        .filter(|&i| scene.trees[i].pieces[0].bottom_m.xy().norm() <= 7.0)
+        .collect();
+    let mut taken = vec![false; scene.trees.len()];
+    let mut s = Score {
+        found: 0,
+        trees: targets.len(),
+        detections: 0,
+        false_detections: 0,
+        dbh_errors_m: Vec::new(),
+    };
+    for t in &run.extraction.trunks {
+        let d = t.dbh.as_ref().unwrap();
+        let p = d.position_m;
+        if p.xy().norm() > 7.5 {
+            continue; // outside the scored plot
+        }
+        s.detections += 1;
+        let best = (0..scene.trees.len())
+            .filter(|&i| !taken[i])
+            .filter_map(|i| stem_at(scene, i, p.z).map(|(a, r)| (i, (a - p).xy().norm(), r)))
+            .filter(|&(_, dist, _)| dist <= 0.3)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match best {
+            Some((i, _, r)) => {
+                taken[i] = true;
+                if targets.contains(&i) {
+                    s.found += 1;
+                    s.dbh_errors_m.push(d.diameter_m - 2.0 * r);
+                }
+            }
+            None => s.false_detections += 1,
+        }
+    }
+    s
+}
+
+fn summary(scores: &[Score]) -> (f64, f64, f64, f64) {
+    let found: usize = scores.iter().map(|s| s.found).sum();
+    let trees: usize = scores.iter().map(|s| s.trees).sum();
+    let det: usize = scores.iter().map(|s| s.detections).sum();
+    let fp: usize = scores.iter().map(|s| s.false_detections).sum();
+    let e: Vec<f64> = scores
+        .iter()
+        .flat_map(|s| s.dbh_errors_m.iter().copied())
+        .collect();
+    let rmse = (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
+    let bias = e.iter().sum::<f64>() / e.len() as f64;
+    let recall = found as f64 / trees as f64;
+    let precision = 1.0 - fp as f64 / det.max(1) as f64;
+    eprintln!(
+        "found {found}/{trees}, detections {det} ({fp} false): recall {recall:.3}, precision {precision:.3}, DBH RMSE {:.2} cm, bias {:+.2} cm",
+        rmse * 100.0,
+        bias * 100.0
+    );
+    (recall, precision, rmse, bias)
+}
+
+#[test]
+fn merged_submaps_on_a_25_degree_slope_give_stems_and_dbh() {
+    let params = StemParams::default();
+    // Measured (seeds 1–3, 26 stems to find): 3 scans recall 0.885, precision 1.000,
+    // DBH RMSE 0.53 cm, bias −0.27 cm; 4 scans 0.962 / 1.000 / 0.84 / −0.31; 5 scans
+    // 1.000 / 1.000 / 0.26 / −0.00. The misses with 3 scans are stems seen from one
+    // station only, 8–12 m away (5–9 points per slice), and a bent stem.
+    for (n, min_recall) in [(3, 0.88), (4, 0.96), (5, 1.0)] {
+        let scores: Vec<Score> = (1..=3)
+            .map(|seed| {
+                let scene = plot(seed);
+                score(&scene, &submap(&scene, n), &params)
+            })
+            .collect();
+        eprint!("{n} scans: ");
+        let (recall, precision, rmse, bias) = summary(&scores);
+        assert!(recall >= min_recall, "{n} scans: recall {recall}");
+        assert!(precision >= 0.96, "{n} scans: precision {precision}");
+        assert!(rmse <= 0.01, "{n} scans: DBH RMSE {rmse}");
+        assert!(bias.abs() <= 0.004, "{n} scans: DBH bias {bias}");
+    }
+}
+
+#[test]
+fn merged_submaps_are_multiview_and_single_scans_are_not() {
+    let params = StemParams::default();
+    let scene = plot(4);
+    for (n, multiview) in [(1, false), (3, true)] {
+        let cloud = submap(&scene, n);
+        // Heights above the true ground plane.
+        let h: Vec<f64> = cloud
+            .iter()
+            .map(|q| q[2] - scene.ground.height_at(q[0], q[1]))
+            .collect();
+        // Seen from the first station's sensor.
+        let o = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0)
+            .translation
+            .vector;
+        let rel: Vec<[f64; 3]> = cloud
+            .iter()
+            .map(|q| [q[0] - o.x, q[1] - o.y, q[2] - o.z])
+            .collect();
+        let e = detect_multiview(&rel, &h, &params);
+        eprintln!("{n} scans: {e:?}");
+        assert_eq!(e.multiview, multiview, "{n} scans: {e:?}");
+    }
+}
