@@ -111,8 +111,9 @@ pub struct StemParams {
     /// nearer by more than this, metres. Default 0.1 (below the diameter of thin stems).
     pub detect_margin_m: f64,
     /// Multi-view detection: the cloud is multi-view when at least this share of its
-    /// points between `min_height_m` and `max_height_m` is hidden. Default 0.2 (measured:
-    /// single scans 0.00–0.05, registered plots and merged submaps 0.3–0.6).
+    /// points between `min_height_m` and `max_height_m` is hidden. Default 0.1 (measured:
+    /// single scans 0.000–0.01, the two registered TLS plots tried 0.25 and 0.89, three
+    /// merged simulated scans 0.35).
     pub detect_min_hidden_share: f64,
 }
 
@@ -148,7 +149,7 @@ impl Default for StemParams {
             dbh_band_half_m: 0.25,
             detect_cell_rad: 0.25f64.to_radians(),
             detect_margin_m: 0.1,
-            detect_min_hidden_share: 0.2,
+            detect_min_hidden_share: 0.1,
         }
     }
 }
