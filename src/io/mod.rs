@@ -12,8 +12,8 @@ pub use atomic::write_atomic;
 pub mod extra_bytes;
 pub mod landmarks;
 pub mod las;
-pub mod las_points;
 mod las_guard;
+pub mod las_points;
 pub mod truth;
 
 pub use self::las::{
