@@ -19,6 +19,7 @@ pub mod geometry;
 pub mod localize;
 pub mod params;
 pub mod scan;
+pub mod stems;
 pub mod trunk;
 pub mod validate;
 

@@ -36,6 +36,9 @@ pub struct Params {
     pub integrate: IntegrateParams,
     /// Cross lines for nodding scanners (stages 1–4 along columns; our addition).
     pub cross: CrossParams,
+    /// The multi-view stem pipeline for registered plots and SLAM submaps (ground,
+    /// slices, stacking, DBH; our addition after the TLS inventory tools).
+    pub stems: crate::stems::StemParams,
     /// Which method runs: ours, or the paper's steps alone.
     pub mode: ModeParams,
 }
@@ -163,6 +166,7 @@ impl Default for Params {
             cluster: ClusterParams::default(),
             integrate: IntegrateParams::default(),
             cross: CrossParams::default(),
+            stems: crate::stems::StemParams::default(),
             mode: ModeParams::default(),
         }
     }
@@ -270,6 +274,7 @@ impl Params {
         }
         non_negative("cluster.above_tolerance_m", self.cluster.above_tolerance_m)?;
         positive("integrate.max_turn_rad", self.integrate.max_turn_rad)?;
+        self.stems.validate()?;
         Ok(())
     }
 

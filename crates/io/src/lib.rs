@@ -15,6 +15,7 @@ pub mod extra_bytes;
 pub mod landmarks;
 pub mod las;
 mod las_guard;
+pub mod las_points;
 
 pub use self::las::{
     read_las, read_las_info, stream_las_rows, write_las, LasInfo, LasScan, ReadOptions, RowSink,

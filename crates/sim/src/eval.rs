@@ -466,6 +466,7 @@ mod tests {
             circles: 5,
             points: 50,
             section_ids: vec![0],
+            dbh: None,
         }
     }
 
