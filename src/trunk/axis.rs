@@ -87,25 +87,16 @@ pub const SPLIT_ID_FLAG: u32 = 1 << 31;
 /// stage 2 can chain across a smooth kink, so after the axis fit the centres are tested
 /// for a kink: when two lines, one through each part, turn by more than
 /// `axis.kink_min_turn_rad` and halve the residual, the section is split at the kink and
-/// each part that passes the height filter fitted again (our addition). Sections tilted more than `axis.max_tilt_rad`
+/// each part fitted again (our addition). Sections tilted more than `axis.max_tilt_rad`
 /// from vertical are rejected.
 pub fn fit_section(section: Section, params: &Params) -> Vec<SectionOutcome> {
     let outcome = fit_straight(&section, params);
     if let SectionOutcome::Fitted(f) = &outcome {
         if let Some(k) = kink_index(f, params) {
             let (lower, upper) = split_at(&section, k);
-            // Each part is a section and meets the height filter like any other; a part
-            // too short to be a trunk piece (a foot splayed by ground returns) is dropped.
-            let parts: Vec<Section> = [lower, upper]
-                .into_iter()
-                .filter(|p| p.is_tall_enough(&params.section))
-                .collect();
-            if !parts.is_empty() {
-                return parts
-                    .into_iter()
-                    .flat_map(|p| fit_section(p, params))
-                    .collect();
-            }
+            let mut out = fit_section(lower, params);
+            out.extend(fit_section(upper, params));
+            return out;
         }
     }
     vec![outcome.with_points(section)]
