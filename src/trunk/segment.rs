@@ -145,6 +145,25 @@ pub fn segment_row_bridging(
     let mut prev_r = range(prev);
     let mut prev_col = first.column;
     let (mut sx, mut sy) = (prev[0], prev[1]);
+    if max_missing_beams == 0 {
+        // The paper's rule, the hot path: no spacing to track.
+        for (j, q) in points.iter().enumerate().skip(1) {
+            let p = xy(q);
+            let r = range(p);
+            let gap = q.column.saturating_sub(prev_col) > 1;
+            if gap || !same_surface_at(prev, prev_r, p, r, r_max_m) {
+                close(start, j, sx, sy, out);
+                start = j;
+                sx = 0.0;
+                sy = 0.0;
+            }
+            sx += p[0];
+            sy += p[1];
+            (prev, prev_r, prev_col) = (p, r, q.column);
+        }
+        close(start, points.len(), sx, sy, out);
+        return;
+    }
     // Squared XY spacing of the last two neighbouring beams in the current segment.
     let mut step2 = f64::INFINITY;
     for (j, q) in points.iter().enumerate().skip(1) {
