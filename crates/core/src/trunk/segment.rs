@@ -185,7 +185,7 @@ fn segment_row_by(
             let p = xy(q);
             let r = range(p);
             let gap = q.column.saturating_sub(prev_col) > 1;
-            if gap || !same_surface_at(prev, prev_r, p, r, r_max_m) {
+            if gap || !same(prev, prev_r, p, r) {
                 close(start, j, sx, sy, out);
                 start = j;
                 sx = 0.0;
