@@ -1,4 +1,4 @@
-//! `trunkline extract` on MCAP inputs, `--mcap-out` and `--format ply` (issue 4).
+//! `trunkline extract` on MCAP inputs, `--mcap-out` and `--format ply`.
 
 use std::path::Path;
 use std::process::{Command, Output};

@@ -24,7 +24,7 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Tree-crown model from two UAV images (papers 000 / 001).
+    /// Tree-crown model from two UAV images (Xu et al. / 001).
     Crown(crown::CrownArgs),
     /// Extract tree-trunk landmarks from scans.
     Extract(extract::ExtractArgs),
@@ -34,7 +34,7 @@ enum Command {
     Report(report::ReportArgs),
     /// Simulate a forest scan with ground truth (scenes of the paper's Fig. 13).
     Simulate(simulate::SimulateArgs),
-    /// Branch model (12-sided frustums) from a rectified stereo pair (paper 002).
+    /// Branch model (12-sided frustums) from a rectified stereo pair (the stereo fruit-tree paper).
     Branch(branch::BranchArgs),
     /// 6D transform between two scans from their trunk landmarks (no initial guess).
     Register(register::RegisterArgs),

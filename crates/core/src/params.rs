@@ -1,7 +1,7 @@
-//! Parameters of the trunk pipeline (paper 003), one part per stage.
+//! Parameters of the trunk pipeline (Song et al.), one part per stage.
 //!
 //! `Default` gives the paper's values where it states them (R_max = 0.5 m, §III-A) and
-//! documented choices where it is silent (DESIGN.md §2 table). Loadable from TOML;
+//! documented choices where it is silent (docs/pipeline.md, parameters). Loadable from TOML;
 //! unknown keys are an error. Angles are radians.
 //!
 //! ```
@@ -151,7 +151,7 @@ pub struct IntegrateParams {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CrossParams {
-    /// Run the cross-line pass. Default false (paper 003 uses rows only).
+    /// Run the cross-line pass. Default false (Song et al. uses rows only).
     pub enabled: bool,
 }
 

@@ -1,4 +1,4 @@
-//! Landmark output records: JSON documents and CSV rows (issue 3's format).
+//! Landmark output records: JSON documents and CSV rows (the landmark format).
 //!
 //! Coordinates are metres in the sensor frame, shifted back by the scan's origin so they
 //! are in the input file's coordinates; `direction` is a unit vector pointing up.

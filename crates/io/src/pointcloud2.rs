@@ -1,5 +1,5 @@
 //! ROS 2 `sensor_msgs/msg/PointCloud2` in CDR: a hand-written decoder and encoder
-//! (DESIGN.md §1, MCAP conventions; CRATES.md "CDR").
+//! (docs/pipeline.md, input model, MCAP conventions; CRATES.md "CDR").
 //!
 //! Wire format (XCDR1, "plain CDR"): a 4-byte encapsulation header (`00 00` big-endian,
 //! `00 01` little-endian, then two option bytes), then the fields of

@@ -1,4 +1,4 @@
-//! Fitting-error reports over sets of scans (Song et al. §VI, issue 5).
+//! Fitting-error reports over sets of scans (Song et al. §VI).
 //!
 //! The paper evaluates its landmarks over 100 scans: 2103 trunks, mean fitting error
 //! e_k (eq. 13) 6.27 mm, 88.96 % of |e_k| below 5 mm. This module reproduces that table

@@ -3,7 +3,7 @@
 //! A trunk matches a tree when the midpoint of its axis lies within
 //! max(0.3 m, 1.5 R_true) of one of the tree's trunk pieces (axis segments); matching is
 //! one-to-one, nearest pairs first. A tree is *detectable* when the scan hit it on at
-//! least `min_rows` rows (12 by default, issue 3). Recall counts matched detectable
+//! least `min_rows` rows (12 by default). Recall counts matched detectable
 //! trees; precision counts trunks matched to any tree.
 
 use crate::geometry::Vec3;
@@ -389,7 +389,7 @@ pub fn evaluate_independent(
     }
 }
 
-/// Accuracy figures over a set of scans (the issue-3 table).
+/// Accuracy figures over a set of scans (the accuracy table of the tests and the report).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct AccuracySummary {
     /// Detectable trees.

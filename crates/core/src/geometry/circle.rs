@@ -1,6 +1,6 @@
 //! Circle fits in a 2D frame.
 //!
-//! - [`fit_circle_fixed_radius`]: centre by least squares with a fixed radius (paper 003
+//! - [`fit_circle_fixed_radius`]: centre by least squares with a fixed radius (Song et al.
 //!   eq. 7), for the row pipeline's silhouette segments.
 //! - [`fit_circle_kasa`]: the algebraic fit of Kåsa ("A circle fitting procedure and its
 //!   error analysis", 1976), closed form, a start for the geometric fit.
@@ -108,7 +108,7 @@ pub fn fit_circle_fixed_radius(points: &[Vec2], radius_m: f64, start_m: Vec2) ->
 ///
 /// # Examples
 /// ```
-/// use trunkline::geometry::{fit_circle_kasa, Vec2};
+/// use trunkline_core::geometry::{fit_circle_kasa, Vec2};
 /// let pts: Vec<Vec2> = (0..8).map(|i| { let a = i as f64; Vec2::new(1.0 + 0.3 * a.cos(), 2.0 + 0.3 * a.sin()) }).collect();
 /// let fit = fit_circle_kasa(&pts).unwrap();
 /// assert!((fit.radius_m - 0.3).abs() < 1e-9);
@@ -163,7 +163,7 @@ fn rms_of(points: &[Vec2], c: Vec2, r: f64) -> f64 {
 ///
 /// # Examples
 /// ```
-/// use trunkline::geometry::{fit_circle_geometric, fit_circle_kasa, Vec2};
+/// use trunkline_core::geometry::{fit_circle_geometric, fit_circle_kasa, Vec2};
 /// let pts: Vec<Vec2> = (0..10).map(|i| { let a = 0.2 * i as f64; Vec2::new(0.25 * a.cos(), 0.25 * a.sin()) }).collect();
 /// let start = fit_circle_kasa(&pts).unwrap();
 /// let fit = fit_circle_geometric(&pts, &start, f64::INFINITY).unwrap();

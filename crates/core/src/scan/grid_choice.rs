@@ -1,5 +1,5 @@
 //! Choosing the virtual-row grid of an unorganised single-viewpoint cloud from the cloud
-//! itself (DESIGN.md §6, "Unorganised, one viewpoint").
+//! itself (docs/stems.md, "Unorganised, one viewpoint").
 //!
 //! A scanner's beams lie on a lattice in its own angular coordinates. Binned with the
 //! right projection and steps, the cloud keeps nearly every point in a cell of its own,

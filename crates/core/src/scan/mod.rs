@@ -1,4 +1,4 @@
-//! The scan model: points, rows, scans and the sensors that make them (DESIGN.md §1).
+//! The scan model: points, rows, scans and the sensors that make them (docs/pipeline.md, input model).
 //!
 //! A [`Scan`] is a list of [`Row`]s in ascending row index; a row holds its points in
 //! ascending column (beam) order, at most one point per column. A column gap larger than
@@ -6,7 +6,7 @@
 //!
 //! Row order, fixed and documented:
 //! - nodding scanner: row 0 is the first nod, φ = +90° (looking up), the last row
-//!   φ = −90°, i.e. descending φ as in paper 003 §II;
+//!   φ = −90°, i.e. descending φ as in Song et al. §II;
 //! - spinning LiDAR: row 0 is the lowest ring (most negative elevation), ascending;
 //! - virtual rows: see [`virtual_rows`]; their grid is chosen from the cloud by
 //!   [`grid_choice`].

@@ -1,4 +1,4 @@
-//! Virtual rows for unorganised clouds (DESIGN.md §1).
+//! Virtual rows for unorganised clouds (docs/pipeline.md, input model).
 //!
 //! Seen from a known sensor origin, each point gets a row from its vertical angle and a
 //! column from its horizontal angle, both binned with fixed steps; where several points

@@ -11,7 +11,7 @@
 //!
 //! # Examples
 //! ```
-//! use trunkline::stems::{extract_stems, StemParams};
+//! use trunkline_core::stems::{extract_stems, StemParams};
 //! // A flat floor and one stem of radius 0.15 m seen from all sides.
 //! let mut pts = Vec::new();
 //! for i in 0..60 { for j in 0..60 { pts.push([i as f64 * 0.1, j as f64 * 0.1, 0.0]); } }

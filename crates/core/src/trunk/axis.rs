@@ -1,4 +1,4 @@
-//! Stage 4 — section axis (paper 003 §IV-B, DESIGN.md §2), iterated with stage 3.
+//! Stage 4 — section axis (Song et al. §IV-B, docs/pipeline.md), iterated with stage 3.
 //!
 //! The valid circle centres of a section are fitted with a least-squares 3D line; the
 //! axis d_k is the part of it between the heights of the section's lowest and highest

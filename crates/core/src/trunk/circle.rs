@@ -1,4 +1,4 @@
-//! Stage 3 — a circle per segment (paper 003 §IV-A, DESIGN.md §2).
+//! Stage 3 — a circle per segment (Song et al. §IV-A, docs/pipeline.md).
 //!
 //! Points are projected on the plane through the sensor O perpendicular to the current
 //! axis estimate. The radius comes from the angular span: R_sub (eq. 3) when the end

@@ -1,4 +1,4 @@
-//! The streaming extractor: rows in, trunks out (DESIGN.md §2).
+//! The streaming extractor: rows in, trunks out (docs/pipeline.md).
 //!
 //! `push_row` runs stages 1–2 on each row and hands the sections it closes to stages 3–4
 //! (in parallel batches with rayon); `finish` fits the remaining sections and runs

@@ -1,4 +1,4 @@
-//! Stage 6 — integration of each cluster into one trunk (paper 003 §V-B), and the
+//! Stage 6 — integration of each cluster into one trunk (Song et al. §V-B), and the
 //! fitting error e_k (§VI, eq. 13).
 //!
 //! In a BRANCHED cluster the sections after t_branch are dropped; then sections are

@@ -1,4 +1,4 @@
-//! The trunk extraction pipeline of paper 003 (Song, Sun & Iagnemma), DESIGN.md §2.
+//! The trunk extraction pipeline of Song et al. (Song, Sun & Iagnemma), docs/pipeline.md.
 //!
 //! Per row, as the rows stream in:
 //! 1. [`segment`] — split each row at missing beams and by the occlusion distance D_t

@@ -1,4 +1,4 @@
-//! Stage 2 — tree-section assembly (paper 003 §III-B, DESIGN.md §2).
+//! Stage 2 — tree-section assembly (Song et al. §III-B, docs/pipeline.md).
 //!
 //! Segments narrower than 2 R_max (eq. 2) are grouped row by row: a segment joins the
 //! open section whose last segment is on the adjacent row (constraint 1) and whose last

@@ -1,4 +1,4 @@
-//! Stage 1 — segmentation of each row (paper 003 §III-A, DESIGN.md §2).
+//! Stage 1 — segmentation of each row (Song et al. §III-A, docs/pipeline.md).
 //!
 //! Consecutive points of a row are split when a beam between them has no return
 //! (column gap > 1) or when their XY distance exceeds the occlusion distance D_t: the
@@ -32,7 +32,7 @@ impl Segment {
     }
 }
 
-/// D_t (eq. 1 as checked in DESIGN.md §2) for a tangent point at XY range `r_m`, beams
+/// D_t (eq. 1 as checked in docs/pipeline.md) for a tangent point at XY range `r_m`, beams
 /// `δ` apart (given as cos δ and sin δ), circle radius `radius_m`:
 ///
 /// b = r cos δ + R sin δ, t = b − √(b² − r²), D_t = √(2 R t sin δ).

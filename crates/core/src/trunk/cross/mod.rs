@@ -1,5 +1,5 @@
 //! Cross lines — stages 1–4 along the columns where a nodding scanner's rows cross
-//! trunks steeply (our addition; paper 003 works on rows only). Off by default.
+//! trunks steeply (our addition; Song et al. works on rows only). Off by default.
 //!
 //! A nodding scanner turns its scan plane about one axis (the Hokuyo of §II about Y),
 //! so near that axis every row passes through the same line: rows cross trunks there
