@@ -202,6 +202,33 @@ impl PyExtraction {
                 "points" => d.set_item(name, u(&|r| r.2.points as i64))?,
                 "radius" => d.set_item(name, f(&|r| r.2.radius))?,
                 "fitting_error" => d.set_item(name, f(&|r| r.2.fitting_error))?,
+                // Ground and DBH: NaN where unknown (no ground seen, or no DBH band).
+                "dbh_m" => d.set_item(name, f(&|r| r.2.dbh_m.unwrap_or(f64::NAN)))?,
+                "dbh_x" | "dbh_y" | "dbh_z" => {
+                    let k = match name {
+                        "dbh_x" => 0,
+                        "dbh_y" => 1,
+                        _ => 2,
+                    };
+                    d.set_item(name, f(&|r| r.2.dbh_position.map_or(f64::NAN, |p| p[k])))?
+                }
+                "ground_z_m" => d.set_item(name, f(&|r| r.2.ground_z_m.unwrap_or(f64::NAN)))?,
+                "ground_seen" => d.set_item(
+                    name,
+                    f(&|r| r.2.ground_seen.map_or(f64::NAN, |b| f64::from(u8::from(b)))),
+                )?,
+                "dbh_arc_coverage_deg" => {
+                    d.set_item(name, f(&|r| r.2.dbh_arc_coverage_deg.unwrap_or(f64::NAN)))?
+                }
+                "dbh_circles" => {
+                    d.set_item(name, f(&|r| r.2.dbh_circles.map_or(f64::NAN, f64::from)))?
+                }
+                "dbh_points" => {
+                    d.set_item(name, f(&|r| r.2.dbh_points.map_or(f64::NAN, f64::from)))?
+                }
+                "dbh_residual_m" => {
+                    d.set_item(name, f(&|r| r.2.dbh_residual_m.unwrap_or(f64::NAN)))?
+                }
                 _ => {
                     let (vec, axis) = name.split_once('_').expect("CSV column names vec_axis");
                     let k = match axis {

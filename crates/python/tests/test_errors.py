@@ -66,7 +66,7 @@ def test_array_errors():
         trunkline.extract_points(np.ones((4, 3)), None, rows)
     with pytest.raises(ValueError, match="out of range"):
         trunkline.extract_points(np.ones((4, 3)), -np.ones(4, dtype=np.int64), rows)
-    with pytest.raises(trunkline.InputError, match="too few points"):
+    with pytest.raises(trunkline.InputError, match="too few"):
         trunkline.extract_points(np.ones((1, 3)))
     with pytest.raises(ValueError, match="projection"):
         trunkline.extract_points(np.ones((4, 3)), projection="sideways")

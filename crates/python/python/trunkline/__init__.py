@@ -73,9 +73,25 @@ COLUMNS: Tuple[str, ...] = (
     "sections",
     "circles",
     "points",
+    "dbh_m",
+    "dbh_x",
+    "dbh_y",
+    "dbh_z",
+    "ground_z_m",
+    "ground_seen",
+    "dbh_arc_coverage_deg",
+    "dbh_circles",
+    "dbh_points",
+    "dbh_residual_m",
 )
+"""The trunk table's columns, as ``trunkline extract --format csv`` writes them. The ground
+and DBH columns (``dbh_m`` … ``dbh_residual_m``) are float64 and NaN where unknown;
+``ground_seen`` is 1.0 / 0.0."""
 
 _INT_COLUMNS = ("scan", "id", "sections", "circles", "points")
+# Float columns that are unknown for some trunks: NaN in NumPy and pandas, None in dicts,
+# null in Arrow.
+_OPTIONAL_COLUMNS = ("timestamp",) + COLUMNS[COLUMNS.index("dbh_m") :]
 _STR_COLUMNS = ("source", "label")
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -234,8 +250,8 @@ class Trunks:
         cols = self.columns()
         n = len(self)
         lists = {k: (v if isinstance(v, list) else v.tolist()) for k, v in cols.items()}
-        ts = lists["timestamp"]
-        lists["timestamp"] = [None if t != t else t for t in ts]
+        for k in _OPTIONAL_COLUMNS:
+            lists[k] = [None if t != t else t for t in lists[k]]
         return [{k: lists[k][i] for k in COLUMNS} for i in range(n)]
 
     def to_arrow(self):
@@ -249,7 +265,7 @@ class Trunks:
             v = cols[name]
             if name in _STR_COLUMNS:
                 arrays.append(pa.array(v, type=pa.string()))
-            elif name == "timestamp":
+            elif name in _OPTIONAL_COLUMNS:
                 arrays.append(pa.array(v, type=pa.float64(), from_pandas=True))
             elif name in _INT_COLUMNS:
                 arrays.append(pa.array(v, type=pa.int64()))
@@ -278,7 +294,7 @@ def arrow_schema():
             t = pa.int64()
         else:
             t = pa.float64()
-        fields.append(pa.field(name, t, nullable=(name == "timestamp")))
+        fields.append(pa.field(name, t, nullable=(name in _OPTIONAL_COLUMNS)))
     return pa.schema(fields)
 
 
