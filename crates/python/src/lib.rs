@@ -4,7 +4,7 @@
 //!
 //! This is the native module `trunkline._trunkline`; the Python package `trunkline`
 //! wraps it (results as dicts, pyarrow tables and pandas frames are built there, from the
-//! columnar return of [`PyExtraction::columns`], so no Arrow crate is compiled here).
+//! columnar return of `PyExtraction::columns`, so no Arrow crate is compiled here).
 //! Extraction runs with the GIL released. NumPy arrays are read in place through their
 //! strides (any order, contiguous or not); the pipeline's own points are built from them
 //! directly.
