@@ -15,7 +15,7 @@
 #![deny(missing_docs)]
 
 pub use trunkline_camera::{branch, crown, imaging};
-pub use trunkline_core::{error, geometry, params, scan, stems, trunk, Error, Result};
+pub use trunkline_core::{error, geometry, params, scan, stems, trunk, validate, Error, Result};
 pub use trunkline_report as report;
 pub use trunkline_sim as sim;
 pub use trunkline_sim::eval;

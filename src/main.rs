@@ -3,11 +3,12 @@
 mod cli;
 
 fn main() {
-    // The LAS reader catches the panics of the `laz` decoder on corrupt compressed data
-    // and reports an error naming the file; keep their default message off the terminal.
+    // The LAS readers decode on threads of their own and catch the panics of the `laz`
+    // decoder on corrupt compressed data, reporting an error naming the file; keep the
+    // default panic message of those threads off the terminal.
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
-        if !info.location().is_some_and(|l| l.file().contains("/laz-")) {
+        if !trunkline::io::las::on_decoder_thread() {
             default_hook(info);
         }
     }));

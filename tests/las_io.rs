@@ -83,7 +83,7 @@ fn virtual_rows_of_a_shuffled_file() {
     };
     let back = read_las(&path, &opts).unwrap();
     assert_eq!(back.scan.row_source, RowSource::Virtual);
-    assert!(back.grid.is_some());
+    assert!(back.rows.virtual_choice().is_some());
     assert!(back.scan.point_count() > scan.point_count() * 9 / 10);
 }
 

@@ -1,8 +1,9 @@
 //! Spinning-LiDAR accuracy: VLP-16 and OS1-64 simulated scans, normal and
 //! cluttered scenes, 10 seeds each; and virtual rows for an unorganised nodding scan.
 //!
-//! A trunk matches a true tree when its axis passes within max(0.3 m, 1.5 R) of the
-//! tree's trunk axis at the trunk's mid-height; a tree is detectable when it is hit on
+//! Trunks are matched to true trees by the project's matcher
+//! (`trunkline::eval::evaluate`: the trunk's axis midpoint within max(0.3 m, 1.5 R)
+//! of a trunk piece, one-to-one, nearest first); a tree is detectable when it is hit on
 //! ≥ 12 rows; *fittable* when, in addition, it has ≥ 3 points per row on average (a
 //! circle needs 3 points: far thin trees seen by one beam per ring are detectable but
 //! not fittable). Recall = matched trees / trees of the class; precision = trunks
@@ -10,14 +11,12 @@
 
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
-use trunkline::geometry::Vec3;
+use trunkline::eval::evaluate;
 use trunkline::params::Params;
 use trunkline::scan::{
     build_virtual_rows, NoddingSensor, Projection, Scan, Sensor, SpinningSensor, VirtualGrid,
 };
-use trunkline::sim::{
-    generate_scene, pose_on_ground, simulate, SceneKind, SimOptions, TreeTruth, Truth,
-};
+use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOptions, Truth};
 use trunkline::trunk::{extract, Trunk};
 
 const SEEDS: u64 = 10;
@@ -70,85 +69,26 @@ impl Tally {
     }
 }
 
-/// The true trunk axis at height `z_m`: (point, unit direction, radius) of the trunk piece
-/// spanning that height (the nearest piece end otherwise).
-fn truth_axis_at(tree: &TreeTruth, z_m: f64) -> Option<(Vec3, Vec3, f64)> {
-    let v = |a: [f64; 3]| Vec3::new(a[0], a[1], a[2]);
-    let mut best: Option<(f64, Vec3, Vec3, f64)> = None;
-    for p in tree.trunk_pieces() {
-        let (b, t) = (v(p.bottom_m), v(p.top_m));
-        let d = t - b;
-        if d.z.abs() < 1e-9 {
-            continue;
-        }
-        let s = (z_m - b.z) / d.z;
-        let miss = if s < 0.0 {
-            -s
-        } else if s > 1.0 {
-            s - 1.0
-        } else {
-            0.0
-        };
-        let q = b + d * s.clamp(0.0, 1.0);
-        if best.is_none_or(|x| miss < x.0) {
-            best = Some((miss, q, d.normalize(), p.radius_m));
-        }
-    }
-    best.map(|(_, q, d, r)| (q, d, r))
-}
-
-/// Distance from the trunk's axis at its mid-height to the tree's axis there.
-fn match_distance(t: &Trunk, tree: &TreeTruth) -> Option<(f64, Vec3, f64)> {
-    let mid = (t.bottom_m + t.top_m) / 2.0;
-    let (q, d, r) = truth_axis_at(tree, mid.z)?;
-    let here = t.axis().at_height(mid.z)?;
-    let tree_here = if d.z.abs() > 1e-9 {
-        q + d * ((mid.z - q.z) / d.z)
-    } else {
-        q
-    };
-    Some(((here - tree_here).norm(), d, r))
-}
-
+/// The project's one matcher ([`evaluate`]), with the fittable trees counted on top.
 fn score(trunks: &[Trunk], truth: &Truth) -> Tally {
+    let ev = evaluate(trunks, truth, MIN_ROWS);
     let mut tally = Tally {
-        trunks: trunks.len(),
+        detectable: ev.detectable,
+        detected: ev.detected,
+        trunks: ev.trunks,
+        trunks_matched: ev.matched_trunks,
+        matched: ev.matches.len(),
         ..Default::default()
     };
-    // Candidate pairs, nearest first; each tree and trunk used once.
-    let mut pairs = Vec::new();
-    for (i, t) in trunks.iter().enumerate() {
-        for tree in &truth.trees {
-            if let Some((dist, dir, r)) = match_distance(t, tree) {
-                if dist <= (1.5 * r).max(0.3) {
-                    pairs.push((dist, i, tree.id, dir, r));
-                }
-            }
-        }
-    }
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut trunk_used = vec![false; trunks.len()];
-    let mut tree_used = vec![false; truth.trees.len()];
-    for (_, i, id, dir, r) in pairs {
-        if trunk_used[i] || tree_used[id as usize] {
-            continue;
-        }
-        trunk_used[i] = true;
-        tree_used[id as usize] = true;
-        let t = &trunks[i];
-        tally.trunks_matched += 1;
-        tally.matched += 1;
-        tally.radius_sq_sum += (t.radius_m - r).powi(2);
-        tally.axis_deg_sum += t.direction.dot(&dir).abs().min(1.0).acos().to_degrees();
-        tally.ek_abs_sum += t.fitting_error_m.abs();
+    for m in &ev.matches {
+        tally.radius_sq_sum += m.radius_error_m.powi(2);
+        tally.axis_deg_sum += m.axis_error_rad.to_degrees();
+        tally.ek_abs_sum += trunks[m.trunk].fitting_error_m.abs();
     }
     for tree in truth.trees_seen(MIN_ROWS) {
-        tally.detectable += 1;
-        let found = tree_used[tree.id as usize];
-        tally.detected += found as usize;
         if tree.points_hit >= 3 * tree.rows_hit {
             tally.fittable += 1;
-            tally.fitted += found as usize;
+            tally.fitted += ev.matches.iter().any(|m| m.tree == tree.id) as usize;
         }
     }
     tally
@@ -205,6 +145,8 @@ fn spinning_lidar_accuracy_table() {
         }
     }
     println!("{} seeds per row\n{}", SEEDS, lines.join("\n"));
+    // Bounds sit just outside the worst row measured (10 seeds, deterministic): fittable
+    // recall 0.810, precision 0.994, radius RMSE 16.4 mm, axis 0.64°, mean |e_k| 3.28 mm.
     for (name, kind, t) in results {
         let what = format!("{name} {}", kind.name());
         assert!(
@@ -213,26 +155,26 @@ fn spinning_lidar_accuracy_table() {
             t.detectable
         );
         assert!(
-            t.recall_fittable() >= 0.7,
+            t.recall_fittable() >= 0.78,
             "{what}: recall of fittable trees {:.3}",
             t.recall_fittable()
         );
         assert!(
-            t.precision() >= 0.6,
+            t.precision() >= 0.97,
             "{what}: precision {:.3}",
             t.precision()
         );
         assert!(
-            t.radius_rmse_m() <= 0.04,
+            t.radius_rmse_m() <= 0.019,
             "{what}: radius RMSE {:.4}",
             t.radius_rmse_m()
         );
         assert!(
-            t.axis_deg() <= 6.0,
+            t.axis_deg() <= 0.9,
             "{what}: axis error {:.2}°",
             t.axis_deg()
         );
-        assert!(t.ek_mm() <= 25.0, "{what}: mean |e_k| {:.2} mm", t.ek_mm());
+        assert!(t.ek_mm() <= 4.0, "{what}: mean |e_k| {:.2} mm", t.ek_mm());
     }
 }
 

@@ -2,7 +2,8 @@
 
 use std::path::{Path, PathBuf};
 use trunkline::io::mcap::{McapReadOptions, McapScan, McapScanReader, PointCloudMcapWriter};
-use trunkline::io::pointcloud2::{pointcloud2_from_scan, CloudEncoding, CloudRows, PointCloud2};
+use trunkline::io::pointcloud2::{pointcloud2_from_scan, CloudEncoding, PointCloud2};
+use trunkline::io::RowProvenance;
 use trunkline::io::{read_las, write_las, ReadOptions};
 use trunkline::params::Params;
 use trunkline::scan::{Scan, Sensor, SpinningSensor};
@@ -142,9 +143,9 @@ fn round_trips_give_the_trunks_of_las() {
             assert_eq!(s.cloud.scan.timestamp_s, scan.timestamp_s);
             assert_eq!(s.cloud.scan.point_count(), scan.point_count(), "{}", v.name);
             if v.organised {
-                assert_eq!(s.cloud.rows, CloudRows::Organised);
+                assert_eq!(s.cloud.rows, RowProvenance::Recorded);
             } else {
-                assert!(matches!(s.cloud.rows, CloudRows::Rings { .. }));
+                assert!(matches!(s.cloud.rows, RowProvenance::Rings { .. }));
             }
             let got = extract(&s.cloud.scan, &params).unwrap().trunks;
             assert_same_trunks(&want, &got, &format!("{name} {}", v.name));

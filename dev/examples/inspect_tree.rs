@@ -70,16 +70,7 @@ fn main() -> anyhow::Result<()> {
     for t in &ex.trunks {
         let dxy = ((t.bottom_m.x - b[0]).powi(2) + (t.bottom_m.y - b[1]).powi(2)).sqrt();
         if dxy < 2.0 {
-            println!(
-                "trunk {} {:?} R={:.3} ek={:+.1}mm secs {:?} bottom {:.2?} top {:.2?}",
-                t.id,
-                t.label,
-                t.radius_m,
-                t.fitting_error_m * 1e3,
-                t.section_ids,
-                t.bottom_m,
-                t.top_m
-            );
+            trunkline_dev::print_trunk(t);
         }
     }
     Ok(())

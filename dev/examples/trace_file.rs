@@ -8,12 +8,8 @@
 mod common;
 use std::collections::HashMap;
 use std::path::Path;
-use trunkline::geometry::{orthonormal_basis, Vec3};
 use trunkline::io::ReadOptions;
-use trunkline::params::Params;
 use trunkline::scan::Projection;
-use trunkline::trunk::axis::{fit_section, SectionOutcome};
-use trunkline::trunk::circle::{fit_segment_circle, SegmentContext};
 use trunkline::trunk::section::{Section, SectionAssembler};
 use trunkline::trunk::segment::segment_row;
 
@@ -133,83 +129,19 @@ fn main() -> anyhow::Result<()> {
             .count()
     };
     for s in all.into_iter().filter(|s| own(s) > 0) {
-        println!(
-            "section {:#x}: {} segments (rows {}..{}), {} points ({} of the tree), height {:.2} m, tall enough {}",
-            s.id,
-            s.segments.len(),
-            s.segments[0].row,
-            s.segments[s.segments.len() - 1].row,
-            s.points.len(),
-            own(&s),
-            s.height_m(),
-            s.is_tall_enough(&params.section)
-        );
-        if !s.is_tall_enough(&params.section) {
+        if !trunkline_dev::print_section(&s, &params, Some(own(&s))) {
             continue;
         }
-        for o in fit_section(s.clone(), &params) {
-            match o {
-                SectionOutcome::Fitted(f) => println!(
-                    "  fitted R={:.3} valid {}/{} dir {:.3?} z {:.2}..{:.2}",
-                    f.radius_m,
-                    f.valid_circles(),
-                    f.circles.len(),
-                    f.axis.direction,
-                    f.lowest_z_m,
-                    f.highest_z_m
-                ),
-                SectionOutcome::Rejected { valid, invalid, .. } => {
-                    println!("  rejected: valid {valid} invalid {invalid}")
-                }
-            }
-        }
         if flag("circles") {
-            print_circles(&s, &params);
+            trunkline_dev::print_circles(&s, &params);
         }
     }
     let ex = trunkline::trunk::extract(scan, &params)?;
     for t in &ex.trunks {
         let mid = (t.bottom_m + t.top_m) / 2.0;
         if (mid.x - c[0]).hypot(mid.y - c[1]) < 1.5 {
-            println!(
-                "trunk {} {:?} R={:.3} ek={:+.1}mm sections {:?} bottom {:.2?} top {:.2?}",
-                t.id,
-                t.label,
-                t.radius_m,
-                t.fitting_error_m * 1e3,
-                t.section_ids,
-                t.bottom_m,
-                t.top_m
-            );
+            trunkline_dev::print_trunk(t);
         }
     }
     Ok(())
-}
-
-/// Each segment's first-pass circle (vertical projection) and its neighbours' ranges.
-fn print_circles(s: &Section, params: &Params) {
-    let Some(basis) = orthonormal_basis(Vec3::z()) else {
-        return;
-    };
-    let range = |p: Option<[f32; 3]>| p.map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt());
-    for (k, g) in s.segments.iter().enumerate() {
-        let ctx = SegmentContext::of_segment(&basis, g, params, None);
-        let c = fit_segment_circle(s.segment_points(k), &ctx);
-        println!(
-            "    row {} beams {}..{} n={} z={:.2} fov_edge={} prev={:?} next={:?} R={:.3} [{:.3}, {:.3}] valid={} radius_valid={}",
-            g.row,
-            g.first_column,
-            g.last_column,
-            g.end - g.start,
-            s.segment_points(k)[0][2],
-            g.at_fov_edge,
-            range(g.prev_m),
-            range(g.next_m),
-            c.radius_m,
-            c.r_sub_m,
-            c.r_sup_m,
-            c.valid,
-            c.radius_valid
-        );
-    }
 }

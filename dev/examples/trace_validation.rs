@@ -5,11 +5,8 @@
 //! `cargo run --release -p trunkline-dev --example trace_validation -- DIR/STEM TREE [circles] [paper]`.
 use std::collections::HashMap;
 use std::path::Path;
-use trunkline::geometry::{orthonormal_basis, Vec3};
 use trunkline::io::{read_las, ReadOptions};
 use trunkline::params::Params;
-use trunkline::trunk::axis::{fit_section, SectionOutcome};
-use trunkline::trunk::circle::{fit_segment_circle, SegmentContext};
 use trunkline::trunk::section::{Section, SectionAssembler};
 use trunkline::trunk::segment::segment_row;
 
@@ -139,39 +136,11 @@ fn main() -> anyhow::Result<()> {
         if own == 0 {
             continue;
         }
-        println!(
-            "section {:#x}: {} segments rows {}..{}, {} points ({} own), height {:.2} m, tall enough {}",
-            s.id,
-            s.segments.len(),
-            s.segments[0].row,
-            s.segments[s.segments.len() - 1].row,
-            s.points.len(),
-            own,
-            s.height_m(),
-            s.is_tall_enough(&params.section)
-        );
-        if !s.is_tall_enough(&params.section) {
+        if !trunkline_dev::print_section(s, &params, Some(own)) {
             continue;
         }
-        for o in fit_section(s.clone(), &params) {
-            match o {
-                SectionOutcome::Fitted(f) => println!(
-                    "  fitted {:#x} R={:.3} valid {}/{} dir {:.3?} z {:.2}..{:.2}",
-                    f.id,
-                    f.radius_m,
-                    f.valid_circles(),
-                    f.circles.len(),
-                    f.axis.direction,
-                    f.lowest_z_m,
-                    f.highest_z_m
-                ),
-                SectionOutcome::Rejected { valid, invalid, .. } => {
-                    println!("  rejected: valid {valid} invalid {invalid}")
-                }
-            }
-        }
         if circles {
-            print_circles(s, &params);
+            trunkline_dev::print_circles(s, &params);
         }
     }
     let ex = trunkline::trunk::extract(&scan, &params)?;
@@ -180,15 +149,7 @@ fn main() -> anyhow::Result<()> {
     for t in &ex.trunks {
         let m = (t.bottom_m + t.top_m) * 0.5;
         if ((m.x - bx).powi(2) + (m.y - by).powi(2)).sqrt() < 1.5 {
-            println!(
-                "trunk {}: mid {:.2?} R={:.3} dir {:.3?} sections {:?} label {}",
-                t.id,
-                m,
-                t.radius_m,
-                t.direction,
-                t.section_ids,
-                t.label.as_str()
-            );
+            trunkline_dev::print_trunk(t);
         }
     }
     for f in &ex.sections {
@@ -207,34 +168,4 @@ fn main() -> anyhow::Result<()> {
         }
     }
     Ok(())
-}
-
-/// Each segment's first-pass circle (vertical projection) and its neighbours' ranges.
-fn print_circles(s: &Section, params: &Params) {
-    let basis = orthonormal_basis(Vec3::z()).unwrap();
-    let range = |p: Option<[f32; 3]>| p.map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt());
-    for (k, g) in s.segments.iter().enumerate() {
-        let ctx = SegmentContext::of_segment(&basis, g, params, None);
-        let c = fit_segment_circle(s.segment_points(k), &ctx);
-        let p = s.segment_points(k)[0];
-        println!(
-            "    row {} beams {}..{} n={} z={:.2} r={:.2} fov={} prev={:?} next={:?} pb={:?} nb={:?} R={:.3} [{:.3}, {:.3}] valid={} rv={}",
-            g.row,
-            g.first_column,
-            g.last_column,
-            g.end - g.start,
-            p[2],
-            (p[0] * p[0] + p[1] * p[1]).sqrt(),
-            g.at_fov_edge,
-            range(g.prev_m),
-            range(g.next_m),
-            range(g.prev_beyond_m),
-            range(g.next_beyond_m),
-            c.radius_m,
-            c.r_sub_m,
-            c.r_sup_m,
-            c.valid,
-            c.radius_valid
-        );
-    }
 }

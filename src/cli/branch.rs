@@ -13,45 +13,49 @@ use trunkline::io::{
 #[derive(Args, Debug)]
 pub struct BranchArgs {
     /// Left image (reference), rectified.
-    pub left: PathBuf,
+    #[arg(required_unless_present = "print_params")]
+    pub left: Option<PathBuf>,
     /// Right image, rectified.
-    pub right: PathBuf,
+    #[arg(required_unless_present = "print_params")]
+    pub right: Option<PathBuf>,
     /// Branch mask of the left image (non-zero = branch); default: Otsu's threshold.
     #[arg(long)]
     pub mask: Option<PathBuf>,
+    #[command(flatten)]
+    pub params_file: super::common::ParamsFile,
     /// Focal length, pixels.
-    #[arg(long)]
-    pub focal: f64,
+    #[arg(long, required_unless_present = "print_params")]
+    pub focal: Option<f64>,
     /// Baseline, metres.
-    #[arg(long)]
-    pub baseline: f64,
+    #[arg(long, required_unless_present = "print_params")]
+    pub baseline: Option<f64>,
     /// Principal point column, pixels (default: image centre).
     #[arg(long)]
     pub cx: Option<f64>,
     /// Principal point row, pixels (default: image centre).
     #[arg(long)]
     pub cy: Option<f64>,
-    /// Smallest disparity searched, pixels.
-    #[arg(long, default_value_t = 48)]
-    pub dmin: u32,
-    /// Largest disparity searched, pixels.
-    #[arg(long, default_value_t = 96)]
-    pub dmax: u32,
-    /// Matching window side, pixels (odd).
-    #[arg(long, default_value_t = 15)]
-    pub window: usize,
-    /// Similarity measure.
-    #[arg(long, value_enum, default_value = "ncc")]
-    pub measure: MeasureArg,
-    /// Channel thresholded for the mask when no --mask is given.
-    #[arg(long, value_enum, default_value = "gray")]
-    pub channel: ChannelArg,
+    /// Smallest disparity searched, pixels [default: 48].
+    #[arg(long)]
+    pub dmin: Option<u32>,
+    /// Largest disparity searched, pixels [default: 96].
+    #[arg(long)]
+    pub dmax: Option<u32>,
+    /// Matching window side, pixels (odd) [default: 15].
+    #[arg(long)]
+    pub window: Option<usize>,
+    /// Similarity measure [default: ncc].
+    #[arg(long, value_enum)]
+    pub measure: Option<MeasureArg>,
+    /// Channel thresholded for the mask when no --mask is given [default: gray].
+    #[arg(long, value_enum)]
+    pub channel: Option<ChannelArg>,
     /// Branches are brighter than the background (for Otsu; default darker).
     #[arg(long)]
     pub bright: bool,
     /// Output mesh (.ply or .obj).
-    #[arg(short = 'o', long = "output")]
-    pub output: PathBuf,
+    #[arg(short = 'o', long = "output", required_unless_present = "print_params")]
+    pub output: Option<PathBuf>,
     /// Write the disparity map (PFM, Middlebury layout, invalid = +inf).
     #[arg(long)]
     pub disparity: Option<PathBuf>,
@@ -84,37 +88,63 @@ pub enum ChannelArg {
     Gray,
 }
 
+/// `--params` (or the defaults) with the flags applied, validated.
+fn branch_params(a: &BranchArgs) -> anyhow::Result<BranchParams> {
+    let mut params: BranchParams = super::common::load_toml(a.params_file.params.as_deref())?;
+    let d = &mut params.disparity;
+    d.d_min = a.dmin.unwrap_or(d.d_min);
+    d.d_max = a.dmax.unwrap_or(d.d_max);
+    d.window = a.window.unwrap_or(d.window);
+    if let Some(m) = a.measure {
+        d.measure = match m {
+            MeasureArg::Ncc => MatchMeasure::Ncc,
+            MeasureArg::Sad => MatchMeasure::Sad,
+            MeasureArg::Ssd => MatchMeasure::Ssd,
+        };
+    }
+    if let Some(c) = a.channel {
+        params.mask.channel = match c {
+            ChannelArg::Red => Channel::Red,
+            ChannelArg::Green => Channel::Green,
+            ChannelArg::Blue => Channel::Blue,
+            ChannelArg::Gray => Channel::Gray,
+        };
+    }
+    if a.bright {
+        params.mask.foreground = Foreground::Bright;
+    }
+    trunkline::validate::Validate::validate(&params)?;
+    Ok(params)
+}
+
 /// Runs the command.
 pub fn run(a: BranchArgs) -> anyhow::Result<()> {
-    let left = img::load_rgb(&a.left)?;
-    let right = img::load_rgb(&a.right)?;
+    let params = branch_params(&a)?;
+    if a.params_file.print_params {
+        print!("{}", trunkline::validate::to_toml_string(&params)?);
+        return Ok(());
+    }
+    let need = |p: &Option<PathBuf>, what: &str| {
+        p.clone()
+            .ok_or_else(|| anyhow::anyhow!("{what} is required"))
+    };
+    let (left_path, right_path) = (need(&a.left, "LEFT")?, need(&a.right, "RIGHT")?);
+    let output = need(&a.output, "-o")?;
+    let focal = a
+        .focal
+        .ok_or_else(|| anyhow::anyhow!("--focal is required"))?;
+    let baseline = a
+        .baseline
+        .ok_or_else(|| anyhow::anyhow!("--baseline is required"))?;
+    let left = img::load_rgb(&left_path)?;
+    let right = img::load_rgb(&right_path)?;
     let mask = a.mask.as_deref().map(img::load_mask).transpose()?;
-    let mut params = BranchParams::default();
-    params.disparity.d_min = a.dmin;
-    params.disparity.d_max = a.dmax;
-    params.disparity.window = a.window;
-    params.disparity.measure = match a.measure {
-        MeasureArg::Ncc => MatchMeasure::Ncc,
-        MeasureArg::Sad => MatchMeasure::Sad,
-        MeasureArg::Ssd => MatchMeasure::Ssd,
-    };
-    params.mask.channel = match a.channel {
-        ChannelArg::Red => Channel::Red,
-        ChannelArg::Green => Channel::Green,
-        ChannelArg::Blue => Channel::Blue,
-        ChannelArg::Gray => Channel::Gray,
-    };
-    params.mask.foreground = if a.bright {
-        Foreground::Bright
-    } else {
-        Foreground::Dark
-    };
-    let mut camera = StereoCamera::centered(a.focal, a.baseline, left.width(), left.height());
+    let mut camera = StereoCamera::centered(focal, baseline, left.width(), left.height());
     camera.cx_px = a.cx.unwrap_or(camera.cx_px);
     camera.cy_px = a.cy.unwrap_or(camera.cy_px);
     let rec = branch::reconstruct(&left, &right, mask.as_ref(), &camera, &params)
-        .with_context(|| format!("{} / {}", a.left.display(), a.right.display()))?;
-    save_mesh(&a.output, &rec.model.mesh, None)?;
+        .with_context(|| format!("{} / {}", left_path.display(), right_path.display()))?;
+    save_mesh(&output, &rec.model.mesh, None)?;
     if let Some(p) = &a.disparity {
         let d = &rec.disparity;
         save_pfm(p, d.width, d.height, &d.disparity_px)?;

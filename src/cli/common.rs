@@ -94,3 +94,29 @@ pub fn parse_xyz(s: &str) -> Result<[f64; 3]> {
     }
     Ok(out)
 }
+
+/// The parameters of any module from a TOML file (unknown keys are an error, every value
+/// is range-checked), or their defaults without a file. The error names the file.
+pub fn load_toml<T>(path: Option<&std::path::Path>) -> Result<T>
+where
+    T: serde::de::DeserializeOwned + trunkline::validate::Validate + Default,
+{
+    let Some(p) = path else {
+        return Ok(T::default());
+    };
+    let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
+    trunkline::validate::from_toml_str(&text).with_context(|| format!("{}", p.display()))
+}
+
+/// `--params` and `--print-params` of the camera commands.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct ParamsFile {
+    /// Parameters (TOML; unknown keys are an error); the flags of this command override
+    /// them. Print the defaults with `--print-params`.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<std::path::PathBuf>,
+    /// Print the parameters as TOML and exit: the defaults, or those of `--params` with
+    /// the flags applied.
+    #[arg(long)]
+    pub print_params: bool,
+}

@@ -22,12 +22,16 @@ pub enum SeShape {
 #[command(allow_negative_numbers = true)]
 pub struct CrownArgs {
     /// Image 1 (PNG/JPEG).
-    pub left: PathBuf,
+    #[arg(required_unless_present = "print_params")]
+    pub left: Option<PathBuf>,
     /// Image 2, same size.
-    pub right: PathBuf,
+    #[arg(required_unless_present = "print_params")]
+    pub right: Option<PathBuf>,
     /// Crown mask of image 1 (grey > 127 = crown).
     #[arg(long)]
     pub mask: Option<PathBuf>,
+    #[command(flatten)]
+    pub params_file: super::common::ParamsFile,
     /// Colour-threshold background removal when no mask is given: keep 2G − R − B ≥ T.
     #[arg(long, value_name = "T")]
     pub exg: Option<i32>,
@@ -35,62 +39,63 @@ pub struct CrownArgs {
     #[arg(long, value_name = "X,Y,W,H", value_delimiter = ',')]
     pub crop: Option<Vec<u32>>,
     /// Focal length along u, pixels.
-    #[arg(long)]
-    pub fu: f64,
+    #[arg(long, required_unless_present = "print_params")]
+    pub fu: Option<f64>,
     /// Focal length along v, pixels.
-    #[arg(long)]
-    pub fv: f64,
+    #[arg(long, required_unless_present = "print_params")]
+    pub fv: Option<f64>,
     /// Principal point column, pixels.
-    #[arg(long)]
-    pub u0: f64,
+    #[arg(long, required_unless_present = "print_params")]
+    pub u0: Option<f64>,
     /// Principal point row, pixels.
-    #[arg(long)]
-    pub v0: f64,
+    #[arg(long, required_unless_present = "print_params")]
+    pub v0: Option<f64>,
     /// Tx of the translation t₂ of P₂ = K(I|t₂) (a left → right pair has Tx = −baseline).
-    #[arg(long)]
-    pub tx: f64,
+    #[arg(long, required_unless_present = "print_params")]
+    pub tx: Option<f64>,
     /// Ty of the translation t₂.
+    #[arg(long, required_unless_present = "print_params")]
+    pub ty: Option<f64>,
+    /// Ratio-test threshold K in (0, 1]: reject matches with second/best > K [default: 0.91].
     #[arg(long)]
-    pub ty: f64,
-    /// Ratio-test threshold K in (0, 1]: reject matches with second/best > K.
-    #[arg(long, default_value_t = 0.91)]
-    pub ratio: f64,
-    /// Smallest disparity searched along the flight direction, pixels.
-    #[arg(long, default_value_t = 1)]
-    pub dmin: u32,
-    /// Largest disparity searched along the flight direction, pixels.
-    #[arg(long, default_value_t = 64)]
-    pub dmax: u32,
-    /// Largest half size of the correlation window (the region's box is capped), pixels.
-    #[arg(long, default_value_t = 3)]
-    pub window_max: u32,
-    /// Smallest half size of the correlation window, pixels.
-    #[arg(long, default_value_t = 2)]
-    pub window_min: u32,
+    pub ratio: Option<f64>,
+    /// Smallest disparity searched along the flight direction, pixels [default: 1].
+    #[arg(long)]
+    pub dmin: Option<u32>,
+    /// Largest disparity searched along the flight direction, pixels [default: 64].
+    #[arg(long)]
+    pub dmax: Option<u32>,
+    /// Largest half size of the correlation window (the region's box is capped), pixels
+    /// [default: 3].
+    #[arg(long)]
+    pub window_max: Option<u32>,
+    /// Smallest half size of the correlation window, pixels [default: 2].
+    #[arg(long)]
+    pub window_min: Option<u32>,
     /// Switch off the left–right consistency check (not in the papers).
     #[arg(long)]
     pub no_cross_check: bool,
-    /// Structuring-element radius of the opening/closing, pixels.
-    #[arg(long, default_value_t = 1)]
-    pub se_radius: u32,
-    /// Structuring-element shape.
-    #[arg(long, value_enum, default_value_t = SeShape::Square)]
-    pub se_shape: SeShape,
-    /// Deepest trunk level of the skeleton.
-    #[arg(long, default_value_t = 4)]
-    pub max_depth: u32,
+    /// Structuring-element radius of the opening/closing, pixels [default: 1].
+    #[arg(long)]
+    pub se_radius: Option<u32>,
+    /// Structuring-element shape [default: square].
+    #[arg(long, value_enum)]
+    pub se_shape: Option<SeShape>,
+    /// Deepest trunk level of the skeleton [default: 4].
+    #[arg(long)]
+    pub max_depth: Option<u32>,
     /// Output mesh (.ply or .obj).
-    #[arg(short = 'o', long = "output")]
-    pub output: PathBuf,
+    #[arg(short = 'o', long = "output", required_unless_present = "print_params")]
+    pub output: Option<PathBuf>,
     /// Also write the regions, matches, En, 3D points and skeleton as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
 
 impl CrownArgs {
-    /// Raw flags → resolved parameters.
-    fn params(&self) -> anyhow::Result<(CrownParams, StereoRig)> {
-        let mut p = CrownParams::default();
+    /// `--params` (or the defaults) with the flags applied, validated.
+    fn crown_params(&self) -> anyhow::Result<CrownParams> {
+        let mut p: CrownParams = super::common::load_toml(self.params_file.params.as_deref())?;
         if let Some(c) = &self.crop {
             anyhow::ensure!(c.len() == 4, "--crop takes X,Y,W,H");
             p.input.crop = Some(PixelRect {
@@ -100,32 +105,54 @@ impl CrownArgs {
                 height: c[3],
             });
         }
-        p.input.excess_green_min = self.exg;
-        let r = self.se_radius;
-        p.regions.structuring_element = match self.se_shape {
-            SeShape::Square => StructuringElement::Square { radius: r },
-            SeShape::Disk => StructuringElement::Disk { radius: r },
-        };
-        p.matching.ratio_max = self.ratio;
-        p.matching.disparity_min_px = self.dmin;
-        p.matching.disparity_max_px = self.dmax;
-        p.matching.window_half_max_px = self.window_max;
-        p.matching.window_half_min_px = self.window_min;
-        if self.no_cross_check {
-            p.matching.cross_check_px = None;
+        if self.exg.is_some() {
+            p.input.excess_green_min = self.exg;
         }
-        p.skeleton.max_depth = self.max_depth;
-        let rig = StereoRig {
-            fu_px: self.fu,
-            fv_px: self.fv,
-            u0_px: self.u0,
-            v0_px: self.v0,
-            tx_m: self.tx,
-            ty_m: self.ty,
+        let radius = self
+            .se_radius
+            .unwrap_or(match p.regions.structuring_element {
+                StructuringElement::Square { radius } | StructuringElement::Disk { radius } => {
+                    radius
+                }
+            });
+        let shape = self
+            .se_shape
+            .unwrap_or(match p.regions.structuring_element {
+                StructuringElement::Square { .. } => SeShape::Square,
+                StructuringElement::Disk { .. } => SeShape::Disk,
+            });
+        p.regions.structuring_element = match shape {
+            SeShape::Square => StructuringElement::Square { radius },
+            SeShape::Disk => StructuringElement::Disk { radius },
         };
+        let m = &mut p.matching;
+        m.ratio_max = self.ratio.unwrap_or(m.ratio_max);
+        m.disparity_min_px = self.dmin.unwrap_or(m.disparity_min_px);
+        m.disparity_max_px = self.dmax.unwrap_or(m.disparity_max_px);
+        m.window_half_max_px = self.window_max.unwrap_or(m.window_half_max_px);
+        m.window_half_min_px = self.window_min.unwrap_or(m.window_half_min_px);
+        if self.no_cross_check {
+            m.cross_check_px = None;
+        }
+        p.skeleton.max_depth = self.max_depth.unwrap_or(p.skeleton.max_depth);
         p.validate()?;
+        Ok(p)
+    }
+
+    /// The camera pair from the calibration flags, validated.
+    fn rig(&self) -> anyhow::Result<StereoRig> {
+        let need =
+            |v: Option<f64>, flag: &str| v.ok_or_else(|| anyhow::anyhow!("{flag} is required"));
+        let rig = StereoRig {
+            fu_px: need(self.fu, "--fu")?,
+            fv_px: need(self.fv, "--fv")?,
+            u0_px: need(self.u0, "--u0")?,
+            v0_px: need(self.v0, "--v0")?,
+            tx_m: need(self.tx, "--tx")?,
+            ty_m: need(self.ty, "--ty")?,
+        };
         rig.validate()?;
-        Ok((p, rig))
+        Ok(rig)
     }
 }
 
@@ -185,9 +212,20 @@ fn one_line(e: impl std::fmt::Display) -> anyhow::Error {
 
 /// Runs the subcommand.
 pub fn run(args: CrownArgs) -> anyhow::Result<()> {
-    let (params, rig) = args.params().map_err(one_line)?;
-    let left = img_io::load_rgb(&args.left).map_err(one_line)?;
-    let right = img_io::load_rgb(&args.right).map_err(one_line)?;
+    let params = args.crown_params()?;
+    if args.params_file.print_params {
+        print!("{}", trunkline::validate::to_toml_string(&params)?);
+        return Ok(());
+    }
+    let rig = args.rig().map_err(one_line)?;
+    let need = |p: &Option<PathBuf>, what: &str| {
+        p.clone()
+            .ok_or_else(|| anyhow::anyhow!("{what} is required"))
+    };
+    let (left_path, right_path) = (need(&args.left, "LEFT")?, need(&args.right, "RIGHT")?);
+    let output = need(&args.output, "-o")?;
+    let left = img_io::load_rgb(&left_path).map_err(one_line)?;
+    let right = img_io::load_rgb(&right_path).map_err(one_line)?;
     let mask = args
         .mask
         .as_deref()
@@ -195,7 +233,7 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
         .transpose()
         .map_err(one_line)?;
     let r = crown::reconstruct(&left, &right, mask.as_ref(), &rig, &params).map_err(one_line)?;
-    mesh::save_mesh(&args.output, &r.model.mesh, Some(&r.model.colors)).map_err(one_line)?;
+    mesh::save_mesh(&output, &r.model.mesh, Some(&r.model.colors)).map_err(one_line)?;
     if let Some(path) = &args.json {
         let doc = to_json(&r);
         write_atomic(path, |w| {
@@ -215,7 +253,7 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
         r.skeleton.trunks.len(),
         r.skeleton.max_depth,
         r.model.mesh.vertices.len(),
-        args.output.display()
+        output.display()
     );
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `trunkline extract FILE...`: trunk landmarks from scans.
 
 use super::common::ScanInput;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use std::io::Write;
 use std::path::PathBuf;
 use trunkline::io::landmarks::{csv_row, SourceRecord, CSV_HEADER};
@@ -65,14 +65,7 @@ pub struct PipelineArgs {
 impl PipelineArgs {
     /// `--params` (or the defaults) with `--cross-lines` and `--paper` applied.
     pub fn load(&self) -> Result<Params> {
-        let mut params = match &self.params {
-            None => Params::default(),
-            Some(p) => {
-                let text =
-                    std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
-                Params::from_toml_str(&text).with_context(|| format!("{}", p.display()))?
-            }
-        };
+        let mut params: Params = super::common::load_toml(self.params.as_deref())?;
         params.cross.enabled |= self.cross_lines;
         params.mode.paper |= self.paper;
         Ok(params)

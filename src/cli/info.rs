@@ -2,15 +2,17 @@
 
 use super::common::ScanInput;
 use anyhow::Result;
-use std::path::PathBuf;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use trunkline::io::{open_scans, FileScan, OpenOptions, RowProvenance, ScanFile, ScanFormat};
 
 /// Show format, points, rows, columns and bounds of scan files.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Examples:\n  trunkline info scans/normal.laz\n  trunkline info plot.laz --origin 10,5,1.3"
+    after_help = "For MCAP files: the topics with their schemas, and for each PointCloud2 topic its\nscans, frame ids, time range and points per scan.\n\nExamples:\n  trunkline info scans/normal.laz\n  trunkline info drive.mcap\n  trunkline info plot.laz --origin 10,5,1.3"
 )]
 pub struct InfoArgs {
-    /// LAS/LAZ files.
+    /// LAS/LAZ or MCAP files (recognised by their first bytes).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     #[command(flatten)]
@@ -19,7 +21,19 @@ pub struct InfoArgs {
 
 pub fn run(args: InfoArgs) -> Result<()> {
     for path in &args.files {
-        let read = trunkline::io::read_las(path, &args.input.read_options()?)?;
+        let opts = OpenOptions::new(args.input.read_options()?, &[]);
+        let mut file = open_scans(path, &opts)?;
+        let read = match file.format() {
+            ScanFormat::Mcap => {
+                mcap_info(path, file)?;
+                continue;
+            }
+            ScanFormat::Las => match file.next() {
+                Some(Ok(FileScan::Las(read))) => *read,
+                Some(Err(e)) => return Err(e.into()),
+                _ => anyhow::bail!("{}: holds no scan", path.display()),
+            },
+        };
         let info = &read.info;
         let scan = &read.scan;
         let columns = scan.points().map(|p| p.column).max().map_or(0, |c| c + 1);
@@ -45,7 +59,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
             },
             columns
         );
-        if let Some(g) = read.grid {
+        if let Some(g) = read.rows.grid(scan.origin_m) {
             println!(
                 "  grid        origin {:?} m, row step {:.4} deg, column step {:.4} deg",
                 g.origin_m,
@@ -53,7 +67,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
                 g.col_step_rad.to_degrees()
             );
         }
-        if let Some(ch) = &read.virtual_choice {
+        if let Some(ch) = read.rows.virtual_choice() {
             for (tag, c) in
                 std::iter::once(("chosen", &ch.chosen)).chain(ch.other.iter().map(|o| ("other", o)))
             {
@@ -76,6 +90,105 @@ pub fn run(args: InfoArgs) -> Result<()> {
         if !info.extra_dimensions.is_empty() {
             println!("  extra dims  {}", info.extra_dimensions.join(", "));
         }
+    }
+    Ok(())
+}
+
+/// What one PointCloud2 topic of an MCAP file holds.
+#[derive(Default)]
+struct TopicSummary {
+    scans: u64,
+    frames: Vec<String>,
+    first_s: Option<f64>,
+    last_s: Option<f64>,
+    backwards: u64,
+    points_min: usize,
+    points_max: usize,
+    rows: Option<&'static str>,
+}
+
+fn rows_name(rows: &RowProvenance) -> &'static str {
+    match rows {
+        RowProvenance::Recorded => "organised (rows recorded)",
+        RowProvenance::Rings { .. } => "from the ring field",
+        RowProvenance::Virtual(_) => "virtual (binned from the origin)",
+    }
+}
+
+/// Prints the topics of an MCAP file and, per PointCloud2 topic, what its scans hold.
+fn mcap_info(path: &Path, mut file: ScanFile) -> Result<()> {
+    let mut topics: BTreeMap<String, TopicSummary> = BTreeMap::new();
+    let mut errors = 0u64;
+    for item in file.by_ref() {
+        let s = match item {
+            Ok(FileScan::Mcap(s)) => s,
+            Ok(FileScan::Las(_)) => anyhow::bail!("{}: not an MCAP file", path.display()),
+            Err(e) => {
+                eprintln!("trunkline: warning: {e}");
+                errors += 1;
+                continue;
+            }
+        };
+        let t = topics.entry(s.topic.clone()).or_default();
+        let points = s.cloud.scan.point_count();
+        if t.scans == 0 {
+            t.points_min = points;
+        }
+        t.scans += 1;
+        t.points_min = t.points_min.min(points);
+        t.points_max = t.points_max.max(points);
+        if !t.frames.contains(&s.cloud.frame_id) {
+            t.frames.push(s.cloud.frame_id.clone());
+        }
+        t.rows.get_or_insert(rows_name(&s.cloud.rows));
+        if let Some(stamp) = s.cloud.scan.timestamp_s {
+            if t.last_s.is_some_and(|last| stamp < last) {
+                t.backwards += 1;
+            }
+            t.first_s = Some(t.first_s.map_or(stamp, |f| f.min(stamp)));
+            t.last_s = Some(stamp);
+        }
+    }
+    let stats = file.mcap_stats().cloned().unwrap_or_default();
+    println!("{}", path.display());
+    println!(
+        "  format      MCAP, {} messages on {} topics, {} PointCloud2 scans read",
+        stats.messages_total,
+        stats.topics.len(),
+        stats.scans
+    );
+    for (topic, schema) in &stats.topics {
+        match topics.get(topic) {
+            Some(t) => {
+                let time = match (t.first_s, t.last_s) {
+                    (Some(a), Some(b)) => format!(", time {a:.3}..{b:.3} s"),
+                    _ => String::new(),
+                };
+                println!(
+                    "  topic       {topic}  {schema}: {} scans, frame {}{time}, {}..{} points per scan, rows {}",
+                    t.scans,
+                    t.frames.join(", "),
+                    t.points_min,
+                    t.points_max,
+                    t.rows.unwrap_or("-")
+                );
+                if t.backwards > 0 {
+                    println!(
+                        "  warning     {topic}: header time goes backwards {} times",
+                        t.backwards
+                    );
+                }
+            }
+            None => println!(
+                "  topic       {topic}  {schema}: not read (not a PointCloud2, or no scan decoded)"
+            ),
+        }
+    }
+    if errors > 0 || stats.chunks_skipped > 0 {
+        println!(
+            "  problems    {errors} messages could not be read, {} chunks skipped",
+            stats.chunks_skipped
+        );
     }
     Ok(())
 }

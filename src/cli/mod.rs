@@ -24,7 +24,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Tree-crown model from two UAV images (Xu et al. / 001).
+    /// Tree-crown model from two UAV images (Xu et al., "3D Reconstruction of Tree-Crown
+    /// Based on the UAV Aerial Images").
     Crown(crown::CrownArgs),
     /// Extract tree-trunk landmarks from scans.
     Extract(extract::ExtractArgs),
@@ -34,7 +35,8 @@ enum Command {
     Report(report::ReportArgs),
     /// Simulate a forest scan with ground truth (scenes of the paper's Fig. 13).
     Simulate(simulate::SimulateArgs),
-    /// Branch model (12-sided frustums) from a rectified stereo pair (the stereo fruit-tree paper).
+    /// Branch model (12-sided frustums) from a rectified stereo pair ("Rapid tree model
+    /// reconstruction for fruit harvesting robot system based on binocular stereo vision").
     Branch(branch::BranchArgs),
     /// 6D transform between two scans from their trunk landmarks (no initial guess).
     Register(register::RegisterArgs),
@@ -59,6 +61,18 @@ pub fn main() -> i32 {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("trunkline: error: {e:#}");
+            if e.chain().any(|c| {
+                matches!(
+                    c.downcast_ref::<trunkline::Error>(),
+                    Some(trunkline::Error::FarFromOrigin { .. })
+                )
+            }) {
+                eprintln!(
+                    "trunkline: hint: give the sensor position in the file's coordinates with \
+                     --origin X,Y,Z (a geo-referenced plot: a point near its centre, about 1.5 m \
+                     above the ground)"
+                );
+            }
             2
         }
     }

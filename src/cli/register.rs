@@ -9,8 +9,8 @@ use anyhow::{bail, Context, Result};
 use nalgebra::{Isometry3, Translation3};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use trunkline::io::mcap::{McapReadOptions, McapScanReader};
 use trunkline::io::write_atomic;
+use trunkline::io::{open_scans, read_scan_at, OpenOptions, ScanFile};
 use trunkline::localize::{landmarks_from_scan, register, Landmark, RegisterParams, Registration};
 use trunkline::params::Params;
 use trunkline::scan::Scan;
@@ -88,23 +88,14 @@ impl RegistrationRecord {
 
 /// Loads `--register-params` or the defaults.
 pub fn load_register_params(path: Option<&Path>) -> Result<RegisterParams> {
-    let Some(p) = path else {
-        return Ok(RegisterParams::default());
-    };
-    let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
-    RegisterParams::from_toml_str(&text).with_context(|| format!("{}", p.display()))
+    super::common::load_toml(path)
 }
 
-/// True for an MCAP file (by magic, else by extension).
-fn is_mcap(path: &Path) -> bool {
-    super::robot::is_mcap(path)
-}
-
-/// Scans in order from LAS/LAZ files (one each) and MCAP files (one per message), with
-/// a timestamp (the scan's own, else its index in seconds).
+/// Scans in order from LAS/LAZ files (one each) and MCAP files (one per message), each
+/// opened by [`open_scans`], with a timestamp (the scan's own, else its index in seconds).
 pub struct ScanSequence {
     files: std::collections::VecDeque<PathBuf>,
-    mcap: Option<McapScanReader>,
+    current: Option<ScanFile>,
     input: ScanInput,
     topics: Vec<String>,
     index: usize,
@@ -114,7 +105,7 @@ impl ScanSequence {
     pub fn new(files: &[PathBuf], input: &ScanInput, topics: &[String]) -> Self {
         ScanSequence {
             files: files.iter().cloned().collect(),
-            mcap: None,
+            current: None,
             input: input.clone(),
             topics: topics.to_vec(),
             index: 0,
@@ -133,47 +124,30 @@ impl Iterator for ScanSequence {
 
     fn next(&mut self) -> Option<Self::Item> {
         loop {
-            if let Some(reader) = &mut self.mcap {
-                match reader.next() {
-                    Some(Ok(m)) => return Some(Ok(self.stamp(m.cloud.scan))),
+            if let Some(file) = &mut self.current {
+                match file.next() {
+                    Some(Ok(s)) => return Some(Ok(self.stamp(s.into_scan()))),
                     Some(Err(e)) => return Some(Err(e.into())),
-                    None => self.mcap = None,
+                    None => self.current = None,
                 }
             }
             let path = self.files.pop_front()?;
-            let opts = match self.input.read_options() {
-                Ok(o) => o,
+            let opened = self
+                .input
+                .read_options()
+                .and_then(|read| Ok(open_scans(&path, &OpenOptions::new(read, &self.topics))?));
+            match opened {
+                Ok(f) => self.current = Some(f),
                 Err(e) => return Some(Err(e)),
-            };
-            if is_mcap(&path) {
-                let mopts = McapReadOptions {
-                    topics: self.topics.clone(),
-                    scan: opts,
-                    ..McapReadOptions::default()
-                };
-                match McapScanReader::open(&path, &mopts) {
-                    Ok(r) => self.mcap = Some(r),
-                    Err(e) => return Some(Err(e.into())),
-                }
-                continue;
             }
-            return Some(
-                trunkline::io::read_las(&path, &opts)
-                    .map(|r| self.stamp(r.scan))
-                    .with_context(|| format!("{}", path.display())),
-            );
         }
     }
 }
 
 /// Reads scan `index` of `path` (0 for LAS/LAZ).
 fn read_one(path: &Path, index: usize, input: &ScanInput, topics: &[String]) -> Result<Scan> {
-    let mut seq = ScanSequence::new(&[path.to_path_buf()], input, topics);
-    let skip = if is_mcap(path) { index } else { 0 };
-    match seq.nth(skip) {
-        Some(r) => Ok(r?.1),
-        None => bail!("{}: has no scan {index}", path.display()),
-    }
+    let opts = OpenOptions::new(input.read_options()?, topics);
+    Ok(read_scan_at(path, index, &opts)?.into_scan())
 }
 
 /// Trunk landmarks of `scan` (with ground feet) in its sensor frame.

@@ -17,13 +17,11 @@ use trunkline::io::foxglove::{
     pointcloud2_schema, seconds_to_ns, LandmarkMcapWriter, PassThrough, SceneScan,
 };
 use trunkline::io::landmarks::{ScanRecord, SourceRecord, VirtualRowsRecord};
-use trunkline::io::mcap::{McapReadOptions, McapScan, McapScanReader};
-use trunkline::io::pointcloud2::{
-    encode_pointcloud2, pointcloud2_from_scan, CloudEncoding, CloudRows,
-};
-use trunkline::io::{LasScan, ReadOptions};
+use trunkline::io::mcap::McapScan;
+use trunkline::io::pointcloud2::{encode_pointcloud2, pointcloud2_from_scan, CloudEncoding};
+use trunkline::io::{open_scans, FileScan, OpenOptions, RowProvenance, ScanFormat};
 use trunkline::params::Params;
-use trunkline::scan::{GridChoice, Projection};
+use trunkline::scan::{GridChoice, Projection, Scan};
 use trunkline::trunk::Extraction;
 
 /// What the inputs gave.
@@ -32,18 +30,6 @@ pub struct ExtractRun {
     pub records: Vec<SourceRecord>,
     /// Messages, chunks or files that could not be read (already reported on stderr).
     pub problems: u64,
-}
-
-/// True when `path` starts with the MCAP magic (or, unreadable, ends in `.mcap`).
-pub fn is_mcap(path: &Path) -> bool {
-    use std::io::Read;
-    let mut magic = [0u8; 8];
-    match std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut magic)) {
-        Ok(()) => magic == mcap::MAGIC,
-        Err(_) => path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("mcap")),
-    }
 }
 
 pub fn projection_name(p: Projection) -> &'static str {
@@ -57,21 +43,27 @@ pub fn projection_name(p: Projection) -> &'static str {
 /// reported as doubtful: most of the cloud would not reach the pipeline.
 const KEPT_SHARE_WARNING: f64 = 0.5;
 
-/// Prints (stderr) the column step of rows rebuilt from a ring field, when it was
-/// derived from the cloud.
-pub fn note_rings(what: &str, col_step_rad: f64, opts: &ReadOptions) {
-    if opts.col_step_rad.is_none() {
-        eprintln!(
+/// Prints (stderr) how rows were obtained when the cloud chose any of it: the column
+/// step of rows rebuilt from a ring field, or the virtual-row grid (with a warning when
+/// most points fall out of the rows).
+pub fn note_rows(what: &str, rows: &RowProvenance) {
+    match rows {
+        RowProvenance::Virtual(choice) => note_virtual(what, choice),
+        RowProvenance::Rings {
+            col_step_rad,
+            col_step_from_cloud: true,
+        } => eprintln!(
             "trunkline: {what}: rows from the ring field, columns by azimuth: column step {:.4}° \
              from the cloud's own spacing (set --col-step-deg to override)",
             col_step_rad.to_degrees()
-        );
+        ),
+        _ => {}
     }
 }
 
 /// Prints (stderr) the virtual-row grid when anything of it was chosen from the cloud,
 /// and a warning when most points fall out of the rows.
-pub fn note_virtual(what: &str, choice: &GridChoice) {
+fn note_virtual(what: &str, choice: &GridChoice) {
     let g = &choice.chosen.grid;
     let c = &choice.chosen.coherence;
     if choice.projection_from_cloud || choice.steps_from_cloud {
@@ -116,35 +108,37 @@ pub fn note_virtual(what: &str, choice: &GridChoice) {
     }
 }
 
-/// Reads and extracts one LAS/LAZ file.
+/// Reads and extracts one LAS/LAZ file (opened by [`open_scans`]); returns its record,
+/// the scan the trunks were found in, and the extraction.
 pub fn extract_las(
     path: &Path,
     input: &ScanInput,
     params: &Params,
-) -> Result<(SourceRecord, LasScan, Extraction)> {
+) -> Result<(SourceRecord, Scan, Extraction)> {
     if let Some(multiview) = super::stems::extract_multiview(path, input, params)? {
         return Ok(multiview);
     }
-    let opts = input.read_options()?;
-    let read = trunkline::io::read_las(path, &opts)?;
-    let what = path.display().to_string();
-    match (&read.virtual_choice, &read.grid) {
-        (Some(choice), _) => note_virtual(&what, choice),
-        (None, Some(g)) => note_rings(&what, g.col_step_rad, &opts),
-        (None, None) => {}
-    }
+    let opts = OpenOptions::new(input.read_options()?, &[]);
+    let read = match open_scans(path, &opts)?.next() {
+        Some(Ok(FileScan::Las(read))) => *read,
+        Some(Ok(FileScan::Mcap(_))) | None => {
+            anyhow::bail!("{}: not a LAS/LAZ file", path.display())
+        }
+        Some(Err(e)) => return Err(e.into()),
+    };
+    note_rows(&path.display().to_string(), &read.rows);
     let t0 = Instant::now();
     let ex = trunkline::trunk::extract(&read.scan, params)
         .with_context(|| format!("{}", path.display()))?;
     let elapsed = t0.elapsed().as_secs_f64();
     let mut scan_record =
         ScanRecord::new(0, read.scan.timestamp_s, read.scan.origin_m, &ex, elapsed);
-    scan_record.virtual_rows = read.virtual_choice.as_ref().map(VirtualRowsRecord::new);
+    scan_record.virtual_rows = read.rows.virtual_choice().map(VirtualRowsRecord::new);
     let record = SourceRecord {
         source: path.display().to_string(),
         scans: vec![scan_record],
     };
-    Ok((record, read, ex))
+    Ok((record, read.scan, ex))
 }
 
 /// Extracts one LAS/LAZ file whose points come row by row straight from the decoder,
@@ -191,7 +185,11 @@ pub fn extract_inputs(
         records: Vec::new(),
         problems: 0,
     };
-    if writer.is_none() && !files.iter().any(|f| is_mcap(f)) {
+    let formats = files
+        .iter()
+        .map(|f| ScanFormat::sniff(f))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    if writer.is_none() && !formats.contains(&ScanFormat::Mcap) {
         let results: Vec<Result<SourceRecord>> = files
             .par_iter()
             .map(|f| extract_las_streamed(f, input, params))
@@ -201,18 +199,18 @@ pub fn extract_inputs(
         }
         return Ok(run);
     }
-    for (k, f) in files.iter().enumerate() {
-        if is_mcap(f) {
+    for (k, (f, format)) in files.iter().zip(formats).enumerate() {
+        if format == ScanFormat::Mcap {
             extract_mcap(f, input, topics, params, writer.as_mut(), &mut run)?;
             continue;
         }
-        let (record, read, ex) = extract_las(f, input, params)?;
+        let (record, scan, ex) = extract_las(f, input, params)?;
         if let Some(w) = writer.as_mut() {
             // LAS scans go out in the sensor frame, the cloud as an unorganised PointCloud2
             // with `ring` = row; scans without a time are spaced 0.1 s apart.
-            let stamp_s = read.scan.timestamp_s.unwrap_or(k as f64 * 0.1);
+            let stamp_s = scan.timestamp_s.unwrap_or(k as f64 * 0.1);
             let cloud = pointcloud2_from_scan(
-                &read.scan,
+                &scan,
                 &CloudEncoding {
                     organised: false,
                     stamp_s,
@@ -255,13 +253,8 @@ fn extract_mcap(
     mut writer: Option<&mut LandmarkMcapWriter>,
     run: &mut ExtractRun,
 ) -> Result<()> {
-    let scan_opts = input.read_options()?;
-    let opts = McapReadOptions {
-        topics: topics.to_vec(),
-        scan: scan_opts,
-        ..McapReadOptions::default()
-    };
-    let mut reader = McapScanReader::open(path, &opts)?;
+    let opts = OpenOptions::new(input.read_options()?, topics);
+    let mut reader = open_scans(path, &opts)?;
     let batch_len = 2 * rayon::current_num_threads().max(1);
     let mut by_topic: Vec<SourceRecord> = Vec::new();
     let mut noted: Vec<String> = Vec::new();
@@ -275,7 +268,8 @@ fn extract_mcap(
                     exhausted = true;
                     break;
                 }
-                Some(Ok(s)) => batch.push(s),
+                Some(Ok(FileScan::Mcap(s))) => batch.push(*s),
+                Some(Ok(FileScan::Las(_))) => anyhow::bail!("{}: not an MCAP file", path.display()),
                 Some(Err(e)) => {
                     eprintln!("trunkline: error: {e}");
                     errors += 1;
@@ -308,18 +302,12 @@ fn extract_mcap(
             if !noted.contains(&s.topic) {
                 noted.push(s.topic.clone());
                 let what = format!("{} topic {}", path.display(), s.topic);
-                match (&s.cloud.virtual_choice, s.cloud.rows) {
-                    (Some(choice), _) => note_virtual(&what, choice),
-                    (None, CloudRows::Rings { col_step_rad }) => {
-                        note_rings(&what, col_step_rad, &opts.scan)
-                    }
-                    _ => {}
-                }
+                note_rows(&what, &s.cloud.rows);
             }
             let scan = &s.cloud.scan;
             let mut record =
                 ScanRecord::new(s.index, scan.timestamp_s, scan.origin_m, &ex, elapsed);
-            record.virtual_rows = s.cloud.virtual_choice.as_ref().map(VirtualRowsRecord::new);
+            record.virtual_rows = s.cloud.rows.virtual_choice().map(VirtualRowsRecord::new);
             match by_topic.iter_mut().find(|r| r.source == source) {
                 Some(r) => r.scans.push(record),
                 None => by_topic.push(SourceRecord {
@@ -344,7 +332,7 @@ fn extract_mcap(
             break;
         }
     }
-    let st = reader.stats();
+    let st = reader.mcap_stats().cloned().unwrap_or_default();
     if errors > 0 {
         eprintln!(
             "trunkline: {}: {} of {} selected messages read; skipped {} messages, {} chunks ({} messages in them){}",

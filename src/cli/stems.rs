@@ -7,7 +7,6 @@ use anyhow::{Context, Result};
 use std::path::Path;
 use std::time::Instant;
 use trunkline::io::landmarks::{ScanRecord, SourceRecord};
-use trunkline::io::LasScan;
 use trunkline::params::Params;
 use trunkline::scan::{Point, Row, RowSource, Scan};
 use trunkline::stems::{build_dtm, detect_multiview, extract_stems, heights_above, ViewMode};
@@ -20,7 +19,7 @@ pub fn extract_multiview(
     path: &Path,
     input: &ScanInput,
     params: &Params,
-) -> Result<Option<(SourceRecord, LasScan, Extraction)>> {
+) -> Result<Option<(SourceRecord, Scan, Extraction)>> {
     let mode = input.view_mode(params.stems.view);
     let header = trunkline::io::read_las_info(path)?;
     if mode == ViewMode::SingleView || (header.has_rows && mode != ViewMode::Multiview) {
@@ -29,7 +28,7 @@ pub fn extract_multiview(
     let name = path.display().to_string();
     let origin_m = super::common::parse_xyz(&input.origin).context("--origin")?;
     let t0 = Instant::now();
-    let (points, info) = trunkline::io::las_points::read_las_xyz(path, origin_m)?;
+    let (points, _info) = trunkline::io::las_points::read_las_xyz(path, origin_m)?;
     let p = &params.stems;
     if mode == ViewMode::Auto {
         let dtm = build_dtm(&points, p).with_context(|| name.clone())?;
@@ -83,14 +82,5 @@ pub fn extract_multiview(
         row_source: RowSource::Virtual,
         origin_m,
     };
-    Ok(Some((
-        record,
-        LasScan {
-            scan,
-            info,
-            grid: None,
-            virtual_choice: None,
-        },
-        run.extraction,
-    )))
+    Ok(Some((record, scan, run.extraction)))
 }

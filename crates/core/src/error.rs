@@ -62,6 +62,24 @@ pub enum Error {
         /// Width and height of the second, pixels.
         got: (u32, u32),
     },
+    /// A point lies farther from the sensor origin than sensor-frame coordinates (f32)
+    /// can hold at millimetre precision: the origin given is not where the sensor was
+    /// (typically a geo-referenced file read with the default origin).
+    #[error(
+        "{}point {index} lies {distance_m:.0} m from the sensor origin {origin_m:?}: scans are \
+         processed in the sensor frame, so the sensor origin must be given in file coordinates",
+        path.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default()
+    )]
+    FarFromOrigin {
+        /// File concerned, when the points came from one.
+        path: Option<PathBuf>,
+        /// Index of the point in its file or cloud.
+        index: u64,
+        /// Its largest coordinate relative to the origin, metres.
+        distance_m: f64,
+        /// The origin used, in file coordinates, metres.
+        origin_m: [f64; 3],
+    },
     /// Rows were pushed out of order into a streaming extractor.
     #[error("row {got} pushed after row {last}: rows must come in one monotonic order")]
     RowOrder {

@@ -11,48 +11,15 @@
 //! (uint32), compressed when the path ends in `.laz`; atomic (temp file + rename).
 
 use super::extra_bytes::{ExtraBytes, ExtraType};
-use crate::scan::{
-    build_virtual_rows, choose_grid, rows_from_rings, tidy_row, GridChoice, GridRequest, Point,
-    Projection, Row, RowSource, Scan, ScanBuilder, VirtualGrid,
-};
+use super::rows::{assemble_rings, assemble_virtual, check_point, named, RowPlan};
+pub use super::rows::{ReadOptions, RowProvenance};
+use crate::scan::{tidy_row, Point, Row, RowSource, Scan, ScanBuilder};
 use crate::{Error, Result};
 use std::io::{BufWriter, Seek};
 use std::path::Path;
 
-/// Largest coordinate accepted relative to the origin, metres: beyond it f32 sensor-frame
-/// coordinates lose millimetre precision (and no LiDAR sees that far).
-pub(crate) const MAX_OFFSET_M: f64 = 10_000.0;
-
 /// Points decoded per batch.
 const BATCH: u64 = 4_096;
-
-/// How to get rows from a file without row/column dimensions.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReadOptions {
-    /// Sensor origin in file coordinates, metres; points are returned relative to it.
-    pub origin_m: [f64; 3],
-    /// Projection for virtual rows; `None` = the more coherent one for the cloud
-    /// ([`crate::scan::choose_grid`]).
-    pub projection: Option<Projection>,
-    /// Row step for virtual rows, radians; `None` = estimated from the cloud.
-    pub row_step_rad: Option<f64>,
-    /// Column step for virtual rows, radians; `None` = estimated from the cloud.
-    pub col_step_rad: Option<f64>,
-    /// Build virtual rows even when the file has row/column dimensions.
-    pub force_virtual: bool,
-}
-
-impl Default for ReadOptions {
-    fn default() -> Self {
-        ReadOptions {
-            origin_m: [0.0; 3],
-            projection: None,
-            row_step_rad: None,
-            col_step_rad: None,
-            force_virtual: false,
-        }
-    }
-}
 
 /// What a LAS/LAZ header says, plus what was found while reading.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -80,11 +47,9 @@ pub struct LasScan {
     pub scan: Scan,
     /// The header summary.
     pub info: LasInfo,
-    /// The grid used when rows are virtual.
-    pub grid: Option<VirtualGrid>,
-    /// How the virtual-row grid was chosen and how much of the cloud it keeps (rows
-    /// binned from the origin only, not rows from rings).
-    pub virtual_choice: Option<GridChoice>,
+    /// Where the rows come from (for virtual rows: how their grid was chosen and how
+    /// much of the cloud it keeps).
+    pub rows: RowProvenance,
 }
 
 fn las_err(path: &Path, e: las::Error) -> Error {
@@ -274,6 +239,16 @@ impl RowStream<'_, '_> {
 /// becomes resident.
 const DECODER_STACK_BYTES: usize = 512 << 20;
 
+/// Name of the threads that decode LAS/LAZ data (see [`on_decoder_thread`]).
+pub(crate) const DECODER_THREAD: &str = "trunkline-las-decoder";
+
+/// True on a thread that decodes LAS/LAZ data. The readers catch the panics of the `laz`
+/// decoder there (corrupt compressed data) and return an error naming the file, so a
+/// panic hook can keep their default message off the terminal.
+pub fn on_decoder_thread() -> bool {
+    std::thread::current().name() == Some(DECODER_THREAD)
+}
+
 /// Runs `f` (the decoding of `path`) on a thread with [`DECODER_STACK_BYTES`] of stack.
 fn on_decoder_stack<T: Send>(path: &Path, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
     on_decoder_stack_beside(path, f, || ())?.0
@@ -288,7 +263,7 @@ fn on_decoder_stack_beside<T: Send, R>(
 ) -> Result<(Result<T>, R)> {
     std::thread::scope(|s| {
         let worker = std::thread::Builder::new()
-            .name("las-decode".into())
+            .name(DECODER_THREAD.into())
             .stack_size(DECODER_STACK_BYTES)
             .spawn_scoped(s, f)
             .map_err(|e| Error::io(path, e))?;
@@ -322,21 +297,21 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
             )),
         }
     };
-    let ring_only =
-        extra.find_row().is_some() && extra.find("column").is_none() && !opts.force_virtual;
-    let use_rows = (info.has_rows && !opts.force_virtual) || ring_only;
-    let row_field = if use_rows {
-        int_field("row", extra.find_row())?
-    } else {
-        None
+    let plan = RowPlan::new(
+        info.has_rows,
+        extra.find_row().is_some(),
+        opts.force_virtual,
+    );
+    let row_field = match plan {
+        RowPlan::Virtual => None,
+        _ => int_field("row", extra.find_row())?,
     };
-    let col_field = if use_rows && !ring_only {
-        int_field("column", extra.find("column"))?
-    } else {
-        None
+    let col_field = match plan {
+        RowPlan::Recorded => int_field("column", extra.find("column"))?,
+        _ => None,
     };
     let mut stream = match sink {
-        Some(_) if !use_rows || ring_only => return Ok(Decoded::NotStreamable),
+        Some(_) if plan != RowPlan::Recorded => return Ok(Decoded::NotStreamable),
         Some(sink) => Some(RowStream {
             sink,
             row: Row::default(),
@@ -354,7 +329,7 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
     let mut xyz: Vec<[f64; 3]> = Vec::new();
     let mut points: Vec<Point> = Vec::new(); // ring-only files: columns come later
     let mut builder = ScanBuilder::new(); // files with row and column
-    if !use_rows {
+    if plan == RowPlan::Virtual {
         xyz.reserve(capacity);
     }
     let mut pd = las::PointDataBuilder::new().for_header(&header).build();
@@ -377,28 +352,8 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
             .enumerate()
         {
             let (x, y, z) = (x - ox, y - oy, z - oz);
-            if !(x.is_finite() && y.is_finite() && z.is_finite()) {
-                return Err(Error::format(
-                    path,
-                    format!(
-                        "point {} has a non-finite coordinate",
-                        read_total + i as u64
-                    ),
-                ));
-            }
-            if x.abs().max(y.abs()).max(z.abs()) > MAX_OFFSET_M {
-                return Err(Error::format(
-                    path,
-                    format!(
-                        "point {} lies {:.0} m from the sensor origin {:?}: scans are processed in the \
-                         sensor frame, give the sensor position with --origin X,Y,Z",
-                        read_total + i as u64,
-                        x.abs().max(y.abs()).max(z.abs()),
-                        opts.origin_m
-                    ),
-                ));
-            }
-            if use_rows {
+            check_point(Some(path), read_total + i as u64, [x, y, z], opts.origin_m)?;
+            if plan != RowPlan::Virtual {
                 let rec = &raw[i * record_len..(i + 1) * record_len];
                 let index = |field: Option<(usize, ExtraType)>, what: &str| -> Result<u32> {
                     let Some((o, k)) = field else { return Ok(0) };
@@ -420,7 +375,7 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
                 let mut p = Point::new(x as f32, y as f32, z as f32, row, column);
                 p.set_intensity(Some(intensity as f32));
                 p.set_time_s(times.get(i).copied());
-                if ring_only {
+                if plan == RowPlan::Rings {
                     points.push(p);
                 } else if let Some(stream) = stream.as_mut() {
                     if !stream.push(p)? {
@@ -452,61 +407,17 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
         }
         return Ok(Decoded::Streamed(info));
     }
-    if ring_only {
-        let (mut scan, col_step_rad) = rows_from_rings(points, opts.col_step_rad)
-            .map_err(|e| Error::format(path, e.to_string()))?;
-        scan.origin_m = opts.origin_m;
-        let grid = VirtualGrid {
-            projection: Projection::Spinning,
-            origin_m: opts.origin_m,
-            row_step_rad: 0.0,
-            col_step_rad,
-        };
-        return Ok(Decoded::Scan(Box::new(LasScan {
-            scan,
-            info,
-            grid: Some(grid),
-            virtual_choice: None,
-        })));
-    }
-    if use_rows {
-        let mut scan = builder.finish(RowSource::Real);
-        scan.origin_m = opts.origin_m;
-        return Ok(Decoded::Scan(Box::new(LasScan {
-            scan,
-            info,
-            grid: None,
-            virtual_choice: None,
-        })));
-    }
-    // Virtual rows: points are already relative to the origin.
-    let (scan, choice) =
-        virtual_rows_of(&xyz, opts).map_err(|e| Error::format(path, e.to_string()))?;
-    Ok(Decoded::Scan(Box::new(LasScan {
-        scan,
-        info,
-        grid: Some(choice.chosen.grid),
-        virtual_choice: Some(choice),
-    })))
-}
-
-/// Virtual rows of points given relative to the sensor origin, on the grid of `opts` or
-/// the one chosen from the cloud. The scan and the grids of the choice carry
-/// `opts.origin_m`.
-pub(crate) fn virtual_rows_of(xyz: &[[f64; 3]], opts: &ReadOptions) -> Result<(Scan, GridChoice)> {
-    let request = GridRequest {
-        projection: opts.projection,
-        row_step_rad: opts.row_step_rad,
-        col_step_rad: opts.col_step_rad,
+    let (scan, rows) = match plan {
+        RowPlan::Rings => assemble_rings(points, opts).map_err(named(path))?,
+        RowPlan::Recorded => {
+            let mut scan = builder.finish(RowSource::Real);
+            scan.origin_m = opts.origin_m;
+            (scan, RowProvenance::Recorded)
+        }
+        // Virtual rows: points are already relative to the origin.
+        RowPlan::Virtual => assemble_virtual(&xyz, opts).map_err(named(path))?,
     };
-    let mut choice = choose_grid(xyz, [0.0; 3], &request)?;
-    let mut scan = build_virtual_rows(xyz, &choice.chosen.grid)?;
-    scan.origin_m = opts.origin_m;
-    choice.chosen.grid.origin_m = opts.origin_m;
-    if let Some(o) = choice.other.as_mut() {
-        o.grid.origin_m = opts.origin_m;
-    }
-    Ok((scan, choice))
+    Ok(Decoded::Scan(Box::new(LasScan { scan, info, rows })))
 }
 
 /// Writes `scan` as LAS 1.4 (LAZ when `path` ends in `.laz`), with extra bytes `row` and

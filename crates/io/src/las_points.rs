@@ -20,7 +20,7 @@ pub fn read_las_xyz(path: &Path, origin_m: [f64; 3]) -> Result<(Vec<[f64; 3]>, L
     let info = read_las_info(path)?;
     let decoded = std::thread::scope(|s| {
         std::thread::Builder::new()
-            .name("las-xyz".into())
+            .name(super::las::DECODER_THREAD.into())
             .stack_size(DECODER_STACK_BYTES)
             .spawn_scoped(s, || decode(path, origin_m, info.points))
             .map_err(|e| Error::io(path, e))?
@@ -54,22 +54,7 @@ fn decode(path: &Path, [ox, oy, oz]: [f64; 3], announced: u64) -> Result<Vec<[f6
         }
         for ((x, y), z) in pd.x().zip(pd.y()).zip(pd.z()) {
             let q = [x - ox, y - oy, z - oz];
-            if !q.iter().all(|v| v.is_finite()) {
-                return Err(Error::format(
-                    path,
-                    format!("point {} has a non-finite coordinate", out.len()),
-                ));
-            }
-            if q.iter().any(|v| v.abs() > super::las::MAX_OFFSET_M) {
-                return Err(Error::format(
-                    path,
-                    format!(
-                        "point {} lies more than {} m from the origin: give one near the cloud with --origin X,Y,Z",
-                        out.len(),
-                        super::las::MAX_OFFSET_M
-                    ),
-                ));
-            }
+            super::rows::check_point(Some(path), out.len() as u64, q, [ox, oy, oz])?;
             out.push(q);
         }
     }

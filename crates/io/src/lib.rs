@@ -18,10 +18,14 @@ mod las_guard;
 pub mod las_points;
 
 pub use self::las::{
-    read_las, read_las_info, stream_las_rows, write_las, LasInfo, LasScan, ReadOptions, RowSink,
+    read_las, read_las_info, stream_las_rows, write_las, LasInfo, LasScan, RowSink,
 };
 pub mod foxglove;
 pub mod mcap;
 pub mod pointcloud2;
+pub mod rows;
+pub use rows::{ReadOptions, RowProvenance};
+pub mod scans;
+pub use scans::{open_scans, read_scan_at, FileScan, OpenOptions, ScanFile, ScanFormat};
 
 pub(crate) use trunkline_core::{geometry, scan, trunk, Error, Result};

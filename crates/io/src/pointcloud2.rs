@@ -18,7 +18,7 @@
 //!
 //! Rows ([`cloud_to_scan`]): an organised cloud (`height > 1`) has one row per height
 //! index and its column is the width index; an unorganised one (`height == 1`) with an
-//! integer `ring` field goes through [`rows_from_rings`] (rings ordered by elevation,
+//! integer `ring` field goes through [`crate::scan::rows_from_rings`] (rings ordered by elevation,
 //! columns by azimuth, which also untangles Ouster's staggered columns); without `ring`,
 //! virtual rows are built from the origin. NaN, infinite and all-zero points are missing
 //! returns (a break in their row).
@@ -26,11 +26,13 @@
 //! Every size is checked against the bytes actually present before anything is
 //! allocated: a message announcing billions of points costs no more than its length.
 
-use crate::scan::{rows_from_rings, GridChoice, Point, RowSource, Scan, VirtualGrid};
+use crate::scan::{Point, RowSource, Scan};
 use crate::{Error, Result};
 use std::borrow::Cow;
 
-use super::las::{virtual_rows_of, ReadOptions, MAX_OFFSET_M};
+use super::rows::{
+    assemble_rings, assemble_virtual, check_point, ReadOptions, RowPlan, RowProvenance,
+};
 
 /// Schema name of the message in MCAP files (`ros2msg` encoding).
 pub const SCHEMA_NAME: &str = "sensor_msgs/msg/PointCloud2";
@@ -713,35 +715,20 @@ impl CloudLayout {
     }
 }
 
-/// How the rows of a decoded cloud were obtained.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum CloudRows {
-    /// Organised cloud: a row per height index, columns = width index.
-    Organised,
-    /// Unorganised with `ring`: rings by elevation, columns by azimuth bins of this step.
-    Rings {
-        /// Column step used, radians.
-        col_step_rad: f64,
-    },
-    /// Virtual rows from the origin (no ring, or forced).
-    Virtual(VirtualGrid),
-}
-
 /// A cloud turned into a scan.
 #[derive(Debug, Clone)]
 pub struct CloudScan {
     /// The scan, stamped with the header time, points relative to `scan.origin_m`.
     pub scan: Scan,
-    /// Where its rows come from.
-    pub rows: CloudRows,
+    /// Where its rows come from (for virtual rows: how their grid was chosen and how
+    /// much of the cloud it keeps).
+    pub rows: RowProvenance,
     /// `header.frame_id`.
     pub frame_id: String,
     /// Points announced (`width × height`).
     pub points_announced: usize,
     /// Missing returns (NaN, infinite or exactly zero) skipped.
     pub points_missing: usize,
-    /// With virtual rows: how their grid was chosen and how much of the cloud it keeps.
-    pub virtual_choice: Option<GridChoice>,
 }
 
 /// Turns a decoded cloud into a scan (rows as in the module docs), honouring `opts`
@@ -750,8 +737,7 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
     let lay = CloudLayout::new(cloud)?;
     let [ox, oy, oz] = opts.origin_m;
     let be = lay.big_endian;
-    let organised = lay.height > 1 && !opts.force_virtual;
-    let use_ring = !organised && lay.ring.is_some() && !opts.force_virtual;
+    let plan = RowPlan::new(lay.height > 1, lay.ring.is_some(), opts.force_virtual);
     let mut points = Vec::with_capacity(lay.points());
     let mut xyz: Vec<[f64; 3]> = Vec::new();
     let mut missing = 0usize;
@@ -771,22 +757,12 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
                 continue;
             }
             let (x, y, z) = (x - ox, y - oy, z - oz);
-            // Same limit as the LAS reader: beyond it f32 sensor-frame coordinates lose
-            // precision, and float64 data beyond f32's range would become infinite.
-            let far = x.abs().max(y.abs()).max(z.abs());
-            if far > MAX_OFFSET_M {
-                return Err(Error::Input(format!(
-                    "point {} lies {far:.0} m from the sensor origin {:?}: clouds are processed \
-                     in the sensor frame",
-                    v * lay.width + u,
-                    opts.origin_m
-                )));
-            }
-            if !organised && !use_ring {
+            check_point(None, (v * lay.width + u) as u64, [x, y, z], opts.origin_m)?;
+            if plan == RowPlan::Virtual {
                 xyz.push([x, y, z]);
                 continue;
             }
-            let r = if organised {
+            let r = if plan == RowPlan::Recorded {
                 v as u32
             } else {
                 let r = lay.ring.map_or(0.0, |f| f.read(rec, be));
@@ -803,16 +779,10 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
             points.push(p);
         }
     }
-    let mut virtual_choice = None;
-    let (mut scan, rows) = if organised {
-        (organised_scan(points), CloudRows::Organised)
-    } else if use_ring {
-        let (scan, col_step_rad) = rows_from_rings(points, opts.col_step_rad)?;
-        (scan, CloudRows::Rings { col_step_rad })
-    } else {
-        let (scan, choice) = virtual_rows_of(&xyz, opts)?;
-        virtual_choice = Some(choice);
-        (scan, CloudRows::Virtual(choice.chosen.grid))
+    let (mut scan, rows) = match plan {
+        RowPlan::Recorded => (organised_scan(points), RowProvenance::Recorded),
+        RowPlan::Rings => assemble_rings(points, opts)?,
+        RowPlan::Virtual => assemble_virtual(&xyz, opts)?,
     };
     scan.origin_m = opts.origin_m;
     scan.timestamp_s = Some(cloud.stamp_s());
@@ -822,7 +792,6 @@ pub fn cloud_to_scan(cloud: &PointCloud2<'_>, opts: &ReadOptions) -> Result<Clou
         frame_id: cloud.frame_id.clone(),
         points_announced: lay.points(),
         points_missing: missing,
-        virtual_choice,
     })
 }
 
@@ -904,7 +873,7 @@ mod tests {
                         );
                         assert_eq!(cs.points_missing, 4 * 50 - scan.point_count());
                     } else {
-                        assert!(matches!(cs.rows, CloudRows::Rings { .. }));
+                        assert!(matches!(cs.rows, RowProvenance::Rings { .. }));
                         assert_eq!(cs.scan.rows.len(), 4);
                         for (a, b) in cs.scan.rows.iter().zip(&scan.rows) {
                             let xa: Vec<f32> = a.points.iter().map(|p| p.x).collect();
@@ -928,9 +897,10 @@ mod tests {
         let msg = encode_pointcloud2(&pointcloud2_from_scan(&scan, &enc), false);
         let cs =
             cloud_to_scan(&decode_pointcloud2(&msg).unwrap(), &ReadOptions::default()).unwrap();
-        let CloudRows::Virtual(g) = cs.rows else {
+        let RowProvenance::Virtual(choice) = &cs.rows else {
             panic!("{:?}", cs.rows)
         };
+        let g = choice.chosen.grid;
         assert!((g.col_step_rad.to_degrees() - 0.5).abs() < 0.02, "{g:?}");
         assert_eq!(cs.scan.rows.len(), 4);
     }

@@ -25,8 +25,8 @@ use trunkline_core::scan::{
 use trunkline_core::trunk::{Extraction, Extractor, Trunk};
 use trunkline_core::Error;
 use trunkline_io::landmarks::{ScanRecord, SourceRecord, CSV_HEADER};
-use trunkline_io::mcap::{McapReadOptions, McapScanReader};
 use trunkline_io::ReadOptions;
+use trunkline_io::{open_scans, FileScan, OpenOptions, ScanFormat};
 
 /// The Python exception for a library error: `trunkline.errors.<Class>(message)`, the
 /// message as the command line prints it.
@@ -306,22 +306,6 @@ fn origin_of(origin: Option<[f64; 3]>) -> PyResult<[f64; 3]> {
     }
 }
 
-fn is_mcap(path: &Path) -> bool {
-    use std::io::Read;
-    let mut magic = [0u8; 8];
-    match std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut magic)) {
-        Ok(()) => magic == mcap_magic(),
-        Err(_) => path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("mcap")),
-    }
-}
-
-/// The MCAP magic bytes (`\x89MCAP0\r\n`).
-fn mcap_magic() -> [u8; 8] {
-    [0x89, b'M', b'C', b'A', b'P', b'0', b'\r', b'\n']
-}
-
 /// One LAS/LAZ file as `trunkline extract` runs it: streamed row by row when the file
 /// allows, else read whole.
 fn extract_las_file(
@@ -368,12 +352,7 @@ fn extract_mcap_file(
     opts: &FileOptions,
     params: &Params,
 ) -> Result<PyExtraction, Error> {
-    let mopts = McapReadOptions {
-        topics: opts.topics.clone(),
-        scan: opts.read,
-        ..McapReadOptions::default()
-    };
-    let mut reader = McapScanReader::open(path, &mopts)?;
+    let mut reader = open_scans(path, &OpenOptions::new(opts.read, &opts.topics))?;
     let (start, stop) = opts.messages.unwrap_or((0, usize::MAX));
     let batch_len = 2 * rayon::current_num_threads().max(1);
     let mut out = PyExtraction {
@@ -390,12 +369,15 @@ fn extract_mcap_file(
                     exhausted = true;
                     break;
                 }
-                Some(Ok(s)) if s.index < start => {}
-                Some(Ok(s)) if s.index >= stop => {
+                Some(Ok(s)) if s.index() < start => {}
+                Some(Ok(s)) if s.index() >= stop => {
                     exhausted = true;
                     break;
                 }
-                Some(Ok(s)) => batch.push(s),
+                Some(Ok(FileScan::Mcap(s))) => batch.push(*s),
+                Some(Ok(FileScan::Las(_))) => {
+                    return Err(Error::format(path, "not an MCAP file"));
+                }
                 Some(Err(e)) => out.errors.push(e.to_string()),
             }
         }
@@ -495,12 +477,9 @@ fn extract_file(
         messages,
     )?;
     py.detach(|| {
-        on_pool(|| {
-            if is_mcap(&path) {
-                extract_mcap_file(&path, &opts, &params)
-            } else {
-                extract_las_file(&path, &opts.read, &params)
-            }
+        on_pool(|| match ScanFormat::sniff(&path)? {
+            ScanFormat::Mcap => extract_mcap_file(&path, &opts, &params),
+            ScanFormat::Las => extract_las_file(&path, &opts.read, &params),
         })
     })
     .map_err(|e| py_err(py, &e))
@@ -510,17 +489,14 @@ fn extract_file(
 #[pyfunction]
 #[pyo3(signature = (path, topics=None))]
 fn mcap_scan_count(py: Python<'_>, path: PathBuf, topics: Option<Vec<String>>) -> PyResult<usize> {
-    let mopts = McapReadOptions {
-        topics: topics.unwrap_or_default(),
-        ..McapReadOptions::default()
-    };
+    let opts = OpenOptions::new(ReadOptions::default(), &topics.unwrap_or_default());
     py.detach(|| -> Result<usize, Error> {
-        let mut reader = McapScanReader::open(&path, &mopts)?;
+        let mut reader = open_scans(&path, &opts)?;
         let mut last = None;
         for s in reader.by_ref().flatten() {
-            last = Some(s.index);
+            last = Some(s.index());
         }
-        let st = reader.stats();
+        let st = reader.mcap_stats().cloned().unwrap_or_default();
         Ok(last.map_or(0, |i| i + 1).max(st.messages_selected as usize))
     })
     .map_err(|e| py_err(py, &e))
@@ -922,21 +898,8 @@ fn shift(origin: [f64; 3]) -> nalgebra::Isometry3<f64> {
 
 /// Scan `index` of `path` (0 for LAS/LAZ).
 fn read_scan(path: &Path, index: usize, opts: &FileOptions) -> Result<Scan, Error> {
-    if !is_mcap(path) {
-        return trunkline_io::read_las(path, &opts.read).map(|r| r.scan);
-    }
-    let mopts = McapReadOptions {
-        topics: opts.topics.clone(),
-        scan: opts.read,
-        ..McapReadOptions::default()
-    };
-    let reader = McapScanReader::open(path, &mopts)?;
-    for (k, m) in reader.enumerate() {
-        if k == index {
-            return m.map(|m| m.cloud.scan);
-        }
-    }
-    Err(Error::format(path, format!("has no scan {index}")))
+    let opts = OpenOptions::new(opts.read, &opts.topics);
+    trunkline_io::read_scan_at(path, index, &opts).map(FileScan::into_scan)
 }
 
 /// Registration of B onto A as `trunkline register` does it: from files (`(path, index)`)
@@ -1052,5 +1015,7 @@ fn _trunkline(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(register_scans, m)?)?;
     m.add_function(wrap_pyfunction!(default_register_toml, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The trunk table's columns are the CSV's, from the one definition.
+    m.add("CSV_COLUMNS", trunkline_io::landmarks::CSV_HEADER.to_vec())?;
     Ok(())
 }

@@ -6,10 +6,10 @@
 //! does not exist. A file named explicitly is taken whatever its extension (reading it
 //! then says what is wrong).
 //!
-//! A [`ScanSource`] yields the scans of one input: one for LAS/LAZ, one per message for
-//! MCAP ([`McapSource`], streamed one message at a time).
+//! A [`ScanSource`] yields the scans of one input, opened by its first bytes whatever its
+//! name: one for LAS/LAZ, one per message for MCAP (streamed one message at a time).
 
-use crate::io::ReadOptions;
+use crate::io::{open_scans, FileScan, OpenOptions, ReadOptions, ScanFile};
 use crate::scan::Scan;
 use crate::sim::Truth;
 use crate::{Error, Result};
@@ -111,42 +111,30 @@ pub trait ScanSource: Send {
     fn next_scan(&mut self) -> Option<Result<ScanItem>>;
 }
 
-/// A LAS/LAZ file: one scan, read on the first call.
-pub struct LasSource {
-    path: PathBuf,
+/// The scans of one file opened by [`open_scans`], with the simulated truth of a LAS/LAZ
+/// file when a sidecar is beside it.
+struct FileSource {
     name: String,
-    options: ReadOptions,
-    done: bool,
+    file: ScanFile,
 }
 
-impl LasSource {
-    /// A source over `path`.
-    pub fn new(path: &Path, options: &ReadOptions) -> Self {
-        LasSource {
-            path: path.to_path_buf(),
-            name: path.display().to_string(),
-            options: *options,
-            done: false,
-        }
-    }
-}
-
-impl ScanSource for LasSource {
+impl ScanSource for FileSource {
     fn name(&self) -> &str {
         &self.name
     }
 
     fn next_scan(&mut self) -> Option<Result<ScanItem>> {
-        if std::mem::replace(&mut self.done, true) {
-            return None;
-        }
         let t0 = Instant::now();
+        let item = self.file.next()?;
         let read = (|| {
-            let las = crate::io::read_las(&self.path, &self.options)?;
-            let truth = crate::sim::truth_file::find_truth(&self.path)?;
+            let scan = item?;
+            let truth = match scan {
+                FileScan::Las(_) => crate::sim::truth_file::find_truth(self.file.path())?,
+                FileScan::Mcap(_) => None,
+            };
             Ok(ScanItem {
-                index: 0,
-                scan: las.scan,
+                index: scan.index(),
+                scan: scan.into_scan(),
                 truth,
                 read_s: t0.elapsed().as_secs_f64(),
             })
@@ -155,47 +143,14 @@ impl ScanSource for LasSource {
     }
 }
 
-/// An MCAP file: one scan per PointCloud2 message, decoded one at a time. A bad
-/// message is one failure and the file goes on.
-pub struct McapSource {
-    name: String,
-    reader: crate::io::mcap::McapScanReader,
-}
-
-impl ScanSource for McapSource {
-    fn name(&self) -> &str {
-        &self.name
-    }
-
-    fn next_scan(&mut self) -> Option<Result<ScanItem>> {
-        let t0 = Instant::now();
-        self.reader.next().map(|r| {
-            r.map(|m| ScanItem {
-                index: m.index,
-                scan: m.cloud.scan,
-                truth: None,
-                read_s: t0.elapsed().as_secs_f64(),
-            })
-        })
-    }
-}
-
-/// Opens the source of one scan file, by extension (anything but `.mcap` is read as
-/// LAS/LAZ).
+/// Opens the scans of one file, by its first bytes ([`open_scans`]). LAS/LAZ is read on
+/// the first call; MCAP is streamed one message at a time, and a bad message is one
+/// failure while the file goes on.
 pub fn open_source(path: &Path, options: &ReadOptions) -> Result<Box<dyn ScanSource>> {
-    match extension(path).as_deref() {
-        Some("mcap") => Ok(Box::new(McapSource {
-            name: path.display().to_string(),
-            reader: crate::io::mcap::McapScanReader::open(
-                path,
-                &crate::io::mcap::McapReadOptions {
-                    scan: *options,
-                    ..Default::default()
-                },
-            )?,
-        })),
-        _ => Ok(Box::new(LasSource::new(path, options))),
-    }
+    Ok(Box::new(FileSource {
+        name: path.display().to_string(),
+        file: open_scans(path, &OpenOptions::new(*options, &[]))?,
+    }))
 }
 
 #[cfg(test)]

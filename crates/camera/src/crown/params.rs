@@ -7,7 +7,8 @@ use crate::Result;
 pub use super::watershed::Connectivity;
 
 /// A pixel rectangle `[x, x + width) × [y, y + height)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PixelRect {
     /// Left column.
     pub x: u32,
@@ -21,7 +22,8 @@ pub struct PixelRect {
 
 /// Stage 1 — image input (Xu et al. §3: "we intercept the same size of 128 × 128 as the
 /// crown area of two successive aerial images manually").
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct InputParams {
     /// Crop applied to both images (and the mask) before anything else; `None` keeps the
     /// whole image. Results are reported in the uncropped images' pixels. Default `None`.
@@ -34,7 +36,8 @@ pub struct InputParams {
 }
 
 /// Stage 2 — feature regions (Xu et al. §3.1.1, Sun et al. §2).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RegionParams {
     /// Structuring element of the opening-then-closing smoothing of the gradient (eq. 3).
     /// Papers: size not given. Default: 3 × 3 square (radius 1).
@@ -59,7 +62,8 @@ impl Default for RegionParams {
 
 /// Stage 3 — region matching by the local area correlation coefficient (Xu et al.
 /// §3.1.2–3.1.3, Sun et al. §2).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MatchParams {
     /// Smallest displacement searched along the flight direction, pixels (≥ 1; depth is
     /// `f·|T| / disparity`). Papers: "the image disparity constraints … restrict the
@@ -116,7 +120,8 @@ impl Default for MatchParams {
 }
 
 /// Stage 5 — skeleton (Xu et al. §3.3 (i)–(v), Sun et al. §3.2).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CrownSkeletonParams {
     /// Angle between a new trunk and the trunk it grows from, radians. Papers: 30°.
     pub branch_angle_rad: f64,
@@ -135,7 +140,8 @@ impl Default for CrownSkeletonParams {
 
 /// Stage 6 — L-system model geometry. The papers draw the model with OpenGL and give no
 /// dimensions; these are this crate's choices.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CrownModelParams {
     /// Base radius of the main trunk as a fraction of the tree height. Default 0.03.
     pub trunk_radius_fraction: f64,
@@ -162,7 +168,8 @@ impl Default for CrownModelParams {
 }
 
 /// Every parameter of the crown module, one part per stage.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CrownParams {
     /// Image input, crop and background.
     pub input: InputParams,

@@ -28,7 +28,8 @@ pub const WATERSHED_LINE: u32 = 0;
 pub const OUTSIDE_MASK: u32 = u32::MAX;
 
 /// Pixel neighbourhood used for flooding.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Connectivity {
     /// The 4 edge neighbours (scikit-image's default, `connectivity=1`).
     #[default]

@@ -17,8 +17,10 @@
 
 use image::{ImageBuffer, Luma, Primitive};
 
-/// A flat, symmetric structuring element.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// A flat, symmetric structuring element. In parameter files:
+/// `{ shape = "square", radius = 1 }` or `{ shape = "disk", radius = 2 }`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
 pub enum StructuringElement {
     /// `(2r + 1) × (2r + 1)` square; radius 0 is the identity.
     Square {

@@ -53,37 +53,7 @@ __all__ = [
 #: Columns of the trunk table, as in the CSV output of ``trunkline extract``: coordinates
 #: in metres in the input's coordinates, ``direction`` a unit vector pointing up,
 #: ``fitting_error`` e_k in metres, ``label`` WHOLE, NON_BRANCHED or BRANCHED.
-COLUMNS: Tuple[str, ...] = (
-    "source",
-    "scan",
-    "timestamp",
-    "id",
-    "bottom_x",
-    "bottom_y",
-    "bottom_z",
-    "top_x",
-    "top_y",
-    "top_z",
-    "direction_x",
-    "direction_y",
-    "direction_z",
-    "radius",
-    "fitting_error",
-    "label",
-    "sections",
-    "circles",
-    "points",
-    "dbh_m",
-    "dbh_x",
-    "dbh_y",
-    "dbh_z",
-    "ground_z_m",
-    "ground_seen",
-    "dbh_arc_coverage_deg",
-    "dbh_circles",
-    "dbh_points",
-    "dbh_residual_m",
-)
+COLUMNS: Tuple[str, ...] = tuple(_native.CSV_COLUMNS)
 """The trunk table's columns, as ``trunkline extract --format csv`` writes them. The ground
 and DBH columns (``dbh_m`` … ``dbh_residual_m``) are float64 and NaN where unknown;
 ``ground_seen`` is 1.0 / 0.0."""

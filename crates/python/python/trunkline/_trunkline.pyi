@@ -6,6 +6,7 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+CSV_COLUMNS: List[str]
 
 class Params:
     def __init__(self) -> None: ...
