@@ -17,17 +17,26 @@ fn bin() -> Command {
 /// An MCAP file of two simulated VLP-16 scans on `/lidar` and one on `/other`, named
 /// `name` (no `.mcap` extension needed).
 fn drive(dir: &Path, name: &str) -> std::path::PathBuf {
+    drive_with(
+        dir,
+        name,
+        &[("/lidar", 100.0), ("/lidar", 101.0), ("/other", 102.0)],
+    )
+}
+
+/// An MCAP file with one simulated VLP-16 scan per (topic, header time).
+fn drive_with(dir: &Path, name: &str, messages: &[(&str, f64)]) -> std::path::PathBuf {
     let path = dir.join(name);
     let scene = generate_scene(SceneKind::Normal, 3);
     let sensor = Sensor::Spinning(SpinningSensor::vlp16());
     let mut w = PointCloudMcapWriter::create(&path, None, None).unwrap();
-    for (k, topic) in ["/lidar", "/lidar", "/other"].iter().enumerate() {
+    for (k, (topic, stamp_s)) in messages.iter().enumerate() {
         let pose = pose_on_ground(&scene, k as f64 * 0.5, 0.0, 0.0, 0.0, 0.0);
         let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), 3).unwrap();
         let enc = CloudEncoding {
             organised: true,
             ring: true,
-            stamp_s: 100.0 + k as f64,
+            stamp_s: *stamp_s,
             frame_id: "velodyne".into(),
             ..CloudEncoding::default()
         };
@@ -220,4 +229,40 @@ fn camera_commands_load_and_print_their_parameters() {
             "{cmd}: {err}"
         );
     }
+}
+
+#[test]
+fn odometry_follows_one_sensor_in_time_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |path: &Path, extra: &[&str]| {
+        let o = bin()
+            .arg("odometry")
+            .args(extra)
+            .arg(path)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).to_string(),
+        )
+    };
+    // Two topics and no --topic: refused, naming both.
+    let (code, err) = run(&drive(dir.path(), "two.mcap"), &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("several topics (/lidar, /other)") && err.contains("--topic"),
+        "{err}"
+    );
+    // Time going backwards on one topic: an error, not a trajectory.
+    let back = drive_with(
+        dir.path(),
+        "back.mcap",
+        &[("/lidar", 101.0), ("/lidar", 100.0)],
+    );
+    let (code, err) = run(&back, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("scan 1 has time 100.000000 s, earlier than the scan before it"),
+        "{err}"
+    );
 }

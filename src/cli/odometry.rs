@@ -14,7 +14,7 @@ use trunkline::localize::{Odometry, OdometryParams};
 /// Track the sensor through a sequence of scans from their trunk landmarks.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Each scan is registered onto the previous one without a guess and refined against the\nmap of trunks seen so far. The trajectory is the pose of each scan in the first scan's\nframe (file coordinates), one TUM line per scan: `timestamp tx ty tz qx qy qz qw`.\n\nExamples:\n  trunkline odometry drive.mcap -o trajectory.tum --map map.json\n  trunkline odometry scans/seq_*.laz -o trajectory.tum"
+    after_help = "Each scan is registered onto the previous one without a guess and refined against the\nmap of trunks seen so far. The trajectory is the pose of each scan in the first scan's\nframe (file coordinates), one TUM line per scan: `timestamp tx ty tz qx qy qz qw`.\nA trajectory follows one sensor: an MCAP file with PointCloud2 messages on several topics\nneeds --topic, and scans whose time goes backwards are an error.\n\nExamples:\n  trunkline odometry drive.mcap -o trajectory.tum --map map.json\n  trunkline odometry scans/seq_*.laz -o trajectory.tum"
 )]
 pub struct OdometryArgs {
     /// MCAP files (one scan per PointCloud2 message) or LAS/LAZ files (one scan each),

@@ -10,7 +10,7 @@ use nalgebra::{Isometry3, Translation3};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use trunkline::io::write_atomic;
-use trunkline::io::{open_scans, read_scan_at, OpenOptions, ScanFile};
+use trunkline::io::{open_scans, read_scan_at, FileScan, OpenOptions, ScanFile};
 use trunkline::localize::{landmarks_from_scan, register, Landmark, RegisterParams, Registration};
 use trunkline::params::Params;
 use trunkline::scan::Scan;
@@ -99,6 +99,9 @@ pub struct ScanSequence {
     input: ScanInput,
     topics: Vec<String>,
     index: usize,
+    /// The one MCAP topic read so far, when no topic was chosen.
+    topic_seen: Option<String>,
+    last_time_s: Option<f64>,
 }
 
 impl ScanSequence {
@@ -109,13 +112,36 @@ impl ScanSequence {
             input: input.clone(),
             topics: topics.to_vec(),
             index: 0,
+            topic_seen: None,
+            last_time_s: None,
         }
     }
 
-    fn stamp(&mut self, scan: Scan) -> (f64, Scan) {
+    /// The scan with its time, after the checks a trajectory needs: one sensor (one MCAP
+    /// topic unless `--topic` chose them), and time never going backwards.
+    fn stamp(&mut self, item: FileScan) -> Result<(f64, Scan)> {
+        if let (Some(topic), true) = (item.topic(), self.topics.is_empty()) {
+            match &self.topic_seen {
+                None => self.topic_seen = Some(topic.to_string()),
+                Some(first) if first != topic => bail!(
+                    "the input holds PointCloud2 messages on several topics ({first}, {topic}): \
+                     a trajectory follows one sensor, choose it with --topic"
+                ),
+                Some(_) => {}
+            }
+        }
+        let scan = item.into_scan();
         let t = scan.timestamp_s.unwrap_or(self.index as f64);
+        if let Some(last) = self.last_time_s.filter(|&last| t < last) {
+            bail!(
+                "scan {} has time {t:.6} s, earlier than the scan before it ({last:.6} s): a \
+                 trajectory needs its scans in time order",
+                self.index
+            );
+        }
+        self.last_time_s = Some(t);
         self.index += 1;
-        (t, scan)
+        Ok((t, scan))
     }
 }
 
@@ -126,7 +152,7 @@ impl Iterator for ScanSequence {
         loop {
             if let Some(file) = &mut self.current {
                 match file.next() {
-                    Some(Ok(s)) => return Some(Ok(self.stamp(s.into_scan()))),
+                    Some(Ok(s)) => return Some(self.stamp(s)),
                     Some(Err(e)) => return Some(Err(e.into())),
                     None => self.current = None,
                 }
