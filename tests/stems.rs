@@ -176,3 +176,77 @@ fn merged_submaps_are_multiview_and_single_scans_are_not() {
         assert_eq!(e.multiview, multiview, "{n} scans: {e:?}");
     }
 }
+
+/// A LAS 1.4 file of plain points (no row, column or ring): a registered plot.
+fn write_plain_las(path: &std::path::Path, xyz: &[[f64; 3]]) {
+    let mut builder = las::Builder::from((1, 4));
+    builder.point_format = las::point::Format::new(6).unwrap();
+    let t = las::Transform {
+        scale: 1e-4,
+        offset: 0.0,
+    };
+    builder.transforms = las::Vector { x: t, y: t, z: t };
+    let mut w = las::Writer::from_path(path, builder.into_header().unwrap()).unwrap();
+    for p in xyz {
+        w.write_point(las::Point {
+            x: p[0],
+            y: p[1],
+            z: p[2],
+            gps_time: Some(0.0),
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    w.close().unwrap();
+}
+
+#[test]
+fn the_tree_list_of_a_merged_submap_holds_its_stems_at_breast_height() {
+    let scene = plot(2);
+    let cloud = submap(&scene, 4);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("plot.las");
+    write_plain_las(&path, &cloud);
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .args(["extract", "--format", "trees"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let mut rows = text.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    assert_eq!(header, trunkline::io::tree_list::TREE_LIST_HEADER);
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    // The library's stems on the same points (the file stores them to 0.1 mm, so the
+    // binary's stems agree to about a millimetre), matched by position.
+    let run = extract_stems(&cloud, &StemParams::default()).unwrap();
+    let rows: Vec<Vec<&str>> = rows.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), run.extraction.trunks.len());
+    assert!(rows.len() >= 10, "{} stems", rows.len());
+    for r in &rows {
+        let num = |name: &str| r[col(name)].parse::<f64>().unwrap();
+        assert_eq!(r[col("position_at")], "breast_height");
+        let here = Vec3::new(num("x"), num("y"), num("z"));
+        let d = run
+            .extraction
+            .trunks
+            .iter()
+            .map(|t| t.dbh.clone().unwrap())
+            .min_by(|a, b| {
+                (a.position_m - here)
+                    .norm()
+                    .total_cmp(&(b.position_m - here).norm())
+            })
+            .unwrap();
+        assert!(
+            (d.position_m - here).norm() < 0.005,
+            "{r:?} vs {:?}",
+            d.position_m
+        );
+        assert!((num("dbh_m") - d.diameter_m).abs() < 0.003, "{r:?}");
+        // Breast height: 1.3 m above the ground at the stem.
+        assert!((num("z") - num("ground_z_m") - 1.3).abs() < 0.05, "{r:?}");
+        assert!((0.0..=360.0).contains(&num("arc_coverage_deg")));
+    }
+}

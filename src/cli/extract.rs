@@ -19,7 +19,9 @@ pub struct ExtractArgs {
     #[arg(required_unless_present = "print_params")]
     pub files: Vec<PathBuf>,
     /// Output format: `json` (one document per input; JSON Lines for several inputs),
-    /// `csv` (one row per trunk), `table` (readable) or `ply` (trunks as 12-sided frustum
+    /// `csv` (one row per trunk), `trees` (the tree list: position at breast height, DBH,
+    /// length, tilt, arc coverage, e_k, label; columns in docs/outputs.md), `table`
+    /// (readable) or `ply` (trunks as 12-sided frustum
     /// meshes, needs -o; `.obj` writes OBJ) [default: table, or json when -o is given].
     #[arg(long, value_name = "FORMAT")]
     pub format: Option<String>,
@@ -79,8 +81,10 @@ pub fn run(args: ExtractArgs) -> Result<()> {
         return Ok(());
     }
     let format = match (args.format.as_deref(), &args.output) {
-        (Some(f @ ("json" | "csv" | "table" | "ply")), _) => f,
-        (Some(other), _) => bail!("--format: expected json, csv, table or ply, got `{other}`"),
+        (Some(f @ ("json" | "csv" | "trees" | "table" | "ply")), _) => f,
+        (Some(other), _) => {
+            bail!("--format: expected json, csv, trees, table or ply, got `{other}`")
+        }
         (None, Some(_)) => "json",
         (None, None) => "table",
     };
@@ -99,6 +103,7 @@ pub fn run(args: ExtractArgs) -> Result<()> {
         match format {
             "json" => write_json(w, &records),
             "csv" => write_csv(w, &records),
+            "trees" => write_trees(w, &records),
             _ => write_table(w, &records),
         }
     };
@@ -142,6 +147,16 @@ fn write_csv(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<()>
                 c.write_record(csv_row(&r.source, s, t))?;
             }
         }
+    }
+    c.flush()
+}
+
+fn write_trees(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<()> {
+    use trunkline::io::tree_list::{tree_rows, TREE_LIST_HEADER};
+    let mut c = csv::Writer::from_writer(w);
+    c.write_record(TREE_LIST_HEADER)?;
+    for row in tree_rows(records) {
+        c.write_record(row)?;
     }
     c.flush()
 }

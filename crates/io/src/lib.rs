@@ -26,6 +26,7 @@ pub mod pointcloud2;
 pub mod rows;
 pub use rows::{ReadOptions, RowProvenance};
 pub mod scans;
+pub mod tree_list;
 pub use scans::{open_scans, read_scan_at, FileScan, OpenOptions, ScanFile, ScanFormat};
 
 pub(crate) use trunkline_core::{geometry, scan, trunk, Error, Result};
