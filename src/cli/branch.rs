@@ -1,13 +1,12 @@
 //! `trunkline branch`: branch model from a rectified stereo pair (the stereo fruit-tree paper).
 
+use super::output;
 use anyhow::Context;
 use clap::Args;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use trunkline::branch::{self, BranchParams, Channel, Foreground, MatchMeasure, StereoCamera};
-use trunkline::io::{
-    atomic::write_err, image as img, mesh::save_mesh, pfm::save_pfm, write_atomic,
-};
+use trunkline::io::{image as img, mesh::stage_mesh, pfm::encode_pfm};
 
 /// Flags of `trunkline branch`.
 #[derive(Args, Debug)]
@@ -86,6 +85,16 @@ pub enum ChannelArg {
 
 /// Runs the command.
 pub fn run(a: BranchArgs) -> anyhow::Result<()> {
+    let mut inputs = vec![a.left.as_path(), a.right.as_path()];
+    inputs.extend(a.mask.as_deref());
+    output::check(
+        &[
+            ("-o", Some(&a.output)),
+            ("--disparity", a.disparity.as_deref()),
+            ("--json", a.json.as_deref()),
+        ],
+        &inputs,
+    )?;
     let left = img::load_rgb(&a.left)?;
     let right = img::load_rgb(&a.right)?;
     let mask = a.mask.as_deref().map(img::load_mask).transpose()?;
@@ -114,15 +123,18 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
     camera.cy_px = a.cy.unwrap_or(camera.cy_px);
     let rec = branch::reconstruct(&left, &right, mask.as_ref(), &camera, &params)
         .with_context(|| format!("{} / {}", a.left.display(), a.right.display()))?;
-    save_mesh(&a.output, &rec.model.mesh, None)?;
+    // All outputs or none: each is staged, then they are published together.
+    let mut staged = vec![stage_mesh(&a.output, &rec.model.mesh, None)?];
     if let Some(p) = &a.disparity {
         let d = &rec.disparity;
-        save_pfm(p, d.width, d.height, &d.disparity_px)?;
+        let bytes = encode_pfm(d.width, d.height, &d.disparity_px)?;
+        staged.push(output::stage(p, |w| w.write_all(&bytes))?);
     }
     if let Some(p) = &a.json {
         let text = serde_json::to_string_pretty(&report(&rec, &camera, &params))?;
-        write_atomic(p, |w| w.write_all(text.as_bytes()).map_err(write_err(p)))?;
+        staged.push(output::stage(p, |w| w.write_all(text.as_bytes()))?);
     }
+    output::publish(staged)?;
     Ok(())
 }
 

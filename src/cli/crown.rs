@@ -1,11 +1,12 @@
 //! `trunkline crown LEFT RIGHT …`: crown model from two UAV images (Xu et al. / 001).
 
+use super::output::{self, outln};
 use clap::{Args, ValueEnum};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use trunkline::crown::{self, CrownParams, CrownReconstruction, PixelRect, StereoRig};
 use trunkline::imaging::morphology::StructuringElement;
-use trunkline::io::{image as img_io, mesh, write_atomic};
+use trunkline::io::{image as img_io, mesh};
 
 /// Structuring-element shape for the gradient smoothing.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -186,6 +187,12 @@ fn one_line(e: impl std::fmt::Display) -> anyhow::Error {
 /// Runs the subcommand.
 pub fn run(args: CrownArgs) -> anyhow::Result<()> {
     let (params, rig) = args.params().map_err(one_line)?;
+    let mut inputs = vec![args.left.as_path(), args.right.as_path()];
+    inputs.extend(args.mask.as_deref());
+    output::check(
+        &[("-o", Some(&args.output)), ("--json", args.json.as_deref())],
+        &inputs,
+    )?;
     let left = img_io::load_rgb(&args.left).map_err(one_line)?;
     let right = img_io::load_rgb(&args.right).map_err(one_line)?;
     let mask = args
@@ -195,17 +202,19 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
         .transpose()
         .map_err(one_line)?;
     let r = crown::reconstruct(&left, &right, mask.as_ref(), &rig, &params).map_err(one_line)?;
-    mesh::save_mesh(&args.output, &r.model.mesh, Some(&r.model.colors)).map_err(one_line)?;
+    // All outputs or none: both are staged, then published together.
+    let mut staged = vec![
+        mesh::stage_mesh(&args.output, &r.model.mesh, Some(&r.model.colors)).map_err(one_line)?,
+    ];
     if let Some(path) = &args.json {
         let doc = to_json(&r);
-        write_atomic(path, |w| {
-            serde_json::to_writer_pretty(&mut *w, &doc)
-                .map_err(|e| trunkline::Error::io(path, e.into()))?;
-            writeln!(w).map_err(|e| trunkline::Error::io(path, e))
-        })
-        .map_err(one_line)?;
+        staged.push(output::stage(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &doc)?;
+            writeln!(w)
+        })?);
     }
-    println!(
+    output::publish(staged)?;
+    outln!(
         "crown: {} regions, {} candidates, {} accepted (K ≤ {}), En = {}, {} trunks (depth ≤ {}), {} vertices → {}",
         r.regions.regions.len(),
         r.candidates.candidates.len(),

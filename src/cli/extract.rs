@@ -1,11 +1,11 @@
 //! `trunkline extract FILE...`: trunk landmarks from scans.
 
 use super::common::ScanInput;
+use super::output::{self, out};
 use anyhow::{bail, Context, Result};
 use std::io::Write;
 use std::path::PathBuf;
 use trunkline::io::landmarks::{csv_row, SourceRecord, CSV_HEADER};
-use trunkline::io::write_atomic;
 use trunkline::params::Params;
 
 /// Extract tree-trunk landmarks (axis + radius + fitting error) from scans.
@@ -82,7 +82,7 @@ impl PipelineArgs {
 pub fn run(args: ExtractArgs) -> Result<()> {
     let params = args.pipeline.load()?;
     if args.print_params {
-        print!("{}", params.to_toml_string()?);
+        out!("{}", params.to_toml_string()?);
         return Ok(());
     }
     let format = match (args.format.as_deref(), &args.output) {
@@ -94,6 +94,14 @@ pub fn run(args: ExtractArgs) -> Result<()> {
     if format == "ply" && args.output.is_none() {
         bail!("--format ply needs -o FILE.ply");
     }
+    let inputs: Vec<&std::path::Path> = args.files.iter().map(PathBuf::as_path).collect();
+    output::check(
+        &[
+            ("-o", args.output.as_deref()),
+            ("--mcap-out", args.mcap_out.as_deref()),
+        ],
+        &inputs,
+    )?;
     let run = super::robot::extract_inputs(
         &args.files,
         &args.input,
@@ -102,6 +110,14 @@ pub fn run(args: ExtractArgs) -> Result<()> {
         &params,
     )?;
     let records = run.records;
+    // Nothing read at all (an unknown topic, a file cut before its first message): the
+    // outputs keep what they held.
+    if run.problems > 0 && records.iter().all(|r| r.scans.is_empty()) {
+        bail!(
+            "{} input messages, chunks or files could not be read (reported above) and no scan was read; no output was written",
+            run.problems
+        );
+    }
     let render = |w: &mut dyn Write| -> std::io::Result<()> {
         match format {
             "json" => write_json(w, &records),
@@ -109,15 +125,13 @@ pub fn run(args: ExtractArgs) -> Result<()> {
             _ => write_table(w, &records),
         }
     };
+    let mut staged: Vec<_> = run.mcap.into_iter().collect();
     match &args.output {
-        Some(out) if format == "ply" => super::robot::write_ply(out, &records)?,
-        Some(out) => write_atomic(out, |w| render(w).map_err(|e| trunkline::Error::io(out, e)))?,
-        None => {
-            let stdout = std::io::stdout();
-            let mut lock = stdout.lock();
-            render(&mut lock)?;
-        }
+        Some(out) if format == "ply" => staged.push(super::robot::stage_ply(out, &records)?),
+        Some(out) => staged.push(output::stage(out, render)?),
+        None => output::to_stdout(render)?,
     }
+    output::publish(staged)?;
     if run.problems > 0 {
         bail!(
             "{} input messages, chunks or files could not be read (reported above); the outputs hold the rest",

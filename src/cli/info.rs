@@ -1,6 +1,7 @@
 //! `trunkline info FILE`: what a scan file holds.
 
 use super::common::ScanInput;
+use super::output::outln;
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -24,19 +25,19 @@ pub fn run(args: InfoArgs) -> Result<()> {
         let scan = &read.scan;
         let columns = scan.points().map(|p| p.column).max().map_or(0, |c| c + 1);
         let b = info.bounds_m;
-        println!("{}", path.display());
-        println!(
+        outln!("{}", path.display());
+        outln!(
             "  format      LAS {} point format {}{}",
             info.version,
             info.point_format,
             if info.compressed { " (LAZ)" } else { "" }
         );
-        println!(
+        outln!(
             "  points      {} in header, {} kept in rows",
             info.points,
             scan.point_count()
         );
-        println!(
+        outln!(
             "  rows        {} ({}), columns {}",
             scan.rows.len(),
             match scan.row_source {
@@ -46,7 +47,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
             columns
         );
         if let Some(g) = read.grid {
-            println!(
+            outln!(
                 "  grid        origin {:?} m, row step {:.4} deg, column step {:.4} deg",
                 g.origin_m,
                 g.row_step_rad.to_degrees(),
@@ -57,7 +58,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
             for (tag, c) in
                 std::iter::once(("chosen", &ch.chosen)).chain(ch.other.iter().map(|o| ("other", o)))
             {
-                println!(
+                outln!(
                     "  {tag:<11} {} projection: row step {:.4} deg, column step {:.4} deg, {:.1}% of points kept, {:.1}% continuing into the next column, {:.1}% of rows occupied, coherence {:.3}",
                     super::robot::projection_name(c.grid.projection),
                     c.grid.row_step_rad.to_degrees(),
@@ -69,12 +70,17 @@ pub fn run(args: InfoArgs) -> Result<()> {
                 );
             }
         }
-        println!(
+        outln!(
             "  bounds      x {:.3}..{:.3}  y {:.3}..{:.3}  z {:.3}..{:.3} m",
-            b[0], b[3], b[1], b[4], b[2], b[5]
+            b[0],
+            b[3],
+            b[1],
+            b[4],
+            b[2],
+            b[5]
         );
         if !info.extra_dimensions.is_empty() {
-            println!("  extra dims  {}", info.extra_dimensions.join(", "));
+            outln!("  extra dims  {}", info.extra_dimensions.join(", "));
         }
     }
     Ok(())

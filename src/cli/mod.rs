@@ -6,6 +6,7 @@ mod crown;
 mod extract;
 mod info;
 mod odometry;
+pub(crate) mod output;
 mod register;
 mod report;
 mod robot;
@@ -55,10 +56,12 @@ pub fn main() -> i32 {
         Command::Register(a) => register::run(a),
         Command::Odometry(a) => odometry::run(a),
     };
+    let result = result.and_then(|()| output::to_stdout(|_| Ok(())));
     match result {
         Ok(()) => 0,
+        Err(e) if output::is_broken_pipe(&e) => 0,
         Err(e) => {
-            eprintln!("trunkline: error: {e:#}");
+            eprintln!("trunkline: error: {}", output::message(&e));
             2
         }
     }

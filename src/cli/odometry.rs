@@ -3,11 +3,11 @@
 
 use super::common::ScanInput;
 use super::extract::PipelineArgs;
+use super::output;
 use super::register::{load_register_params, origin_shift, scan_landmarks, ScanSequence};
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::PathBuf;
-use trunkline::io::write_atomic;
 use trunkline::localize::odometry::PoseSource;
 use trunkline::localize::{Odometry, OdometryParams};
 
@@ -51,6 +51,14 @@ struct MapDocument {
 
 pub fn run(args: OdometryArgs) -> Result<()> {
     let params = args.pipeline.load()?;
+    let inputs: Vec<&std::path::Path> = args.files.iter().map(PathBuf::as_path).collect();
+    output::check(
+        &[
+            ("-o", args.output.as_deref()),
+            ("--map", args.map.as_deref()),
+        ],
+        &inputs,
+    )?;
     let mut op = OdometryParams {
         register: load_register_params(args.register_params.as_deref())?,
         ..OdometryParams::default()
@@ -91,9 +99,10 @@ pub fn run(args: OdometryArgs) -> Result<()> {
         }
         Ok(())
     };
-    match &args.output {
-        Some(out) => write_atomic(out, |w| render(w).map_err(|e| trunkline::Error::io(out, e)))?,
-        None => render(&mut std::io::stdout().lock())?,
+    // All outputs or none: the map is staged before the trajectory is published.
+    let mut staged = Vec::new();
+    if let Some(out) = &args.output {
+        staged.push(output::stage(out, render)?);
     }
     if let Some(path) = &args.map {
         let doc = MapDocument {
@@ -101,11 +110,14 @@ pub fn run(args: OdometryArgs) -> Result<()> {
             scans: lines.len(),
             landmarks: odo.map().records(),
         };
-        write_atomic(path, |w| {
-            serde_json::to_writer_pretty(&mut *w, &doc)
-                .map_err(|e| trunkline::Error::io(path, e.into()))?;
-            writeln!(w).map_err(|e| trunkline::Error::io(path, e))
-        })?;
+        staged.push(output::stage(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &doc)?;
+            writeln!(w)
+        })?);
+    }
+    output::publish(staged)?;
+    if args.output.is_none() {
+        output::to_stdout(render)?;
     }
     Ok(())
 }

@@ -190,13 +190,17 @@ pub fn origin_shift(scan: &Scan) -> Isometry3<f64> {
 
 pub fn run(args: RegisterArgs) -> Result<()> {
     if args.print_register_params {
-        print!("{}", RegisterParams::default().to_toml_string()?);
+        super::output::out!("{}", RegisterParams::default().to_toml_string()?);
         return Ok(());
     }
     if !matches!(args.format.as_str(), "json" | "table") {
         bail!("--format: expected json or table, got `{}`", args.format);
     }
     let params = args.pipeline.load()?;
+    super::output::check(
+        &[("-o", args.output.as_deref())],
+        &[args.a.as_path(), args.b.as_path()],
+    )?;
     let rp = load_register_params(args.register_params.as_deref())?;
     let sa = read_one(&args.a, args.a_index, &args.input, &args.topics)?;
     let sb = read_one(&args.b, args.b_index, &args.input, &args.topics)?;
@@ -217,7 +221,7 @@ pub fn run(args: RegisterArgs) -> Result<()> {
     };
     match &args.output {
         Some(out) => write_atomic(out, |w| render(w).map_err(|e| trunkline::Error::io(out, e)))?,
-        None => render(&mut std::io::stdout().lock())?,
+        None => super::output::to_stdout(render)?,
     }
     Ok(())
 }

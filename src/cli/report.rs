@@ -2,12 +2,12 @@
 
 use super::common::ScanInput;
 use super::extract::PipelineArgs;
+use super::output;
 use anyhow::{bail, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use trunkline::io::write_atomic;
 use trunkline::report::{html, trunks_csv, Progress, Report};
 
 /// Fitting-error report (Song et al. §VI) over files and folders of scans: one
@@ -33,25 +33,6 @@ pub struct ReportArgs {
     pub pipeline: PipelineArgs,
     #[command(flatten)]
     pub input: ScanInput,
-}
-
-/// Fails early when an output's folder does not exist (before hours of work).
-fn check_output(path: &Path) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        bail!(
-            "{}: cannot write the output: folder {} does not exist",
-            path.display(),
-            dir.display()
-        );
-    }
-    if path.is_dir() {
-        bail!("{}: is a folder, expected a file name", path.display());
-    }
-    Ok(())
 }
 
 fn progress_bar() -> ProgressBar {
@@ -94,13 +75,15 @@ fn summary_line(report: &Report, out: &Path) -> String {
 pub fn run(args: ReportArgs) -> Result<()> {
     let params = args.pipeline.load()?;
     let read = args.input.read_options()?;
-    let outputs: Vec<&PathBuf> = std::iter::once(&args.output)
-        .chain(args.json.iter())
-        .chain(args.csv.iter())
-        .collect();
-    for o in &outputs {
-        check_output(o)?;
-    }
+    let inputs: Vec<&Path> = args.inputs.iter().map(PathBuf::as_path).collect();
+    output::check(
+        &[
+            ("-o", Some(&args.output)),
+            ("--json", args.json.as_deref()),
+            ("--csv", args.csv.as_deref()),
+        ],
+        &inputs,
+    )?;
     let pb = progress_bar();
     let (trunks, failed) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let on_progress = |p: Progress<'_>| match p {
@@ -122,30 +105,24 @@ pub fn run(args: ReportArgs) -> Result<()> {
     let report = trunkline::report::run(&args.inputs, &read, &params, &on_progress);
     pb.finish_and_clear();
 
-    let mut write_errors = Vec::new();
-    let mut put = |path: &Path, body: &dyn Fn(&mut dyn std::io::Write) -> std::io::Result<()>| {
-        if let Err(e) = write_atomic(path, |w| body(w).map_err(|e| trunkline::Error::io(path, e))) {
-            write_errors.push(e.to_string());
-        }
-    };
-    put(&args.output, &|w| html::write_html(w, &report));
+    // All outputs or none: each is staged, then they are published together.
+    let mut staged = vec![output::stage(&args.output, |w| {
+        html::write_html(w, &report)
+    })?];
     if let Some(p) = &args.json {
-        put(p, &|w| {
+        staged.push(output::stage(p, |w| {
             serde_json::to_writer_pretty(&mut *w, &report)?;
             writeln!(w)
-        });
+        })?);
     }
     if let Some(p) = &args.csv {
-        put(p, &|w| trunks_csv::write(w, &report));
+        staged.push(output::stage(p, |w| trunks_csv::write(w, &report))?);
     }
+    output::publish(staged)?;
     eprintln!("{}", summary_line(&report, &args.output));
-    for e in &write_errors {
-        eprintln!("trunkline: {e}");
-    }
-    match (report.failures.len(), write_errors.len()) {
-        (0, 0) => Ok(()),
-        (0, n) => bail!("{n} output file(s) could not be written"),
-        (n, _) => bail!(
+    match report.failures.len() {
+        0 => Ok(()),
+        n => bail!(
             "{n} input(s) or scan(s) failed; the report covers the {} that succeeded",
             report.set.scans
         ),

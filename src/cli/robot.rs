@@ -32,11 +32,20 @@ pub struct ExtractRun {
     pub records: Vec<SourceRecord>,
     /// Messages, chunks or files that could not be read (already reported on stderr).
     pub problems: u64,
+    /// The finished `--mcap-out` file, to publish with the other outputs.
+    pub mcap: Option<trunkline::io::atomic::Staged>,
 }
 
-/// True when `path` starts with the MCAP magic (or, unreadable, ends in `.mcap`).
+/// True when `path` starts with the MCAP magic (or, unreadable or not a regular file,
+/// ends in `.mcap`).
 pub fn is_mcap(path: &Path) -> bool {
     use std::io::Read;
+    // Only a regular file is opened to look: a FIFO would block, and be read twice.
+    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+        return path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    }
     let mut magic = [0u8; 8];
     match std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut magic)) {
         Ok(()) => magic == mcap::MAGIC,
@@ -190,6 +199,7 @@ pub fn extract_inputs(
     let mut run = ExtractRun {
         records: Vec::new(),
         problems: 0,
+        mcap: None,
     };
     if writer.is_none() && !files.iter().any(|f| is_mcap(f)) {
         let results: Vec<Result<SourceRecord>> = files
@@ -241,7 +251,7 @@ pub fn extract_inputs(
         run.records.push(record);
     }
     if let Some(w) = writer {
-        w.finish()?;
+        run.mcap = Some(w.finish_staged()?);
     }
     Ok(run)
 }
@@ -366,9 +376,9 @@ fn extract_mcap(
     Ok(())
 }
 
-/// Writes every trunk of `records` as a 12-sided frustum mesh (PLY, or OBJ by extension),
+/// Stages every trunk of `records` as a 12-sided frustum mesh (PLY, or OBJ by extension),
 /// coloured by label like the Foxglove cylinders.
-pub fn write_ply(path: &Path, records: &[SourceRecord]) -> Result<()> {
+pub fn stage_ply(path: &Path, records: &[SourceRecord]) -> Result<trunkline::io::atomic::Staged> {
     let mut mesh = TriMesh::default();
     let mut colors = Vec::new();
     let v = |a: [f64; 3]| Vec3::new(a[0], a[1], a[2]);
@@ -388,6 +398,5 @@ pub fn write_ply(path: &Path, records: &[SourceRecord]) -> Result<()> {
         colors.extend(std::iter::repeat_n(c, m.vertices.len()));
         mesh.append(&m);
     }
-    trunkline::io::mesh::save_mesh(path, &mesh, Some(&colors))?;
-    Ok(())
+    Ok(trunkline::io::mesh::stage_mesh(path, &mesh, Some(&colors))?)
 }

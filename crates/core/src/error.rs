@@ -62,6 +62,10 @@ pub enum Error {
         /// Width and height of the second, pixels.
         got: (u32, u32),
     },
+    /// The command line asks for something that cannot be done (an output that is also
+    /// an input, two outputs on one file).
+    #[error("{0}")]
+    Usage(String),
     /// Rows were pushed out of order into a streaming extractor.
     #[error("row {got} pushed after row {last}: rows must come in one monotonic order")]
     RowOrder {

@@ -116,13 +116,131 @@ pub fn write_atomic<F>(path: &Path, body: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> Result<()>,
 {
+    stage(path, body)?.publish()
+}
+
+/// A finished output not yet in place: [`Staged::publish`] puts it there; dropped, it
+/// is removed and its destination left as it was. Commands with several outputs stage
+/// them all and publish them together ([`publish_all`]), so that a failure leaves every
+/// destination unchanged.
+#[derive(Debug)]
+pub struct Staged {
+    tmp: PendingFile,
+    path: PathBuf,
+}
+
+impl Staged {
+    /// A finished temporary file for `path`.
+    pub fn new(tmp: PendingFile, path: &Path) -> Self {
+        Staged {
+            tmp,
+            path: path.to_path_buf(),
+        }
+    }
+
+    /// Puts the file in place of its destination.
+    pub fn publish(self) -> Result<()> {
+        publish(self.tmp, &self.path)
+    }
+}
+
+/// Writes `body` into a temporary file for `path` and keeps it unpublished.
+pub fn stage<F>(path: &Path, body: F) -> Result<Staged>
+where
+    F: FnOnce(&mut dyn Write) -> Result<()>,
+{
     let tmp = temp_beside(path)?;
     {
         let mut w = BufWriter::new(tmp.as_file());
         body(&mut w)?;
         w.flush().map_err(|e| Error::io(path, e))?;
     }
-    publish(tmp, path)
+    Ok(Staged::new(tmp, path))
+}
+
+/// Publishes every staged output, in order. Each is complete before the first rename,
+/// so only a failing rename (a full or read-only file system) can leave some published.
+pub fn publish_all(staged: Vec<Staged>) -> Result<()> {
+    staged.into_iter().try_for_each(Staged::publish)
+}
+
+/// What identifies a file: its device and inode when it exists, else its canonical path.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum FileKey {
+    #[cfg(unix)]
+    Inode(u64, u64),
+    Path(PathBuf),
+}
+
+fn key_of_existing(m: &std::fs::Metadata, path: &Path) -> FileKey {
+    #[cfg(unix)]
+    {
+        let _ = path;
+        use std::os::unix::fs::MetadataExt;
+        FileKey::Inode(m.dev(), m.ino())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = m;
+        FileKey::Path(std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()))
+    }
+}
+
+/// The key of an output's destination (a file that may not exist yet).
+fn output_key(target: &Path) -> FileKey {
+    if let Ok(m) = std::fs::metadata(target) {
+        return key_of_existing(&m, target);
+    }
+    let dir = std::fs::canonicalize(folder_of(target)).unwrap_or_else(|_| folder_of(target).into());
+    FileKey::Path(match target.file_name() {
+        Some(n) => dir.join(n),
+        None => dir,
+    })
+}
+
+/// Checks the outputs of one command before any work: every destination can be written
+/// ([`check_writable`]), none is one of the `inputs` (a folder input counts with the
+/// files in it) and no two are the same file. `outputs` pairs each path with the flag
+/// that gave it, for the message. Devices and FIFOs (written through) may repeat.
+pub fn check_outputs(outputs: &[(&str, &Path)], inputs: &[&Path]) -> Result<()> {
+    let mut input_keys = Vec::new();
+    for i in inputs {
+        let Ok(m) = std::fs::metadata(i) else {
+            continue;
+        };
+        input_keys.push((key_of_existing(&m, i), i.to_path_buf()));
+        if m.is_dir() {
+            for e in std::fs::read_dir(i).into_iter().flatten().flatten() {
+                if let Ok(m) = e.metadata() {
+                    input_keys.push((key_of_existing(&m, &e.path()), e.path()));
+                }
+            }
+        }
+    }
+    let mut seen: Vec<(FileKey, &str, &Path)> = Vec::new();
+    for &(flag, path) in outputs {
+        check_writable(path)?;
+        let Destination::Rename(target) = destination(path)? else {
+            continue;
+        };
+        let key = output_key(&target);
+        if let Some((_, input)) = input_keys.iter().find(|(k, _)| *k == key) {
+            return Err(Error::Usage(format!(
+                "{flag} {}: is also the input {}; writing it would destroy the input",
+                path.display(),
+                input.display()
+            )));
+        }
+        if let Some((_, other, p)) = seen.iter().find(|(k, _, _)| *k == key) {
+            return Err(Error::Usage(format!(
+                "{flag} {} and {other} {} are the same file; give each output a file of its own",
+                path.display(),
+                p.display()
+            )));
+        }
+        seen.push((key, flag, path));
+    }
+    Ok(())
 }
 
 /// Checks that `path` can be written: its folder exists and it is not a folder. For
@@ -135,7 +253,20 @@ pub fn check_writable(path: &Path) -> Result<()> {
                 Ok(m) if m.is_dir() => Ok(()),
                 Ok(_) => Err(Error::io(
                     path,
-                    std::io::Error::new(std::io::ErrorKind::NotADirectory, "not a directory"),
+                    std::io::Error::new(
+                        std::io::ErrorKind::NotADirectory,
+                        format!("{} is not a folder", dir.display()),
+                    ),
+                )),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(Error::io(
+                    path,
+                    std::io::Error::new(
+                        std::io::ErrorKind::NotFound,
+                        format!(
+                            "cannot write the output: folder {} does not exist",
+                            dir.display()
+                        ),
+                    ),
                 )),
                 Err(e) => Err(Error::io(path, e)),
             }
@@ -165,7 +296,7 @@ pub fn temp_beside(path: &Path) -> Result<PendingFile> {
         .prefix(&format!("{name}.trunkline-partial-"))
         .suffix("")
         .tempfile_in(&dir)
-        .map_err(|e| Error::io(path, e))?;
+        .map_err(|e| Error::io(path, without_temp_path(e)))?;
     pending().insert(tmp.path().to_path_buf());
     Ok(PendingFile {
         tmp: Some(tmp),
@@ -187,7 +318,7 @@ pub fn publish(mut tmp: PendingFile, path: &Path) -> Result<()> {
             let file = tmp.tmp.take().expect("a pending file is unpublished");
             pending().remove(file.path());
             file.persist(&target)
-                .map_err(|e| Error::io(path, e.error))?;
+                .map_err(|e| Error::io(path, without_temp_path(e.error)))?;
         }
         Destination::WriteThrough(target) => {
             let mut src = tmp.reopen().map_err(|e| Error::io(path, e))?;
@@ -200,6 +331,26 @@ pub fn publish(mut tmp: PendingFile, path: &Path) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The cause of an error of `tempfile`, without the temporary path it appends (errors
+/// name the destination instead).
+fn without_temp_path(e: std::io::Error) -> std::io::Error {
+    if e.raw_os_error().is_some() || e.get_ref().is_none() {
+        return e;
+    }
+    let kind = e.kind();
+    let text = e.to_string();
+    let text = text.rsplit_once(" at path ").map_or(&text[..], |(t, _)| t);
+    // "Permission denied (os error 13)": the OS error itself.
+    let code = text
+        .rsplit_once("(os error ")
+        .and_then(|(_, c)| c.strip_suffix(')'))
+        .and_then(|c| c.parse::<i32>().ok());
+    match code {
+        Some(code) => std::io::Error::from_raw_os_error(code),
+        None => std::io::Error::new(kind, text.to_string()),
+    }
 }
 
 /// Maps an `std::io::Error` raised while writing `path`.

@@ -351,6 +351,12 @@ impl LandmarkMcapWriter {
 
     /// Finishes the file (summary, indexes) and renames it onto the target.
     pub fn finish(self) -> Result<()> {
+        self.finish_staged()?.publish()
+    }
+
+    /// Finishes the file (summary, indexes) and keeps it staged, to publish with the
+    /// other outputs of a command.
+    pub fn finish_staged(self) -> Result<super::atomic::Staged> {
         let LandmarkMcapWriter {
             path,
             tmp,
@@ -362,7 +368,7 @@ impl LandmarkMcapWriter {
         let mut out = writer.into_inner();
         out.flush().map_err(|e| Error::io(&path, e))?;
         drop(out);
-        super::atomic::publish(tmp, &path)
+        Ok(super::atomic::Staged::new(tmp, &path))
     }
 }
 

@@ -5,6 +5,7 @@ use image::{GrayImage, RgbImage};
 use std::path::Path;
 
 fn open(path: &Path) -> Result<image::DynamicImage> {
+    super::regular::require_regular_file(path)?;
     let reader = image::ImageReader::open(path)
         .map_err(|e| Error::io(path, e))?
         .with_guessed_format()

@@ -99,6 +99,7 @@ fn las_err(path: &Path, e: las::Error) -> Error {
 }
 
 fn open(path: &Path) -> Result<las::Reader> {
+    super::regular::require_regular_file(path)?;
     // Open the file ourselves first so that a missing file is an I/O error, not a format one.
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     // The guard decodes the LAZ chunk table with `laz`, which can panic as well.

@@ -32,6 +32,7 @@ pub fn read_las_xyz(path: &Path, origin_m: [f64; 3]) -> Result<(Vec<[f64; 3]>, L
 
 fn decode(path: &Path, [ox, oy, oz]: [f64; 3], announced: u64) -> Result<Vec<[f64; 3]>> {
     let corrupt = || Error::format(path, "corrupt compressed LAZ data (the decoder failed)");
+    super::regular::require_regular_file(path)?;
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut reader = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         super::las_guard::check_raw_header(path, &mut file)?;

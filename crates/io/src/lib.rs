@@ -9,6 +9,7 @@ pub mod atomic;
 pub mod image;
 pub mod mesh;
 pub mod pfm;
+pub mod regular;
 
 pub use atomic::write_atomic;
 pub mod extra_bytes;

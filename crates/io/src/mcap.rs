@@ -142,6 +142,7 @@ struct State {
 impl McapScanReader {
     /// Opens `path` for streaming.
     pub fn open(path: &Path, opts: &McapReadOptions) -> Result<Self> {
+        super::regular::require_regular_file(path)?;
         let file = File::open(path).map_err(|e| Error::io(path, e))?;
         let file_len = file.metadata().map_err(|e| Error::io(path, e))?.len();
         let limit = usize::try_from(file_len).unwrap_or(usize::MAX).max(64);

@@ -1,6 +1,6 @@
 //! Mesh output: PLY (binary little-endian) and Wavefront OBJ.
 
-use super::atomic::{write_atomic, write_err};
+use super::atomic::write_err;
 use crate::geometry::TriMesh;
 use crate::Result;
 use std::io::Write;
@@ -76,7 +76,31 @@ pub fn write_obj(w: &mut dyn Write, mesh: &TriMesh) -> std::io::Result<()> {
 
 /// Writes `mesh` to `path` atomically, in the format its extension names.
 pub fn save_mesh(path: &Path, mesh: &TriMesh, colors: Option<&[[u8; 3]]>) -> Result<()> {
-    write_atomic(path, |w| {
+    stage_mesh(path, mesh, colors)?.publish()
+}
+
+/// Writes `mesh` for `path` as [`save_mesh`] does and keeps it staged, to publish with
+/// the other outputs of a command. A vertex that is not finite in float32 is an error:
+/// a mesh viewer cannot show it.
+pub fn stage_mesh(
+    path: &Path,
+    mesh: &TriMesh,
+    colors: Option<&[[u8; 3]]>,
+) -> Result<super::atomic::Staged> {
+    if let Some(i) = mesh
+        .vertices
+        .iter()
+        .position(|v| v.iter().any(|c| !(*c as f32).is_finite()))
+    {
+        return Err(crate::Error::format(
+            path,
+            format!(
+                "mesh vertex {i} is not finite ({:?}): the inputs give points out of range",
+                mesh.vertices[i].as_slice()
+            ),
+        ));
+    }
+    super::atomic::stage(path, |w| {
         match MeshFormat::from_path(path) {
             MeshFormat::Ply => write_ply(w, mesh, colors),
             MeshFormat::Obj => write_obj(w, mesh),

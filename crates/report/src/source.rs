@@ -38,8 +38,15 @@ fn is_scan_file(path: &Path) -> bool {
     extension(path).is_some_and(|e| SCAN_EXTENSIONS.contains(&e.as_str()))
 }
 
-/// Scan files of `dir` (sorted), recursing `depth` more levels; counts other files.
-fn scan_folder(dir: &Path, depth: u32, out: &mut Vec<PathBuf>, other: &mut usize) -> Result<()> {
+/// Scan files of `dir` (sorted), recursing `depth` more levels; counts other files and
+/// lists the scan-named entries that are not regular files (a FIFO would block the run).
+fn scan_folder(
+    dir: &Path,
+    depth: u32,
+    out: &mut Vec<PathBuf>,
+    other: &mut usize,
+    not_regular: &mut Vec<PathBuf>,
+) -> Result<()> {
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| Error::io(dir, e))?
         .map(|e| e.map(|e| e.path()).map_err(|err| Error::io(dir, err)))
@@ -48,10 +55,14 @@ fn scan_folder(dir: &Path, depth: u32, out: &mut Vec<PathBuf>, other: &mut usize
     for p in entries {
         if p.is_dir() {
             if depth > 0 {
-                scan_folder(&p, depth - 1, out, other)?;
+                scan_folder(&p, depth - 1, out, other, not_regular)?;
             }
         } else if is_scan_file(&p) {
-            out.push(p);
+            if p.is_file() {
+                out.push(p);
+            } else {
+                not_regular.push(p);
+            }
         } else if !p.to_string_lossy().ends_with(".truth.json") {
             *other += 1;
         }
@@ -72,8 +83,16 @@ pub fn collect_inputs(inputs: &[PathBuf]) -> (Vec<PathBuf>, Vec<InputProblem>) {
         match std::fs::metadata(input) {
             Err(e) => problems.push(problem(e.to_string())),
             Ok(m) if m.is_dir() => {
-                let (mut found, mut other) = (Vec::new(), 0usize);
-                match scan_folder(input, 1, &mut found, &mut other) {
+                let (mut found, mut other, mut not_regular) = (Vec::new(), 0usize, Vec::new());
+                let listed = scan_folder(input, 1, &mut found, &mut other, &mut not_regular);
+                for p in not_regular {
+                    problems.push(InputProblem {
+                        path: p,
+                        message: "not a regular file (a FIFO, socket or device): skipped"
+                            .to_string(),
+                    });
+                }
+                match listed {
                     Err(e) => problems.push(problem(e.to_string())),
                     Ok(()) if found.is_empty() => problems.push(problem(if other == 0 {
                         "empty folder: no .las, .laz or .mcap file".to_string()
