@@ -9,7 +9,12 @@ use trunkline::scan::Projection;
 pub struct ScanInput {
     /// Sensor origin in the file's coordinates, metres ("X,Y,Z"); points are taken
     /// relative to it and results are reported back in file coordinates.
-    #[arg(long, value_name = "X,Y,Z", default_value = "0,0,0")]
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        default_value = "0,0,0",
+        allow_hyphen_values = true
+    )]
     pub origin: String,
     /// Row step of virtual rows for files without row/column, degrees [default: from the
     /// cloud's own spacing].

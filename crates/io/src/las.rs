@@ -26,6 +26,10 @@ pub(crate) const MAX_OFFSET_M: f64 = 10_000.0;
 /// Points decoded per batch.
 const BATCH: u64 = 4_096;
 
+/// Largest batch of raw records, bytes (4096 records of 256 bytes; the usual formats
+/// take 20–67 bytes plus extra bytes).
+const BATCH_BYTES: u64 = 1 << 20;
+
 /// How to get rows from a file without row/column dimensions.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReadOptions {
@@ -89,6 +93,24 @@ pub struct LasScan {
 
 fn las_err(path: &Path, e: las::Error) -> Error {
     match e {
+        // Inside the compressed stream: the data is damaged (or cut), whatever `laz` says.
+        las::Error::LasZipError(laz::LasZipError::IoError(io))
+            if io.kind() == std::io::ErrorKind::UnexpectedEof =>
+        {
+            Error::format(
+                path,
+                "corrupt or truncated compressed LAZ data (the decoder ran out of data)",
+            )
+        }
+        las::Error::LasZipError(_) => corrupt_laz(path),
+        las::Error::Io(io)
+            if io.kind() == std::io::ErrorKind::UnexpectedEof && is_compressed(path) =>
+        {
+            Error::format(
+                path,
+                "corrupt or truncated compressed LAZ data (the decoder ran out of data)",
+            )
+        }
         las::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => Error::format(
             path,
             "file is truncated: fewer points than the header promises",
@@ -110,12 +132,52 @@ fn open(path: &Path) -> Result<las::Reader> {
     opened.map_err(|_| corrupt_laz(path))?
 }
 
+/// True when the header of `path` marks its points compressed (bit 7 of the point
+/// format, byte 104).
+fn is_compressed(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut b = [0u8; 1];
+    std::fs::File::open(path)
+        .and_then(|mut f| {
+            f.seek(SeekFrom::Start(104))?;
+            f.read_exact(&mut b)
+        })
+        .is_ok_and(|()| b[0] & 0x80 != 0)
+}
+
+/// Points decoded per batch for records of `record_len` bytes: [`BATCH`], fewer for
+/// long records, so a batch takes at most [`BATCH_BYTES`] whatever the header says.
+pub(crate) fn batch_points(record_len: usize) -> u64 {
+    (BATCH_BYTES / record_len.max(1) as u64).clamp(1, BATCH)
+}
+
 /// `laz` 0.13 indexes its decoding tables with values read from the compressed stream
 /// and panics on some corrupt streams; such a file cannot be checked short of decoding
 /// it, so its panics are caught where the reader calls it and become this error (the
 /// binary keeps them off the terminal, see `main`).
 fn corrupt_laz(path: &Path) -> Error {
     Error::format(path, "corrupt compressed LAZ data (the decoder failed)")
+}
+
+/// True when `p` (file coordinates) lies within the header's bounds, with a margin of
+/// 1 m or a thousandth of their size for rounding.
+pub(crate) fn within_bounds(info: &LasInfo, p: [f64; 3]) -> bool {
+    let b = info.bounds_m;
+    (0..3).all(|k| {
+        let margin = 1.0 + 1e-3 * (b[k + 3] - b[k]).abs();
+        p[k] >= b[k] - margin && p[k] <= b[k + 3] + margin
+    })
+}
+
+/// A decoded LAZ point far from the origin and outside the header's bounds: the
+/// compressed stream is damaged (an intact one gives points within the bounds).
+pub(crate) fn corrupt_point(path: &Path, index: u64) -> Error {
+    Error::format(
+        path,
+        format!(
+            "corrupt compressed LAZ data: point {index} decodes far outside the header's bounds"
+        ),
+    )
 }
 
 fn info_of(path: &Path, header: &las::Header, extra: &ExtraBytes) -> Result<LasInfo> {
@@ -360,9 +422,10 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
     }
     let mut pd = las::PointDataBuilder::new().for_header(&header).build();
     let mut read_total = 0u64;
+    let batch = batch_points(record_len);
     loop {
         let n = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            reader.fill_points(BATCH, &mut pd)
+            reader.fill_points(batch, &mut pd)
         }))
         .map_err(|_| corrupt_laz(path))?
         .map_err(|e| las_err(path, e))?;
@@ -388,6 +451,9 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
                 ));
             }
             if x.abs().max(y.abs()).max(z.abs()) > MAX_OFFSET_M {
+                if info.compressed && !within_bounds(&info, [x + ox, y + oy, z + oz]) {
+                    return Err(corrupt_point(path, read_total + i as u64));
+                }
                 return Err(Error::format(
                     path,
                     format!(
@@ -585,8 +651,20 @@ pub fn write_las(path: &Path, scan: &Scan) -> Result<()> {
             writer.write_point(point).map_err(werr)?;
         }
         let w = writer.into_inner().map_err(werr)?;
-        w.into_inner()
+        let mut file = w
+            .into_inner()
             .map_err(|e| Error::io(path, e.into_error()))?;
+        zero_legacy_counts(&mut file).map_err(|e| Error::io(path, e))?;
     }
     super::atomic::publish(tmp, path)
+}
+
+/// LAS 1.4 (R15, header): for point formats 6–10 the legacy point count (u32 at byte 107)
+/// and legacy counts by return (5 × u32 at 111) must be 0; the 64-bit counts hold them.
+/// The `las` crate fills them whenever the numbers fit.
+fn zero_legacy_counts(file: &mut std::fs::File) -> std::io::Result<()> {
+    use std::io::{SeekFrom, Write};
+    file.seek(SeekFrom::Start(107))?;
+    file.write_all(&[0u8; 24])?;
+    file.flush()
 }

@@ -34,6 +34,7 @@ pub(crate) fn check_raw_header(path: &Path, file: &mut std::fs::File) -> Result<
             format!("header promises {points} points, more than any file can hold"),
         ));
     }
+    check_counts(path, &raw, points, file_len)?;
     let laz = check_laz(path, file, &raw, vlr_start, points, file_len);
     file.rewind().map_err(|e| Error::io(path, e))?;
     laz?;
@@ -59,6 +60,64 @@ pub(crate) fn check_raw_header(path: &Path, file: &mut std::fs::File) -> Result<
         ));
     }
     Ok(())
+}
+
+/// Reconciles the point counts of the header with each other and, for uncompressed
+/// files, with the bytes present: the legacy 32-bit count must be 0 or the 64-bit one
+/// (LAS 1.4), and the point data must hold exactly the records announced. A file that
+/// disagrees would otherwise be read short (`las` takes the legacy count when it is not
+/// 0) or seek past any real file (the OS answers EINVAL).
+fn check_counts(path: &Path, raw: &las::raw::Header, points: u64, file_len: u64) -> Result<()> {
+    let record_len = u64::from(raw.point_data_record_length);
+    let offset = u64::from(raw.offset_to_point_data);
+    let compressed = raw.point_data_record_format & 0x80 != 0;
+    // Where the point data ends: the first extended VLR, else the end of the file.
+    let data_end = match raw.evlr {
+        Some(e) if e.start_of_first_evlr >= offset && e.start_of_first_evlr <= file_len => {
+            e.start_of_first_evlr
+        }
+        _ => file_len,
+    };
+    let room =
+        (!compressed && record_len > 0).then(|| data_end.saturating_sub(offset) / record_len);
+    let room_text = room.map_or(String::new(), |r| {
+        format!(" (the point data has room for {r} records)")
+    });
+    if let Some(large) = raw.large_file {
+        let legacy = raw.number_of_point_records;
+        if legacy != 0 && u64::from(legacy) != large.number_of_point_records {
+            return Err(Error::format(
+                path,
+                format!(
+                    "the header's point counts disagree: legacy 32-bit count {legacy}, 64-bit count {}{room_text}; the header is damaged",
+                    large.number_of_point_records
+                ),
+            ));
+        }
+    }
+    match room {
+        Some(room) if points > room => Err(Error::format(
+            path,
+            format!(
+                "file is truncated: the header promises {points} points of {record_len} bytes, the point data holds {room}"
+            ),
+        )),
+        Some(room) if points < room => Err(Error::format(
+            path,
+            format!(
+                "the header promises {points} points, the point data holds {room} records of {record_len} bytes: the point count is wrong"
+            ),
+        )),
+        // LAZ: the 64-bit count times the record length is where `las` seeks (past the
+        // data); no real file holds 2^50 bytes of points (1 PiB).
+        None if points.saturating_mul(record_len) > 1 << 50 => Err(Error::format(
+            path,
+            format!(
+                "header promises {points} points, more than a file of {file_len} bytes can hold"
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Checks what the `laz` crate trusts in a LAZ file: the laszip VLR lists at least one

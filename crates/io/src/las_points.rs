@@ -5,9 +5,6 @@ use super::las::{read_las_info, LasInfo};
 use crate::{Error, Result};
 use std::path::Path;
 
-/// Points decoded per batch.
-const BATCH: u64 = 4_096;
-
 /// Stack of the decoding thread (see the LAS reader: corrupt LAZ streams recurse deep).
 const DECODER_STACK_BYTES: usize = 512 << 20;
 
@@ -42,14 +39,23 @@ fn decode(path: &Path, [ox, oy, oz]: [f64; 3], announced: u64) -> Result<Vec<[f6
     .map_err(|_| corrupt())??;
     let header = reader.header().clone();
     let file_len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
-    let mut out = Vec::with_capacity(announced.min(file_len).min(50_000_000) as usize);
+    let record_len = header.point_format().len().max(1) as u64;
+    // What the file can back: one record per `record_len` bytes (a LAZ file: 8 times).
+    let compressed = header.point_format().is_compressed;
+    let plausible = (file_len / record_len).saturating_mul(if compressed { 8 } else { 1 });
+    let mut out = Vec::with_capacity(announced.min(plausible).min(50_000_000) as usize);
     let mut pd = las::PointDataBuilder::new().for_header(&header).build();
+    let batch = super::las::batch_points(record_len as usize);
     loop {
         let n = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            reader.fill_points(BATCH, &mut pd)
+            reader.fill_points(batch, &mut pd)
         }))
         .map_err(|_| corrupt())?
-        .map_err(|e| Error::format(path, format!("cannot decode points: {e}")))?;
+        .map_err(|e| match e {
+            las::Error::LasZipError(_) => corrupt(),
+            las::Error::Io(_) if compressed => corrupt(),
+            e => Error::format(path, format!("cannot decode points: {e}")),
+        })?;
         if n == 0 {
             break;
         }
@@ -62,6 +68,10 @@ fn decode(path: &Path, [ox, oy, oz]: [f64; 3], announced: u64) -> Result<Vec<[f6
                 ));
             }
             if q.iter().any(|v| v.abs() > super::las::MAX_OFFSET_M) {
+                let info = read_las_info(path)?;
+                if compressed && !super::las::within_bounds(&info, [x, y, z]) {
+                    return Err(super::las::corrupt_point(path, out.len() as u64));
+                }
                 return Err(Error::format(
                     path,
                     format!(

@@ -6,11 +6,15 @@ use crate::{Error, Result};
 use std::path::Path;
 
 /// Errors unless `path` (symlinks followed) is a regular file: a FIFO, socket or device
-/// is refused with a message saying how to read it; a folder says it is one. Never
+/// is refused with a message saying how to read it; a folder says it is one, an empty
+/// file that it is empty. Never
 /// opens `path` (opening a FIFO blocks until a writer comes).
 pub fn require_regular_file(path: &Path) -> Result<()> {
     let m = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     if m.is_file() {
+        if m.len() == 0 {
+            return Err(Error::format(path, "file is empty (0 bytes)"));
+        }
         return Ok(());
     }
     if m.is_dir() {
@@ -33,6 +37,9 @@ mod tests {
         let f = dir.path().join("a.las");
         std::fs::write(&f, b"x").unwrap();
         assert!(require_regular_file(&f).is_ok());
+        std::fs::write(&f, b"").unwrap();
+        let e = require_regular_file(&f).unwrap_err().to_string();
+        assert!(e.contains("file is empty"), "{e}");
         let e = require_regular_file(dir.path()).unwrap_err().to_string();
         assert!(e.contains("folder"), "{e}");
         assert!(require_regular_file(&dir.path().join("missing")).is_err());
