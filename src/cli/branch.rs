@@ -57,6 +57,10 @@ pub struct BranchArgs {
     /// Write the skeleton branches as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Largest image accepted, pixels (width × height): the memory budget, about 50
+    /// bytes per pixel at the peak.
+    #[arg(long, value_name = "N", default_value_t = trunkline::io::image::DEFAULT_MAX_PIXELS)]
+    pub max_image_pixels: u64,
 }
 
 /// `--measure`.
@@ -95,9 +99,14 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
         ],
         &inputs,
     )?;
-    let left = img::load_rgb(&a.left)?;
-    let right = img::load_rgb(&a.right)?;
-    let mask = a.mask.as_deref().map(img::load_mask).transpose()?;
+    let max_px = a.max_image_pixels;
+    let left = img::load_rgb_within(&a.left, max_px)?;
+    let right = img::load_rgb_within(&a.right, max_px)?;
+    let mask = a
+        .mask
+        .as_deref()
+        .map(|m| img::load_mask_within(m, max_px))
+        .transpose()?;
     let mut params = BranchParams::default();
     params.disparity.d_min = a.dmin;
     params.disparity.d_max = a.dmax;
@@ -121,6 +130,8 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
     let mut camera = StereoCamera::centered(a.focal, a.baseline, left.width(), left.height());
     camera.cx_px = a.cx.unwrap_or(camera.cx_px);
     camera.cy_px = a.cy.unwrap_or(camera.cy_px);
+    output::check_principal("--cx", camera.cx_px, left.width())?;
+    output::check_principal("--cy", camera.cy_px, left.height())?;
     let rec = branch::reconstruct(&left, &right, mask.as_ref(), &camera, &params)
         .with_context(|| format!("{} / {}", a.left.display(), a.right.display()))?;
     // All outputs or none: each is staged, then they are published together.

@@ -86,6 +86,10 @@ pub struct CrownArgs {
     /// Also write the regions, matches, En, 3D points and skeleton as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Largest image accepted, pixels (width × height): the memory budget, about 50
+    /// bytes per pixel at the peak.
+    #[arg(long, value_name = "N", default_value_t = trunkline::io::image::DEFAULT_MAX_PIXELS)]
+    pub max_image_pixels: u64,
 }
 
 impl CrownArgs {
@@ -193,15 +197,39 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
         &[("-o", Some(&args.output)), ("--json", args.json.as_deref())],
         &inputs,
     )?;
-    let left = img_io::load_rgb(&args.left).map_err(one_line)?;
-    let right = img_io::load_rgb(&args.right).map_err(one_line)?;
+    let max_px = args.max_image_pixels;
+    let left = img_io::load_rgb_within(&args.left, max_px).map_err(one_line)?;
+    let right = img_io::load_rgb_within(&args.right, max_px).map_err(one_line)?;
+    output::check_principal("--u0", rig.u0_px, left.width())?;
+    output::check_principal("--v0", rig.v0_px, left.height())?;
     let mask = args
         .mask
         .as_deref()
-        .map(img_io::load_mask)
+        .map(|m| img_io::load_mask_within(m, max_px))
         .transpose()
         .map_err(one_line)?;
-    let r = crown::reconstruct(&left, &right, mask.as_ref(), &rig, &params).map_err(one_line)?;
+    let r = crown::reconstruct(&left, &right, mask.as_ref(), &rig, &params).map_err(|e| {
+        match &e {
+            // Name the files: the library sees only the images.
+            trunkline::Error::SizeMismatch { expected, got, .. } => {
+                let second = if left.dimensions() != right.dimensions() {
+                    &args.right
+                } else {
+                    args.mask.as_ref().unwrap_or(&args.right)
+                };
+                anyhow::anyhow!(
+                    "{} is {}×{} pixels, {} is {}×{}: they must have one size",
+                    args.left.display(),
+                    expected.0,
+                    expected.1,
+                    second.display(),
+                    got.0,
+                    got.1
+                )
+            }
+            _ => one_line(e),
+        }
+    })?;
     // All outputs or none: both are staged, then published together.
     let mut staged = vec![
         mesh::stage_mesh(&args.output, &r.model.mesh, Some(&r.model.colors)).map_err(one_line)?,

@@ -39,6 +39,10 @@ pub struct ExtractArgs {
     /// per trunk), a trunkline.TrunkArray (JSON landmarks) and the input cloud.
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap_out: Option<PathBuf>,
+    /// Memory budget of one decompressed MCAP chunk, MiB: a chunk announcing more is
+    /// skipped (reported). Reading takes about 6.5 times the chunk at the peak.
+    #[arg(long, value_name = "MB", default_value_t = 128)]
+    pub max_chunk_mb: u64,
     #[command(flatten)]
     pub input: ScanInput,
 }
@@ -107,6 +111,7 @@ pub fn run(args: ExtractArgs) -> Result<()> {
         &args.input,
         &args.topics,
         args.mcap_out.as_deref(),
+        args.max_chunk_mb.saturating_mul(1 << 20),
         &params,
     )?;
     let records = run.records;

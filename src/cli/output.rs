@@ -73,6 +73,20 @@ pub fn check(outputs: &[(&str, Option<&Path>)], inputs: &[&Path]) -> Result<()> 
     Ok(())
 }
 
+/// Checks a principal-point coordinate given on the command line against the image
+/// size: a camera whose principal point lies farther than one image size outside the
+/// image does not exist, and its points would not be finite.
+pub fn check_principal(flag: &str, v: f64, size_px: u32) -> Result<()> {
+    let size = f64::from(size_px);
+    anyhow::ensure!(
+        v.is_finite() && v >= -size && v <= 2.0 * size,
+        "{flag} {v}: the principal point must lie within one image size of the {size_px}-pixel image, [{}, {}]",
+        -size,
+        2.0 * size
+    );
+    Ok(())
+}
+
 /// Stages `render` into a temporary file for `path`.
 pub fn stage(
     path: &Path,

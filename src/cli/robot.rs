@@ -190,6 +190,7 @@ pub fn extract_inputs(
     input: &ScanInput,
     topics: &[String],
     mcap_out: Option<&Path>,
+    max_chunk_bytes: u64,
     params: &Params,
 ) -> Result<ExtractRun> {
     let mut writer = match mcap_out {
@@ -213,7 +214,15 @@ pub fn extract_inputs(
     }
     for (k, f) in files.iter().enumerate() {
         if is_mcap(f) {
-            extract_mcap(f, input, topics, params, writer.as_mut(), &mut run)?;
+            extract_mcap(
+                f,
+                input,
+                topics,
+                max_chunk_bytes,
+                params,
+                writer.as_mut(),
+                &mut run,
+            )?;
             continue;
         }
         let (record, read, ex) = extract_las(f, input, params)?;
@@ -261,6 +270,7 @@ fn extract_mcap(
     path: &Path,
     input: &ScanInput,
     topics: &[String],
+    max_chunk_bytes: u64,
     params: &Params,
     mut writer: Option<&mut LandmarkMcapWriter>,
     run: &mut ExtractRun,
@@ -269,7 +279,7 @@ fn extract_mcap(
     let opts = McapReadOptions {
         topics: topics.to_vec(),
         scan: scan_opts,
-        ..McapReadOptions::default()
+        max_chunk_bytes,
     };
     let mut reader = McapScanReader::open(path, &opts)?;
     let batch_len = 2 * rayon::current_num_threads().max(1);

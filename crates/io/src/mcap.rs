@@ -36,16 +36,22 @@ pub struct McapReadOptions {
     pub topics: Vec<String>,
     /// Origin and virtual-row settings applied to each cloud.
     pub scan: ReadOptions,
-    /// Largest decompressed chunk accepted, bytes (default 1 GiB).
+    /// Largest decompressed chunk accepted, bytes (default [`DEFAULT_MAX_CHUNK_BYTES`]).
     pub max_chunk_bytes: u64,
 }
+
+/// Default budget of one decompressed chunk, bytes (128 MiB: 8 million points of 16
+/// bytes). Reading a chunk takes about 6.5 times its decompressed size at the peak
+/// (the chunk, the decoded clouds, their scans), so the default keeps a hostile 25 kB
+/// zstd chunk under 1 GB.
+pub const DEFAULT_MAX_CHUNK_BYTES: u64 = 128 << 20;
 
 impl Default for McapReadOptions {
     fn default() -> Self {
         McapReadOptions {
             topics: Vec::new(),
             scan: ReadOptions::default(),
-            max_chunk_bytes: 1 << 30,
+            max_chunk_bytes: DEFAULT_MAX_CHUNK_BYTES,
         }
     }
 }
@@ -322,7 +328,8 @@ impl State {
         let size = header.uncompressed_size;
         if size > self.opts.max_chunk_bytes {
             return Err(format!(
-                "announces {size} uncompressed bytes, more than the {} accepted",
+                "announces {size} uncompressed bytes, more than the {} accepted (the memory \
+                 budget of a chunk; `extract --max-chunk-mb` raises it)",
                 self.opts.max_chunk_bytes
             ));
         }
