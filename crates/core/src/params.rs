@@ -258,6 +258,18 @@ impl Params {
         if self.axis.max_iterations == 0 {
             return Err(Error::param("axis.max_iterations", "must be at least 1"));
         }
+        validate::budget(
+            "axis.max_iterations",
+            self.axis.max_iterations.into(),
+            1,
+            1000,
+        )?;
+        validate::budget(
+            "segment.bridge_missing_beams",
+            self.segment.bridge_missing_beams.into(),
+            0,
+            64,
+        )?;
         positive("axis.max_tilt_rad", self.axis.max_tilt_rad)?;
         positive("axis.kink_min_turn_rad", self.axis.kink_min_turn_rad)?;
         if !(self.axis.max_centre_flatness > 0.0 && self.axis.max_centre_flatness <= 1.0) {

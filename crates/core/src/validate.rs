@@ -40,6 +40,15 @@ pub fn in_range(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
     )
 }
 
+/// A budget (iterations, steps, samples) must be within `[lo, hi]`.
+pub fn budget(name: &str, v: u64, lo: u64, hi: u64) -> Result<()> {
+    ensure(
+        (lo..=hi).contains(&v),
+        name,
+        format!("{v} is outside [{lo}, {hi}] (a budget: it bounds the run time)"),
+    )
+}
+
 /// A parameter error naming `name` unless `ok`.
 pub fn ensure(ok: bool, name: &str, message: impl Into<String>) -> Result<()> {
     if ok {

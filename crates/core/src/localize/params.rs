@@ -190,6 +190,18 @@ impl RegisterParams {
                 "needs at least 3 candidates and a positive clique budget",
             ));
         }
+        crate::validate::budget(
+            "register.associate.max_candidates",
+            a.max_candidates as u64,
+            3,
+            20_000,
+        )?;
+        crate::validate::budget(
+            "register.associate.max_clique_steps",
+            a.max_clique_steps as u64,
+            1,
+            2_000_000,
+        )?;
         let r = &self.refine;
         if !(2..=64).contains(&r.samples_per_segment) {
             return Err(Error::param(

@@ -246,6 +246,13 @@ impl StemParams {
                 "cluster_min_points and ransac_samples must be at least 1",
             ));
         }
+        crate::validate::budget(
+            "stems.ransac_samples",
+            self.ransac_samples.into(),
+            1,
+            100_000,
+        )?;
+        crate::validate::budget("stems.max_gap_slices", self.max_gap_slices.into(), 0, 1000)?;
         if self.min_stem_circles < 2 {
             return Err(Error::param(
                 "stems.min_stem_circles",
