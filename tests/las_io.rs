@@ -215,16 +215,8 @@ fn fractional_row_extra_bytes_are_a_clear_error() {
     let path = dir.path().join("floatrow.las");
     let eb = ExtraBytes {
         fields: vec![
-            ExtraField {
-                name: "row".into(),
-                kind: ExtraType::F64,
-                offset: 0,
-            },
-            ExtraField {
-                name: "column".into(),
-                kind: ExtraType::U16,
-                offset: 8,
-            },
+            ExtraField::new("row", ExtraType::F64, 0),
+            ExtraField::new("column", ExtraType::U16, 8),
         ],
     };
     let mut builder = las::Builder::from((1, 4));

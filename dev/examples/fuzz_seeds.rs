@@ -45,11 +45,7 @@ fn plain_las(path: &Path, scan: &Scan, ring: bool) {
     b.point_format = las::point::Format::new(1).unwrap();
     if ring {
         let eb = ExtraBytes {
-            fields: vec![ExtraField {
-                name: "ring".into(),
-                kind: ExtraType::U16,
-                offset: 0,
-            }],
+            fields: vec![ExtraField::new("ring", ExtraType::U16, 0)],
         };
         b.point_format.extra_bytes = 2;
         b.vlrs.push(eb.to_vlr());
@@ -108,11 +104,7 @@ fn main() {
         ]
         .into_iter()
         .enumerate()
-        .map(|(i, kind)| ExtraField {
-            name: ["ring", "Row", "column", "x"][i].into(),
-            kind,
-            offset: 0,
-        })
+        .map(|(i, kind)| ExtraField::new(["ring", "Row", "column", "x"][i], kind, 0))
         .collect(),
     };
     write(&eb_dir, "mixed", &mixed.to_vlr().data);

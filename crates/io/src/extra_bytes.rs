@@ -119,8 +119,10 @@ impl ExtraType {
     }
 }
 
-/// One extra dimension: name, type and byte offset within the extra bytes.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// One extra dimension: name, type, byte offset within the extra bytes, and the scale
+/// and offset of its values (LAS 1.4 R15: value = stored × scale + offset, when the
+/// descriptor's options say so).
+#[derive(Debug, Clone, PartialEq)]
 pub struct ExtraField {
     /// Name as stored (trailing NULs removed).
     pub name: String,
@@ -128,10 +130,52 @@ pub struct ExtraField {
     pub kind: ExtraType,
     /// Offset from the start of the point's extra bytes.
     pub offset: usize,
+    /// Scale of the stored values (1 when the descriptor gives none).
+    pub scale: f64,
+    /// Offset added to the scaled values (0 when the descriptor gives none).
+    pub value_offset: f64,
+}
+
+impl ExtraField {
+    /// A field without scale or offset.
+    pub fn new(name: impl Into<String>, kind: ExtraType, offset: usize) -> Self {
+        ExtraField {
+            name: name.into(),
+            kind,
+            offset,
+            scale: 1.0,
+            value_offset: 0.0,
+        }
+    }
+
+    /// True when values are stored as they are (scale 1, offset 0).
+    pub fn is_plain(&self) -> bool {
+        self.scale == 1.0 && self.value_offset == 0.0
+    }
+
+    /// The value at the start of `b`: stored × scale + offset.
+    pub fn read_f64(&self, b: &[u8]) -> f64 {
+        let v = self.kind.read_f64(b);
+        if self.is_plain() {
+            v
+        } else {
+            v * self.scale + self.value_offset
+        }
+    }
+
+    /// The value as an index: stored integers as they are; scaled values and floats only
+    /// when they are whole numbers.
+    pub fn read_index(&self, b: &[u8]) -> Option<i64> {
+        if self.is_plain() {
+            return self.kind.read_index(b);
+        }
+        let v = self.read_f64(b);
+        (v.is_finite() && v.fract() == 0.0 && v.abs() < 9.0e15).then_some(v as i64)
+    }
 }
 
 /// All extra dimensions of a file, in record order.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ExtraBytes {
     /// The dimensions.
     pub fields: Vec<ExtraField>,
@@ -178,7 +222,25 @@ impl ExtraBytes {
             let name = String::from_utf8_lossy(&name_bytes[..end])
                 .trim()
                 .to_string();
-            fields.push(ExtraField { name, kind, offset });
+            // Options: bit 3 = scale given, bit 4 = offset given (first of three f64s
+            // at 112 and 136), for the scalar types.
+            let options = if kind.is_scalar() { d[3] } else { 0 };
+            let f64_at = |at: usize| f64::from_le_bytes(d[at..at + 8].try_into().expect("8 bytes"));
+            let scale = if options & 8 != 0 { f64_at(112) } else { 1.0 };
+            let value_offset = if options & 16 != 0 { f64_at(136) } else { 0.0 };
+            if !(scale.is_finite() && scale != 0.0 && value_offset.is_finite()) {
+                return Err(format!(
+                    "extra-bytes dimension `{name}` has scale {scale} and offset {value_offset}: \
+                     they must be finite and the scale non-zero"
+                ));
+            }
+            fields.push(ExtraField {
+                name,
+                kind,
+                offset,
+                scale,
+                value_offset,
+            });
             offset += kind.size();
         }
         Ok(ExtraBytes { fields })
@@ -205,21 +267,14 @@ impl ExtraBytes {
     pub fn row_column_u32() -> Self {
         ExtraBytes {
             fields: vec![
-                ExtraField {
-                    name: "row".into(),
-                    kind: ExtraType::U32,
-                    offset: 0,
-                },
-                ExtraField {
-                    name: "column".into(),
-                    kind: ExtraType::U32,
-                    offset: 4,
-                },
+                ExtraField::new("row", ExtraType::U32, 0),
+                ExtraField::new("column", ExtraType::U32, 4),
             ],
         }
     }
 
-    /// Encodes the descriptors as an Extra Bytes VLR (scalar integer types only).
+    /// Encodes the descriptors as an Extra Bytes VLR, with the scale and offset of the
+    /// scalar fields that have them.
     pub fn to_vlr(&self) -> las::Vlr {
         let mut data = Vec::with_capacity(self.fields.len() * DESCRIPTOR_LEN);
         for f in &self.fields {
@@ -240,6 +295,16 @@ impl ExtraBytes {
                     0
                 }
             };
+            if f.kind.is_scalar() {
+                if f.scale != 1.0 {
+                    d[3] |= 8;
+                    d[112..120].copy_from_slice(&f.scale.to_le_bytes());
+                }
+                if f.value_offset != 0.0 {
+                    d[3] |= 16;
+                    d[136..144].copy_from_slice(&f.value_offset.to_le_bytes());
+                }
+            }
             let name = f.name.as_bytes();
             d[4..4 + name.len().min(32)].copy_from_slice(&name[..name.len().min(32)]);
             let desc = b"trunkline scan index";
@@ -263,20 +328,15 @@ mod tests {
     fn round_trips_descriptors_and_reads_ints() {
         let e = ExtraBytes {
             fields: vec![
+                ExtraField::new("Ring", ExtraType::U16, 0),
                 ExtraField {
-                    name: "Ring".into(),
-                    kind: ExtraType::U16,
-                    offset: 0,
+                    scale: 0.25,
+                    value_offset: -3.0,
+                    ..ExtraField::new("range", ExtraType::F32, 2)
                 },
                 ExtraField {
-                    name: "range".into(),
-                    kind: ExtraType::F32,
-                    offset: 2,
-                },
-                ExtraField {
-                    name: "column".into(),
-                    kind: ExtraType::I32,
-                    offset: 6,
+                    scale: 0.5,
+                    ..ExtraField::new("column", ExtraType::I32, 6)
                 },
             ],
         };
@@ -285,6 +345,12 @@ mod tests {
         assert_eq!(back.find_row().unwrap().name, "Ring");
         assert_eq!(back.record_len(), 10);
         assert_eq!(ExtraType::I32.read_int(&(-7i32).to_le_bytes()), -7);
+        // Scaled: stored 14 × 0.5 = 7; stored 7 × 0.5 = 3.5 is no index.
+        let col = back.find("column").unwrap();
+        assert_eq!(col.read_index(&14i32.to_le_bytes()), Some(7));
+        assert_eq!(col.read_index(&7i32.to_le_bytes()), None);
+        let range = back.find("range").unwrap();
+        assert_eq!(range.read_f64(&10f32.to_le_bytes()), 10.0 * 0.25 - 3.0);
         assert_eq!(ExtraType::U16.read_int(&[0x34, 0x12]), 0x1234);
         assert!(ExtraBytes::parse(&[0u8; 100]).is_err());
         let mut bad = [0u8; 192];

@@ -10,7 +10,7 @@
 //! Writing: LAS 1.4, point format 6, scale 0.1 mm, extra bytes `row` and `column`
 //! (uint32), compressed when the path ends in `.laz`; atomic (temp file + rename).
 
-use super::extra_bytes::{ExtraBytes, ExtraType};
+use super::extra_bytes::{ExtraBytes, ExtraField};
 use crate::scan::{
     build_virtual_rows, choose_grid, rows_from_rings, tidy_row, GridChoice, GridRequest, Point,
     Projection, Row, RowSource, Scan, ScanBuilder, VirtualGrid,
@@ -372,10 +372,10 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
     let extra_offset = record_len - header.point_format().extra_bytes as usize;
     let int_field = |name: &str,
                      f: Option<&super::extra_bytes::ExtraField>|
-     -> Result<Option<(usize, ExtraType)>> {
+     -> Result<Option<(usize, ExtraField)>> {
         match f {
             None => Ok(None),
-            Some(f) if f.kind.is_scalar() => Ok(Some((extra_offset + f.offset, f.kind))),
+            Some(f) if f.kind.is_scalar() => Ok(Some((extra_offset + f.offset, f.clone()))),
             Some(f) => Err(Error::format(
                 path,
                 format!(
@@ -467,15 +467,15 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
             }
             if use_rows {
                 let rec = &raw[i * record_len..(i + 1) * record_len];
-                let index = |field: Option<(usize, ExtraType)>, what: &str| -> Result<u32> {
+                let index = |field: &Option<(usize, ExtraField)>, what: &str| -> Result<u32> {
                     let Some((o, k)) = field else { return Ok(0) };
                     let pi = read_total + i as u64;
-                    let v = k.read_index(&rec[o..]).ok_or_else(|| {
+                    let v = k.read_index(&rec[*o..]).ok_or_else(|| {
                         Error::format(
                             path,
                             format!(
                                 "point {pi}: {what} value {} is not an integer",
-                                k.read_f64(&rec[o..])
+                                k.read_f64(&rec[*o..])
                             ),
                         )
                     })?;
@@ -483,7 +483,7 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
                         Error::format(path, format!("point {pi}: {what} {v} is out of range"))
                     })
                 };
-                let (row, column) = (index(row_field, "row")?, index(col_field, "column")?);
+                let (row, column) = (index(&row_field, "row")?, index(&col_field, "column")?);
                 let mut p = Point::new(x as f32, y as f32, z as f32, row, column);
                 p.set_intensity(Some(intensity as f32));
                 p.set_time_s(times.get(i).copied());
