@@ -12,6 +12,8 @@ fuzz_target!(|data: &[u8]| {
                 let b = &rec[f.offset..];
                 let _ = f.kind.read_f64(b);
                 let _ = f.kind.read_index(b);
+                let _ = f.read_f64(b);
+                let _ = f.read_index(b);
             }
         }
         let _ = eb.find_row();

@@ -37,6 +37,11 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         "os64" | "os1-64" => Sensor::Spinning(SpinningSensor::os1_64()),
         other => bail!("--sensor: expected nodding, vlp16 or os64, got `{other}`"),
     };
+    let truth_path = trunkline::io::truth::truth_path(&args.output);
+    super::output::check(
+        &[("-o", Some(&args.output)), ("truth", Some(&truth_path))],
+        &[],
+    )?;
     let t0 = Instant::now();
     let scene = generate_scene(kind, args.seed);
     let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
@@ -47,12 +52,13 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     };
     let sim = simulate(&scene, &sensor, &pose, &opts, args.seed)?;
     let sim_s = t0.elapsed().as_secs_f64();
-    trunkline::io::write_las(&args.output, &sim.scan)?;
-    let truth_path = trunkline::io::truth::truth_path(&args.output);
-    if let Err(e) = trunkline::io::truth::write_truth(&truth_path, &sim.truth) {
-        let _ = std::fs::remove_file(&args.output);
-        return Err(e.into());
-    }
+    // Both files or neither.
+    let scan = trunkline::io::stage_las(&args.output, &sim.scan)?;
+    let truth = super::output::stage(&truth_path, |w| {
+        serde_json::to_writer(&mut *w, &sim.truth)?;
+        w.write_all(b"\n")
+    })?;
+    super::output::publish(vec![scan, truth])?;
     eprintln!(
         "{}: {} {} scan, seed {}: {} points in {} rows, {} trees ({} hit on >= 12 rows); simulated in {:.0} ms; truth in {}",
         args.output.display(),

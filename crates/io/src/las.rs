@@ -579,6 +579,11 @@ pub(crate) fn virtual_rows_of(xyz: &[[f64; 3]], opts: &ReadOptions) -> Result<(S
 /// Writes `scan` as LAS 1.4 (LAZ when `path` ends in `.laz`), with extra bytes `row` and
 /// `column`; coordinates are shifted back by `scan.origin_m`. Atomic.
 pub fn write_las(path: &Path, scan: &Scan) -> Result<()> {
+    stage_las(path, scan)?.publish()
+}
+
+/// [`write_las`], the file kept staged to publish with the other outputs of a command.
+pub fn stage_las(path: &Path, scan: &Scan) -> Result<super::atomic::Staged> {
     let extra = ExtraBytes::row_column_u32();
     let compress = path
         .extension()
@@ -656,7 +661,7 @@ pub fn write_las(path: &Path, scan: &Scan) -> Result<()> {
             .map_err(|e| Error::io(path, e.into_error()))?;
         zero_legacy_counts(&mut file).map_err(|e| Error::io(path, e))?;
     }
-    super::atomic::publish(tmp, path)
+    Ok(super::atomic::Staged::new(tmp, path))
 }
 
 /// LAS 1.4 (R15, header): for point formats 6–10 the legacy point count (u32 at byte 107)

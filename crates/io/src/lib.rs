@@ -19,7 +19,8 @@ mod las_guard;
 pub mod las_points;
 
 pub use self::las::{
-    read_las, read_las_info, stream_las_rows, write_las, LasInfo, LasScan, ReadOptions, RowSink,
+    read_las, read_las_info, stage_las, stream_las_rows, write_las, LasInfo, LasScan, ReadOptions,
+    RowSink,
 };
 pub mod foxglove;
 pub mod mcap;
