@@ -198,9 +198,33 @@ fn output_key(target: &Path) -> FileKey {
     })
 }
 
+/// The scan files (`.las`, `.laz`, `.mcap`) and truth sidecars of a folder input, and
+/// those of its subfolders `depth` levels down: what a command reads from a folder.
+fn folder_inputs(dir: &Path, depth: u32, out: &mut Vec<(FileKey, PathBuf)>) {
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        let Ok(m) = std::fs::metadata(&p) else {
+            continue;
+        };
+        if m.is_dir() {
+            if depth > 0 {
+                folder_inputs(&p, depth - 1, out);
+            }
+            continue;
+        }
+        let name = p.to_string_lossy().to_ascii_lowercase();
+        if [".las", ".laz", ".mcap", ".truth.json"]
+            .iter()
+            .any(|x| name.ends_with(x))
+        {
+            out.push((key_of_existing(&m, &p), p));
+        }
+    }
+}
+
 /// Checks the outputs of one command before any work: every destination can be written
-/// ([`check_writable`]), none is one of the `inputs` (a folder input counts with the
-/// files in it) and no two are the same file. `outputs` pairs each path with the flag
+/// ([`check_writable`]), none is one of the `inputs` (a folder input counts with the scan
+/// files in it, as [`folder_inputs`] lists them) and no two are the same file. `outputs` pairs each path with the flag
 /// that gave it, for the message. Devices and FIFOs (written through) may repeat.
 pub fn check_outputs(outputs: &[(&str, &Path)], inputs: &[&Path]) -> Result<()> {
     let mut input_keys = Vec::new();
@@ -210,11 +234,7 @@ pub fn check_outputs(outputs: &[(&str, &Path)], inputs: &[&Path]) -> Result<()> 
         };
         input_keys.push((key_of_existing(&m, i), i.to_path_buf()));
         if m.is_dir() {
-            for e in std::fs::read_dir(i).into_iter().flatten().flatten() {
-                if let Ok(m) = e.metadata() {
-                    input_keys.push((key_of_existing(&m, &e.path()), e.path()));
-                }
-            }
+            folder_inputs(i, 1, &mut input_keys);
         }
     }
     let mut seen: Vec<(FileKey, &str, &Path)> = Vec::new();
@@ -441,6 +461,31 @@ mod tests {
         assert!(publish(tmp, &p).is_err());
         assert!(!p.exists());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn outputs_must_differ_from_inputs_and_each_other() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let scan = d.join("a.las");
+        std::fs::write(&scan, b"scan").unwrap();
+        std::fs::write(d.join("r.html"), b"old report").unwrap();
+        let out = d.join("o.json");
+        assert!(check_outputs(&[("-o", &out)], &[&scan]).is_ok());
+        let e = check_outputs(&[("-o", &scan)], &[&scan]).unwrap_err();
+        assert!(matches!(e, Error::Usage(_)), "{e}");
+        // Spelt differently, not yet existing: still one file.
+        let other = d.join(".").join("o.json");
+        let e = check_outputs(&[("-o", &out), ("--json", &other)], &[]).unwrap_err();
+        assert!(e.to_string().contains("same file"), "{e}");
+        // A folder input: its scans are inputs, an old report in it is not.
+        assert!(check_outputs(&[("-o", &d.join("r.html"))], &[d]).is_ok());
+        assert!(check_outputs(&[("-o", &scan)], &[d]).is_err());
+        // Devices may repeat.
+        let null = Path::new("/dev/null");
+        if null.exists() {
+            assert!(check_outputs(&[("-o", null), ("--json", null)], &[]).is_ok());
+        }
     }
 
     #[test]
