@@ -164,6 +164,11 @@ fn forged_headers_cost_a_small_multiple_of_the_file() {
         247,
         &4_000_000_000u64.to_le_bytes(),
     );
+    // A LAZ announcing ten times its points: decoded until the data runs out.
+    let n = u64::from_le_bytes(std::fs::read(&laz).unwrap()[247..255].try_into().unwrap());
+    patch(&laz, &d.join("more.laz"), 247, &(10 * n).to_le_bytes());
+    // An MCAP of a few kB whose zstd chunk decompresses to 192 MiB.
+    zstd_bomb(&d.join("bomb.mcap"), 192 << 20);
     // A small file for the baseline: the binary's own footprint.
     std::fs::write(d.join("tiny.las"), &las_bytes[..400]).unwrap();
     let Some((base_kb, _)) = peak_kb(&["info", "tiny.las"], d) else {
@@ -172,14 +177,28 @@ fn forged_headers_cost_a_small_multiple_of_the_file() {
     };
     let mut worst = 0.0f64;
     for name in [
-        "rl.las", "rl0.las", "rl.laz", "e.las", "e.laz", "4g.las", "tiny.las",
+        "rl.las",
+        "rl0.las",
+        "rl.laz",
+        "e.las",
+        "e.laz",
+        "4g.las",
+        "more.laz",
+        "bomb.mcap",
+        "tiny.las",
     ] {
         let len_kb = std::fs::metadata(d.join(name)).unwrap().len() / 1024;
-        let (kb, o) = peak_kb(&["info", name], d).unwrap();
+        let cmd = if name.ends_with(".mcap") {
+            "extract"
+        } else {
+            "info"
+        };
+        let (kb, o) = peak_kb(&[cmd, name], d).unwrap();
         assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
         let e = stderr(&o);
         assert!(!e.contains("panicked"), "{name}: {e}");
-        // Measured: 4.6–8.4 MB for every file here (a 0.75 MB LAZ the most), base 4.6 MB.
+        // Measured: 4.7–10.4 MB for every file here (the 0.75 MB LAZ announcing ten times
+        // its points the most), base 4.8 MB.
         let over_kb = kb.saturating_sub(base_kb);
         eprintln!(
             "{name}: {len_kb} kB file, peak {kb} kB ({over_kb} kB over the base {base_kb} kB)"
@@ -191,6 +210,12 @@ fn forged_headers_cost_a_small_multiple_of_the_file() {
         worst = worst.max(over_kb as f64 / (len_kb.max(1)) as f64);
     }
     eprintln!("worst ratio of extra memory to file size: {worst:.2}");
+    // The budget raised: the chunk is decompressed, and memory follows what it really
+    // holds (192 MiB; measured 204 MB at the peak), not its 6 kB of file.
+    let (kb, o) = peak_kb(&["extract", "bomb.mcap", "--max-chunk-mb", "256"], d).unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    eprintln!("bomb.mcap with --max-chunk-mb 256: peak {kb} kB");
+    assert!(kb < 220 * 1024 + base_kb, "peak {kb} kB");
     // The same files in one report: no worse than the largest alone, and exit 2.
     let o = run(
         &[
@@ -199,6 +224,30 @@ fn forged_headers_cost_a_small_multiple_of_the_file() {
         d,
     );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+/// An MCAP with one message of `bytes` zeros on a PointCloud2 topic, zstd-compressed.
+fn zstd_bomb(path: &Path, bytes: usize) {
+    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .create(file)
+        .unwrap();
+    let schema = w
+        .add_schema("sensor_msgs/msg/PointCloud2", "ros2msg", b"")
+        .unwrap();
+    let channel = w
+        .add_channel(schema, "/points", "cdr", &Default::default())
+        .unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: channel,
+        sequence: 0,
+        log_time: 0,
+        publish_time: 0,
+    };
+    w.write_to_known_channel(&header, &vec![0u8; bytes])
+        .unwrap();
+    w.finish().unwrap();
 }
 
 #[test]
