@@ -1,13 +1,12 @@
 //! `trunkline branch`: branch model from a rectified stereo pair (the stereo fruit-tree paper).
 
+use super::output::{self, out};
 use anyhow::Context;
 use clap::Args;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use trunkline::branch::{self, BranchParams, Channel, Foreground, MatchMeasure, StereoCamera};
-use trunkline::io::{
-    atomic::write_err, image as img, mesh::save_mesh, pfm::save_pfm, write_atomic,
-};
+use trunkline::io::{image as img, mesh::stage_mesh, pfm::encode_pfm};
 
 /// Flags of `trunkline branch`.
 #[derive(Args, Debug)]
@@ -62,6 +61,10 @@ pub struct BranchArgs {
     /// Write the skeleton branches as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Largest image accepted, pixels (width × height): the memory budget, about 50
+    /// bytes per pixel at the peak.
+    #[arg(long, value_name = "N", default_value_t = trunkline::io::image::DEFAULT_MAX_PIXELS)]
+    pub max_image_pixels: u64,
 }
 
 /// `--measure`.
@@ -121,7 +124,7 @@ fn branch_params(a: &BranchArgs) -> anyhow::Result<BranchParams> {
 pub fn run(a: BranchArgs) -> anyhow::Result<()> {
     let params = branch_params(&a)?;
     if a.params_file.print_params {
-        print!("{}", trunkline::validate::to_toml_string(&params)?);
+        out!("{}", trunkline::validate::to_toml_string(&params)?);
         return Ok(());
     }
     let need = |p: &Option<PathBuf>, what: &str| {
@@ -129,30 +132,50 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
             .ok_or_else(|| anyhow::anyhow!("{what} is required"))
     };
     let (left_path, right_path) = (need(&a.left, "LEFT")?, need(&a.right, "RIGHT")?);
-    let output = need(&a.output, "-o")?;
+    let output_path = need(&a.output, "-o")?;
     let focal = a
         .focal
         .ok_or_else(|| anyhow::anyhow!("--focal is required"))?;
     let baseline = a
         .baseline
         .ok_or_else(|| anyhow::anyhow!("--baseline is required"))?;
-    let left = img::load_rgb(&left_path)?;
-    let right = img::load_rgb(&right_path)?;
-    let mask = a.mask.as_deref().map(img::load_mask).transpose()?;
+    let mut inputs = vec![left_path.as_path(), right_path.as_path()];
+    inputs.extend(a.mask.as_deref());
+    output::check(
+        &[
+            ("-o", Some(&output_path)),
+            ("--disparity", a.disparity.as_deref()),
+            ("--json", a.json.as_deref()),
+        ],
+        &inputs,
+    )?;
+    let max_px = a.max_image_pixels;
+    let left = img::load_rgb_within(&left_path, max_px)?;
+    let right = img::load_rgb_within(&right_path, max_px)?;
+    let mask = a
+        .mask
+        .as_deref()
+        .map(|m| img::load_mask_within(m, max_px))
+        .transpose()?;
     let mut camera = StereoCamera::centered(focal, baseline, left.width(), left.height());
     camera.cx_px = a.cx.unwrap_or(camera.cx_px);
     camera.cy_px = a.cy.unwrap_or(camera.cy_px);
+    output::check_principal("--cx", camera.cx_px, left.width())?;
+    output::check_principal("--cy", camera.cy_px, left.height())?;
     let rec = branch::reconstruct(&left, &right, mask.as_ref(), &camera, &params)
         .with_context(|| format!("{} / {}", left_path.display(), right_path.display()))?;
-    save_mesh(&output, &rec.model.mesh, None)?;
+    // All outputs or none: each is staged, then they are published together.
+    let mut staged = vec![stage_mesh(&output_path, &rec.model.mesh, None)?];
     if let Some(p) = &a.disparity {
         let d = &rec.disparity;
-        save_pfm(p, d.width, d.height, &d.disparity_px)?;
+        let bytes = encode_pfm(d.width, d.height, &d.disparity_px)?;
+        staged.push(output::stage(p, |w| w.write_all(&bytes))?);
     }
     if let Some(p) = &a.json {
         let text = serde_json::to_string_pretty(&report(&rec, &camera, &params))?;
-        write_atomic(p, |w| w.write_all(text.as_bytes()).map_err(write_err(p)))?;
+        staged.push(output::stage(p, |w| w.write_all(text.as_bytes()))?);
     }
+    output::publish(staged)?;
     Ok(())
 }
 

@@ -1,11 +1,12 @@
 //! `trunkline crown LEFT RIGHT …`: crown model from two UAV images (Xu et al. / 001).
 
+use super::output::{self, out, outln};
 use clap::{Args, ValueEnum};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use trunkline::crown::{self, CrownParams, CrownReconstruction, PixelRect, StereoRig};
 use trunkline::imaging::morphology::StructuringElement;
-use trunkline::io::{image as img_io, mesh, write_atomic};
+use trunkline::io::{image as img_io, mesh};
 
 /// Structuring-element shape for the gradient smoothing.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -90,6 +91,10 @@ pub struct CrownArgs {
     /// Also write the regions, matches, En, 3D points and skeleton as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Largest image accepted, pixels (width × height): the memory budget, about 50
+    /// bytes per pixel at the peak.
+    #[arg(long, value_name = "N", default_value_t = trunkline::io::image::DEFAULT_MAX_PIXELS)]
+    pub max_image_pixels: u64,
 }
 
 impl CrownArgs {
@@ -214,7 +219,7 @@ fn one_line(e: impl std::fmt::Display) -> anyhow::Error {
 pub fn run(args: CrownArgs) -> anyhow::Result<()> {
     let params = args.crown_params()?;
     if args.params_file.print_params {
-        print!("{}", trunkline::validate::to_toml_string(&params)?);
+        out!("{}", trunkline::validate::to_toml_string(&params)?);
         return Ok(());
     }
     let rig = args.rig().map_err(one_line)?;
@@ -223,27 +228,59 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
             .ok_or_else(|| anyhow::anyhow!("{what} is required"))
     };
     let (left_path, right_path) = (need(&args.left, "LEFT")?, need(&args.right, "RIGHT")?);
-    let output = need(&args.output, "-o")?;
-    let left = img_io::load_rgb(&left_path).map_err(one_line)?;
-    let right = img_io::load_rgb(&right_path).map_err(one_line)?;
+    let output_path = need(&args.output, "-o")?;
+    let mut inputs = vec![left_path.as_path(), right_path.as_path()];
+    inputs.extend(args.mask.as_deref());
+    output::check(
+        &[("-o", Some(&output_path)), ("--json", args.json.as_deref())],
+        &inputs,
+    )?;
+    let max_px = args.max_image_pixels;
+    let left = img_io::load_rgb_within(&left_path, max_px).map_err(one_line)?;
+    let right = img_io::load_rgb_within(&right_path, max_px).map_err(one_line)?;
+    output::check_principal("--u0", rig.u0_px, left.width())?;
+    output::check_principal("--v0", rig.v0_px, left.height())?;
     let mask = args
         .mask
         .as_deref()
-        .map(img_io::load_mask)
+        .map(|m| img_io::load_mask_within(m, max_px))
         .transpose()
         .map_err(one_line)?;
-    let r = crown::reconstruct(&left, &right, mask.as_ref(), &rig, &params).map_err(one_line)?;
-    mesh::save_mesh(&output, &r.model.mesh, Some(&r.model.colors)).map_err(one_line)?;
+    let r = crown::reconstruct(&left, &right, mask.as_ref(), &rig, &params).map_err(|e| {
+        match &e {
+            // Name the files: the library sees only the images.
+            trunkline::Error::SizeMismatch { expected, got, .. } => {
+                let second = if left.dimensions() != right.dimensions() {
+                    &right_path
+                } else {
+                    args.mask.as_ref().unwrap_or(&right_path)
+                };
+                anyhow::anyhow!(
+                    "{} is {}×{} pixels, {} is {}×{}: they must have one size",
+                    left_path.display(),
+                    expected.0,
+                    expected.1,
+                    second.display(),
+                    got.0,
+                    got.1
+                )
+            }
+            _ => one_line(e),
+        }
+    })?;
+    // All outputs or none: both are staged, then published together.
+    let mut staged = vec![
+        mesh::stage_mesh(&output_path, &r.model.mesh, Some(&r.model.colors)).map_err(one_line)?,
+    ];
     if let Some(path) = &args.json {
         let doc = to_json(&r);
-        write_atomic(path, |w| {
-            serde_json::to_writer_pretty(&mut *w, &doc)
-                .map_err(|e| trunkline::Error::io(path, e.into()))?;
-            writeln!(w).map_err(|e| trunkline::Error::io(path, e))
-        })
-        .map_err(one_line)?;
+        staged.push(output::stage(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &doc)?;
+            writeln!(w)
+        })?);
     }
-    println!(
+    output::publish(staged)?;
+    outln!(
         "crown: {} regions, {} candidates, {} accepted (K ≤ {}), En = {}, {} trunks (depth ≤ {}), {} vertices → {}",
         r.regions.regions.len(),
         r.candidates.candidates.len(),
@@ -253,7 +290,7 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
         r.skeleton.trunks.len(),
         r.skeleton.max_depth,
         r.model.mesh.vertices.len(),
-        output.display()
+        output_path.display()
     );
     Ok(())
 }

@@ -1,11 +1,11 @@
 //! `trunkline extract FILE...`: trunk landmarks from scans.
 
 use super::common::ScanInput;
+use super::output::{self, out};
 use anyhow::{bail, Result};
 use std::io::Write;
 use std::path::PathBuf;
 use trunkline::io::landmarks::{csv_row, SourceRecord, CSV_HEADER};
-use trunkline::io::write_atomic;
 use trunkline::params::Params;
 
 /// Extract tree-trunk landmarks (axis + radius + fitting error) from scans.
@@ -41,6 +41,10 @@ pub struct ExtractArgs {
     /// per trunk), a trunkline.TrunkArray (JSON landmarks) and the input cloud.
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap_out: Option<PathBuf>,
+    /// Memory budget of one decompressed MCAP chunk, MiB: a chunk announcing more is
+    /// skipped (reported). Reading takes about 6.5 times the chunk at the peak.
+    #[arg(long, value_name = "MB", default_value_t = 128)]
+    pub max_chunk_mb: u64,
     #[command(flatten)]
     pub input: ScanInput,
 }
@@ -77,7 +81,7 @@ impl PipelineArgs {
 pub fn run(args: ExtractArgs) -> Result<()> {
     let params = args.pipeline.load()?;
     if args.print_params {
-        print!("{}", params.to_toml_string()?);
+        out!("{}", params.to_toml_string()?);
         return Ok(());
     }
     let format = match (args.format.as_deref(), &args.output) {
@@ -91,14 +95,31 @@ pub fn run(args: ExtractArgs) -> Result<()> {
     if format == "ply" && args.output.is_none() {
         bail!("--format ply needs -o FILE.ply");
     }
+    let inputs: Vec<&std::path::Path> = args.files.iter().map(PathBuf::as_path).collect();
+    output::check(
+        &[
+            ("-o", args.output.as_deref()),
+            ("--mcap-out", args.mcap_out.as_deref()),
+        ],
+        &inputs,
+    )?;
     let run = super::robot::extract_inputs(
         &args.files,
         &args.input,
         &args.topics,
         args.mcap_out.as_deref(),
+        args.max_chunk_mb.saturating_mul(1 << 20),
         &params,
     )?;
     let records = run.records;
+    // Nothing read at all (an unknown topic, a file cut before its first message): the
+    // outputs keep what they held.
+    if run.problems > 0 && records.iter().all(|r| r.scans.is_empty()) {
+        bail!(
+            "{} input messages, chunks or files could not be read (reported above) and no scan was read; no output was written",
+            run.problems
+        );
+    }
     let render = |w: &mut dyn Write| -> std::io::Result<()> {
         match format {
             "json" => write_json(w, &records),
@@ -107,15 +128,13 @@ pub fn run(args: ExtractArgs) -> Result<()> {
             _ => write_table(w, &records),
         }
     };
+    let mut staged: Vec<_> = run.mcap.into_iter().collect();
     match &args.output {
-        Some(out) if format == "ply" => super::robot::write_ply(out, &records)?,
-        Some(out) => write_atomic(out, |w| render(w).map_err(|e| trunkline::Error::io(out, e)))?,
-        None => {
-            let stdout = std::io::stdout();
-            let mut lock = stdout.lock();
-            render(&mut lock)?;
-        }
+        Some(out) if format == "ply" => staged.push(super::robot::stage_ply(out, &records)?),
+        Some(out) => staged.push(output::stage(out, render)?),
+        None => output::to_stdout(render)?,
     }
+    output::publish(staged)?;
     if run.problems > 0 {
         bail!(
             "{} input messages, chunks or files could not be read (reported above); the outputs hold the rest",

@@ -1,6 +1,7 @@
 //! `trunkline info FILE`: what a scan file holds.
 
 use super::common::ScanInput;
+use super::output::outln;
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -38,19 +39,19 @@ pub fn run(args: InfoArgs) -> Result<()> {
         let scan = &read.scan;
         let columns = scan.points().map(|p| p.column).max().map_or(0, |c| c + 1);
         let b = info.bounds_m;
-        println!("{}", path.display());
-        println!(
+        outln!("{}", path.display());
+        outln!(
             "  format      LAS {} point format {}{}",
             info.version,
             info.point_format,
             if info.compressed { " (LAZ)" } else { "" }
         );
-        println!(
+        outln!(
             "  points      {} in header, {} kept in rows",
             info.points,
             scan.point_count()
         );
-        println!(
+        outln!(
             "  rows        {} ({}), columns {}",
             scan.rows.len(),
             match scan.row_source {
@@ -60,7 +61,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
             columns
         );
         if let Some(g) = read.rows.grid(scan.origin_m) {
-            println!(
+            outln!(
                 "  grid        origin {:?} m, row step {:.4} deg, column step {:.4} deg",
                 g.origin_m,
                 g.row_step_rad.to_degrees(),
@@ -71,7 +72,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
             for (tag, c) in
                 std::iter::once(("chosen", &ch.chosen)).chain(ch.other.iter().map(|o| ("other", o)))
             {
-                println!(
+                outln!(
                     "  {tag:<11} {} projection: row step {:.4} deg, column step {:.4} deg, {:.1}% of points kept, {:.1}% continuing into the next column, {:.1}% of rows occupied, coherence {:.3}",
                     super::robot::projection_name(c.grid.projection),
                     c.grid.row_step_rad.to_degrees(),
@@ -83,12 +84,17 @@ pub fn run(args: InfoArgs) -> Result<()> {
                 );
             }
         }
-        println!(
+        outln!(
             "  bounds      x {:.3}..{:.3}  y {:.3}..{:.3}  z {:.3}..{:.3} m",
-            b[0], b[3], b[1], b[4], b[2], b[5]
+            b[0],
+            b[3],
+            b[1],
+            b[4],
+            b[2],
+            b[5]
         );
         if !info.extra_dimensions.is_empty() {
-            println!("  extra dims  {}", info.extra_dimensions.join(", "));
+            outln!("  extra dims  {}", info.extra_dimensions.join(", "));
         }
     }
     Ok(())
@@ -150,8 +156,8 @@ fn mcap_info(path: &Path, mut file: ScanFile) -> Result<()> {
         }
     }
     let stats = file.mcap_stats().cloned().unwrap_or_default();
-    println!("{}", path.display());
-    println!(
+    outln!("{}", path.display());
+    outln!(
         "  format      MCAP, {} messages on {} topics, {} PointCloud2 scans read",
         stats.messages_total,
         stats.topics.len(),
@@ -164,7 +170,7 @@ fn mcap_info(path: &Path, mut file: ScanFile) -> Result<()> {
                     (Some(a), Some(b)) => format!(", time {a:.3}..{b:.3} s"),
                     _ => String::new(),
                 };
-                println!(
+                outln!(
                     "  topic       {topic}  {schema}: {} scans, frame {}{time}, {}..{} points per scan, rows {}",
                     t.scans,
                     t.frames.join(", "),
@@ -173,19 +179,19 @@ fn mcap_info(path: &Path, mut file: ScanFile) -> Result<()> {
                     t.rows.unwrap_or("-")
                 );
                 if t.backwards > 0 {
-                    println!(
+                    outln!(
                         "  warning     {topic}: header time goes backwards {} times",
                         t.backwards
                     );
                 }
             }
-            None => println!(
+            None => outln!(
                 "  topic       {topic}  {schema}: not read (not a PointCloud2, or no scan decoded)"
             ),
         }
     }
     if errors > 0 || stats.chunks_skipped > 0 {
-        println!(
+        outln!(
             "  problems    {errors} messages could not be read, {} chunks skipped",
             stats.chunks_skipped
         );

@@ -30,6 +30,8 @@ pub struct ExtractRun {
     pub records: Vec<SourceRecord>,
     /// Messages, chunks or files that could not be read (already reported on stderr).
     pub problems: u64,
+    /// The finished `--mcap-out` file, to publish with the other outputs.
+    pub mcap: Option<trunkline::io::atomic::Staged>,
 }
 
 pub fn projection_name(p: Projection) -> &'static str {
@@ -175,6 +177,7 @@ pub fn extract_inputs(
     input: &ScanInput,
     topics: &[String],
     mcap_out: Option<&Path>,
+    max_chunk_bytes: u64,
     params: &Params,
 ) -> Result<ExtractRun> {
     let mut writer = match mcap_out {
@@ -184,6 +187,7 @@ pub fn extract_inputs(
     let mut run = ExtractRun {
         records: Vec::new(),
         problems: 0,
+        mcap: None,
     };
     let formats = files
         .iter()
@@ -201,7 +205,15 @@ pub fn extract_inputs(
     }
     for (k, (f, format)) in files.iter().zip(formats).enumerate() {
         if format == ScanFormat::Mcap {
-            extract_mcap(f, input, topics, params, writer.as_mut(), &mut run)?;
+            extract_mcap(
+                f,
+                input,
+                topics,
+                max_chunk_bytes,
+                params,
+                writer.as_mut(),
+                &mut run,
+            )?;
             continue;
         }
         let (record, scan, ex) = extract_las(f, input, params)?;
@@ -239,7 +251,7 @@ pub fn extract_inputs(
         run.records.push(record);
     }
     if let Some(w) = writer {
-        w.finish()?;
+        run.mcap = Some(w.finish_staged()?);
     }
     Ok(run)
 }
@@ -249,11 +261,15 @@ fn extract_mcap(
     path: &Path,
     input: &ScanInput,
     topics: &[String],
+    max_chunk_bytes: u64,
     params: &Params,
     mut writer: Option<&mut LandmarkMcapWriter>,
     run: &mut ExtractRun,
 ) -> Result<()> {
-    let opts = OpenOptions::new(input.read_options()?, topics);
+    let opts = OpenOptions {
+        max_chunk_bytes,
+        ..OpenOptions::new(input.read_options()?, topics)
+    };
     let mut reader = open_scans(path, &opts)?;
     let batch_len = 2 * rayon::current_num_threads().max(1);
     let mut by_topic: Vec<SourceRecord> = Vec::new();
@@ -354,9 +370,9 @@ fn extract_mcap(
     Ok(())
 }
 
-/// Writes every trunk of `records` as a 12-sided frustum mesh (PLY, or OBJ by extension),
+/// Stages every trunk of `records` as a 12-sided frustum mesh (PLY, or OBJ by extension),
 /// coloured by label like the Foxglove cylinders.
-pub fn write_ply(path: &Path, records: &[SourceRecord]) -> Result<()> {
+pub fn stage_ply(path: &Path, records: &[SourceRecord]) -> Result<trunkline::io::atomic::Staged> {
     let mut mesh = TriMesh::default();
     let mut colors = Vec::new();
     let v = |a: [f64; 3]| Vec3::new(a[0], a[1], a[2]);
@@ -376,6 +392,5 @@ pub fn write_ply(path: &Path, records: &[SourceRecord]) -> Result<()> {
         colors.extend(std::iter::repeat_n(c, m.vertices.len()));
         mesh.append(&m);
     }
-    trunkline::io::mesh::save_mesh(path, &mesh, Some(&colors))?;
-    Ok(())
+    Ok(trunkline::io::mesh::stage_mesh(path, &mesh, Some(&colors))?)
 }

@@ -10,7 +10,7 @@
 //! Writing: LAS 1.4, point format 6, scale 0.1 mm, extra bytes `row` and `column`
 //! (uint32), compressed when the path ends in `.laz`; atomic (temp file + rename).
 
-use super::extra_bytes::{ExtraBytes, ExtraType};
+use super::extra_bytes::{ExtraBytes, ExtraField};
 use super::rows::{assemble_rings, assemble_virtual, check_point, named, RowPlan};
 pub use super::rows::{ReadOptions, RowProvenance};
 use crate::scan::{tidy_row, Point, Row, RowSource, Scan, ScanBuilder};
@@ -20,6 +20,10 @@ use std::path::Path;
 
 /// Points decoded per batch.
 const BATCH: u64 = 4_096;
+
+/// Largest batch of raw records, bytes (4096 records of 256 bytes; the usual formats
+/// take 20–67 bytes plus extra bytes).
+const BATCH_BYTES: u64 = 1 << 20;
 
 /// What a LAS/LAZ header says, plus what was found while reading.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -54,6 +58,24 @@ pub struct LasScan {
 
 fn las_err(path: &Path, e: las::Error) -> Error {
     match e {
+        // Inside the compressed stream: the data is damaged (or cut), whatever `laz` says.
+        las::Error::LasZipError(laz::LasZipError::IoError(io))
+            if io.kind() == std::io::ErrorKind::UnexpectedEof =>
+        {
+            Error::format(
+                path,
+                "corrupt or truncated compressed LAZ data (the decoder ran out of data)",
+            )
+        }
+        las::Error::LasZipError(_) => corrupt_laz(path),
+        las::Error::Io(io)
+            if io.kind() == std::io::ErrorKind::UnexpectedEof && is_compressed(path) =>
+        {
+            Error::format(
+                path,
+                "corrupt or truncated compressed LAZ data (the decoder ran out of data)",
+            )
+        }
         las::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => Error::format(
             path,
             "file is truncated: fewer points than the header promises",
@@ -64,6 +86,7 @@ fn las_err(path: &Path, e: las::Error) -> Error {
 }
 
 fn open(path: &Path) -> Result<las::Reader> {
+    super::regular::require_regular_file(path)?;
     // Open the file ourselves first so that a missing file is an I/O error, not a format one.
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     // The guard decodes the LAZ chunk table with `laz`, which can panic as well.
@@ -74,12 +97,52 @@ fn open(path: &Path) -> Result<las::Reader> {
     opened.map_err(|_| corrupt_laz(path))?
 }
 
+/// True when the header of `path` marks its points compressed (bit 7 of the point
+/// format, byte 104).
+fn is_compressed(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut b = [0u8; 1];
+    std::fs::File::open(path)
+        .and_then(|mut f| {
+            f.seek(SeekFrom::Start(104))?;
+            f.read_exact(&mut b)
+        })
+        .is_ok_and(|()| b[0] & 0x80 != 0)
+}
+
+/// Points decoded per batch for records of `record_len` bytes: [`BATCH`], fewer for
+/// long records, so a batch takes at most [`BATCH_BYTES`] whatever the header says.
+pub(crate) fn batch_points(record_len: usize) -> u64 {
+    (BATCH_BYTES / record_len.max(1) as u64).clamp(1, BATCH)
+}
+
 /// `laz` 0.13 indexes its decoding tables with values read from the compressed stream
 /// and panics on some corrupt streams; such a file cannot be checked short of decoding
 /// it, so its panics are caught where the reader calls it and become this error (the
 /// binary keeps them off the terminal, see `main`).
 fn corrupt_laz(path: &Path) -> Error {
     Error::format(path, "corrupt compressed LAZ data (the decoder failed)")
+}
+
+/// True when `p` (file coordinates) lies within the header's bounds, with a margin of
+/// 1 m or a thousandth of their size for rounding.
+pub(crate) fn within_bounds(info: &LasInfo, p: [f64; 3]) -> bool {
+    let b = info.bounds_m;
+    (0..3).all(|k| {
+        let margin = 1.0 + 1e-3 * (b[k + 3] - b[k]).abs();
+        p[k] >= b[k] - margin && p[k] <= b[k + 3] + margin
+    })
+}
+
+/// A decoded LAZ point far from the origin and outside the header's bounds: the
+/// compressed stream is damaged (an intact one gives points within the bounds).
+pub(crate) fn corrupt_point(path: &Path, index: u64) -> Error {
+    Error::format(
+        path,
+        format!(
+            "corrupt compressed LAZ data: point {index} decodes far outside the header's bounds"
+        ),
+    )
 }
 
 fn info_of(path: &Path, header: &las::Header, extra: &ExtraBytes) -> Result<LasInfo> {
@@ -284,10 +347,10 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
     let extra_offset = record_len - header.point_format().extra_bytes as usize;
     let int_field = |name: &str,
                      f: Option<&super::extra_bytes::ExtraField>|
-     -> Result<Option<(usize, ExtraType)>> {
+     -> Result<Option<(usize, ExtraField)>> {
         match f {
             None => Ok(None),
-            Some(f) if f.kind.is_scalar() => Ok(Some((extra_offset + f.offset, f.kind))),
+            Some(f) if f.kind.is_scalar() => Ok(Some((extra_offset + f.offset, f.clone()))),
             Some(f) => Err(Error::format(
                 path,
                 format!(
@@ -334,9 +397,10 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
     }
     let mut pd = las::PointDataBuilder::new().for_header(&header).build();
     let mut read_total = 0u64;
+    let batch = batch_points(record_len);
     loop {
         let n = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            reader.fill_points(BATCH, &mut pd)
+            reader.fill_points(batch, &mut pd)
         }))
         .map_err(|_| corrupt_laz(path))?
         .map_err(|e| las_err(path, e))?;
@@ -352,18 +416,28 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
             .enumerate()
         {
             let (x, y, z) = (x - ox, y - oy, z - oz);
-            check_point(Some(path), read_total + i as u64, [x, y, z], opts.origin_m)?;
+            let index_in_file = read_total + i as u64;
+            let checked = check_point(Some(path), index_in_file, [x, y, z], opts.origin_m);
+            // A compressed point far outside the header's bounds is corrupt data, not a
+            // file read from the wrong origin.
+            if matches!(checked, Err(Error::FarFromOrigin { .. }))
+                && info.compressed
+                && !within_bounds(&info, [x + ox, y + oy, z + oz])
+            {
+                return Err(corrupt_point(path, index_in_file));
+            }
+            checked?;
             if plan != RowPlan::Virtual {
                 let rec = &raw[i * record_len..(i + 1) * record_len];
-                let index = |field: Option<(usize, ExtraType)>, what: &str| -> Result<u32> {
+                let index = |field: &Option<(usize, ExtraField)>, what: &str| -> Result<u32> {
                     let Some((o, k)) = field else { return Ok(0) };
                     let pi = read_total + i as u64;
-                    let v = k.read_index(&rec[o..]).ok_or_else(|| {
+                    let v = k.read_index(&rec[*o..]).ok_or_else(|| {
                         Error::format(
                             path,
                             format!(
                                 "point {pi}: {what} value {} is not an integer",
-                                k.read_f64(&rec[o..])
+                                k.read_f64(&rec[*o..])
                             ),
                         )
                     })?;
@@ -371,7 +445,7 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
                         Error::format(path, format!("point {pi}: {what} {v} is out of range"))
                     })
                 };
-                let (row, column) = (index(row_field, "row")?, index(col_field, "column")?);
+                let (row, column) = (index(&row_field, "row")?, index(&col_field, "column")?);
                 let mut p = Point::new(x as f32, y as f32, z as f32, row, column);
                 p.set_intensity(Some(intensity as f32));
                 p.set_time_s(times.get(i).copied());
@@ -423,6 +497,11 @@ fn decode(path: &Path, opts: &ReadOptions, sink: Option<&mut RowSender<'_>>) -> 
 /// Writes `scan` as LAS 1.4 (LAZ when `path` ends in `.laz`), with extra bytes `row` and
 /// `column`; coordinates are shifted back by `scan.origin_m`. Atomic.
 pub fn write_las(path: &Path, scan: &Scan) -> Result<()> {
+    stage_las(path, scan)?.publish()
+}
+
+/// [`write_las`], the file kept staged to publish with the other outputs of a command.
+pub fn stage_las(path: &Path, scan: &Scan) -> Result<super::atomic::Staged> {
     let extra = ExtraBytes::row_column_u32();
     let compress = path
         .extension()
@@ -495,8 +574,20 @@ pub fn write_las(path: &Path, scan: &Scan) -> Result<()> {
             writer.write_point(point).map_err(werr)?;
         }
         let w = writer.into_inner().map_err(werr)?;
-        w.into_inner()
+        let mut file = w
+            .into_inner()
             .map_err(|e| Error::io(path, e.into_error()))?;
+        zero_legacy_counts(&mut file).map_err(|e| Error::io(path, e))?;
     }
-    super::atomic::publish(tmp, path)
+    Ok(super::atomic::Staged::new(tmp, path))
+}
+
+/// LAS 1.4 (R15, header): for point formats 6–10 the legacy point count (u32 at byte 107)
+/// and legacy counts by return (5 × u32 at 111) must be 0; the 64-bit counts hold them.
+/// The `las` crate fills them whenever the numbers fit.
+fn zero_legacy_counts(file: &mut std::fs::File) -> std::io::Result<()> {
+    use std::io::{SeekFrom, Write};
+    file.seek(SeekFrom::Start(107))?;
+    file.write_all(&[0u8; 24])?;
+    file.flush()
 }

@@ -9,6 +9,7 @@ pub mod atomic;
 pub mod image;
 pub mod mesh;
 pub mod pfm;
+pub mod regular;
 
 pub use atomic::write_atomic;
 pub mod extra_bytes;
@@ -18,7 +19,7 @@ mod las_guard;
 pub mod las_points;
 
 pub use self::las::{
-    read_las, read_las_info, stream_las_rows, write_las, LasInfo, LasScan, RowSink,
+    read_las, read_las_info, stage_las, stream_las_rows, write_las, LasInfo, LasScan, RowSink,
 };
 pub mod foxglove;
 pub mod mcap;
