@@ -52,6 +52,7 @@ pub mod map;
 pub mod odometry;
 pub mod params;
 pub mod refine;
+pub mod relocate;
 pub mod result;
 
 pub use ground::{attach_ground_feet, GroundParams};

@@ -1,0 +1,163 @@
+//! Verification of a candidate pose with the registration's own machinery: the scan's
+//! trunks placed by the candidate pick nearby map trees as candidate pairs, the
+//! pairwise-consistency graph and its maximum clique ([`super::super::associate`],
+//! [`super::super::clique`]) pick the consistent ones, and [`super::super::hypothesis`]
+//! (closed form, Gauss–Newton on SE(3), re-gating) fits the 6D pose. The height, which
+//! vertical map axes leave free, is then set so the scan's ground meets the map's at the
+//! matched trees.
+
+use super::super::associate::{compatibility_graph, Candidate};
+use super::super::clique::max_clique;
+use super::super::landmark::{Landmark, ScanLandmarks};
+use super::super::params::{AssociateParams, RegisterParams};
+use super::super::refine::pair_fit;
+use super::params::RelocateParams;
+use super::query::Query;
+use super::tree_map::TreeMap;
+use super::vote::Pose2;
+use crate::geometry::Vec3;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+
+/// Gate on the direction angle when the map's axes are assumed vertical: trunks lean.
+const VERTICAL_MAP_ANGLE_RAD: f64 = 0.35;
+
+/// Range that makes a map foot weightless in the refinement (no measured ground), metres.
+const UNKNOWN_FOOT_RANGE_M: f64 = 1e4;
+
+/// A verified pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verified {
+    /// `local_from_scan` (the map's local frame).
+    pub local_from_scan: Isometry3<f64>,
+    /// Inliers `(map tree, query trunk, residual m)`, by query trunk.
+    pub inliers: Vec<(usize, usize, f64)>,
+    /// RMS of the residuals, metres.
+    pub rms_m: f64,
+}
+
+/// The registration parameters the verification runs with.
+pub fn register_params(map: &TreeMap, p: &RelocateParams) -> RegisterParams {
+    let mut rp = RegisterParams::default();
+    rp.refine.inlier_distance_m = p.inlier_distance_m;
+    rp.refine.inlier_angle_rad = if map.has_axes {
+        p.inlier_angle_deg.to_radians()
+    } else {
+        VERTICAL_MAP_ANGLE_RAD
+    };
+    rp.associate = AssociateParams {
+        distance_tol_m: p.pair_distance_tol_m,
+        height_change_max_m: 0.3,
+        angle_tol_rad: if map.has_axes {
+            p.inlier_angle_deg.to_radians()
+        } else {
+            std::f64::consts::PI
+        },
+        max_clique_steps: p.max_clique_steps,
+        ..AssociateParams::default()
+    };
+    rp
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        0.0
+    } else {
+        0.5 * (v[v.len() / 2] + v[(v.len() - 1) / 2])
+    }
+}
+
+/// Whether radii `a` and `b` (either unknown passes) may be the same trunk.
+pub fn radius_ok(a: Option<f64>, b: f64, p: &RelocateParams) -> bool {
+    a.is_none_or(|a| (a - b).abs() <= p.radius_abs_tol_m + p.radius_rel_tol * a.max(b))
+}
+
+/// Verifies `cand` (levelled scan XY → local XY); `None` without 3 consistent pairs.
+pub fn verify(
+    map: &TreeMap,
+    q: &Query,
+    cand: &Pose2,
+    p: &RelocateParams,
+    rp: &RegisterParams,
+) -> Option<Verified> {
+    // Candidate pairs around the predicted positions.
+    let mut subset: Vec<usize> = Vec::new();
+    let mut cands = Vec::new();
+    for (j, pos) in q.positions_m.iter().enumerate() {
+        let r = q.scan.landmarks[j].radius_m;
+        for m in map.near(&cand.apply(pos), p.candidate_radius_m) {
+            let m = m as usize;
+            if !radius_ok(map.trees[m].radius_m, r, p) {
+                continue;
+            }
+            let a = subset.iter().position(|&s| s == m).unwrap_or_else(|| {
+                subset.push(m);
+                subset.len() - 1
+            });
+            cands.push(Candidate { a, b: j });
+        }
+    }
+    if cands.len() < 3 {
+        return None;
+    }
+    // The candidate frame C: local, shifted so the predicted sensor is at the origin.
+    let map_ground = median(subset.iter().map(|&m| map.trees[m].ground_z_m).collect());
+    let origin = Vec3::new(cand.t_m.x, cand.t_m.y, map_ground - q.ground_z_m);
+    let to_c = Isometry3::from_parts(Translation3::from(-origin), UnitQuaternion::identity());
+    let map_c: Vec<Landmark> = subset
+        .iter()
+        .map(|&m| {
+            let t = &map.trees[m];
+            let mut l = t.landmark.transformed(&to_c);
+            if t.landmark.ground_foot_m.is_none() {
+                l.foot_range_m = UNKNOWN_FOOT_RANGE_M;
+            }
+            if t.radius_m.is_none() {
+                l.radius_m = 0.0;
+            }
+            l
+        })
+        .collect();
+    let map_sl = ScanLandmarks::new(map_c);
+    let graph = compatibility_graph(&map_sl, &q.scan, &cands, &rp.associate);
+    let clique = max_clique(&graph, None, rp.associate.max_clique_steps);
+    if clique.vertices.len() < 3 {
+        return None;
+    }
+    let seed: Vec<Candidate> = clique.vertices.iter().map(|&v| cands[v]).collect();
+    let hyp = super::super::hypothesis(&map_sl, &q.scan, &seed, &cands, rp)?;
+    let mut c_from_scan = hyp.refined.a_from_b;
+    // Height: the scan's ground points onto the map's ground at the matched trees.
+    let dz = median(
+        hyp.inliers
+            .iter()
+            .map(|c| {
+                let g = c_from_scan.transform_point(&Point3::from(q.ground_point_m[c.b]));
+                (map.trees[subset[c.a]].ground_z_m - origin.z) - g.z
+            })
+            .collect(),
+    );
+    c_from_scan.translation.vector.z += dz;
+    let samples = rp.refine.samples_per_segment;
+    let mut inliers: Vec<(usize, usize, f64)> = hyp
+        .inliers
+        .iter()
+        .map(|c| {
+            let (d, _) = pair_fit(
+                &map_sl.landmarks[c.a],
+                &q.scan.landmarks[c.b],
+                &c_from_scan,
+                samples,
+            );
+            (subset[c.a], c.b, d)
+        })
+        .collect();
+    inliers.sort_by_key(|x| x.1);
+    let rms_m =
+        (inliers.iter().map(|x| x.2 * x.2).sum::<f64>() / inliers.len().max(1) as f64).sqrt();
+    Some(Verified {
+        local_from_scan: to_c.inverse() * c_from_scan,
+        inliers,
+        rms_m,
+    })
+}
