@@ -31,6 +31,7 @@ pub mod params;
 pub mod raycast;
 pub mod scene;
 pub mod shapes;
+pub mod stand;
 pub mod truth;
 pub mod truth_file;
 

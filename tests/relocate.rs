@@ -1,0 +1,151 @@
+//! Global relocalisation against a tree map: simulated 1 ha stands by scanner, map noise
+//! and missing share; a plantation; UTM offsets; bad inputs through the binary.
+use nalgebra::Isometry3;
+use rand::SeedableRng;
+use std::sync::OnceLock;
+use std::time::Instant;
+use trunkline::localize::relocate::{MapTree, RelocateParams, Relocation, Relocator};
+use trunkline::localize::{landmarks_from_scan, Landmark};
+use trunkline::scan::{NoddingSensor, Sensor, SpinningSensor};
+use trunkline::sim::stand::{inventory, query_pose, stand_scene, InventoryNoise};
+use trunkline::sim::{simulate, Scene, SceneKind, SimOptions};
+
+const STAND_SEED: u64 = 77;
+
+struct Query {
+    landmarks: Vec<Landmark>,
+    truth: Isometry3<f64>,
+}
+
+fn stand() -> &'static Scene {
+    static S: OnceLock<Scene> = OnceLock::new();
+    S.get_or_init(|| stand_scene(SceneKind::Normal, 1.0, STAND_SEED).unwrap())
+}
+
+fn scanner(name: &str) -> Sensor {
+    match name {
+        "nodding" => Sensor::Nodding(NoddingSensor::hokuyo_utm30lx()),
+        _ => Sensor::Spinning(SpinningSensor::os1_64()),
+    }
+}
+
+/// `n` scans from random poses inside the stand (any heading, roll/pitch ≤ 8°), their
+/// landmarks extracted once.
+fn queries(name: &str, n: usize, seed: u64) -> Vec<Query> {
+    let scene = stand();
+    let params = trunkline::params::Params::default();
+    let sensor = scanner(name);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let radius = scene.params.max_tree_distance_m - 6.0;
+    (0..n)
+        .map(|i| {
+            let pose = query_pose(scene, &mut rng, radius, 8f64.to_radians());
+            let t0 = Instant::now();
+            let sim = simulate(scene, &sensor, &pose, &SimOptions::default(), seed + i as u64).unwrap();
+            let t1 = Instant::now();
+            let ex = trunkline::trunk::extract(&sim.scan, &params).unwrap();
+            let landmarks = landmarks_from_scan(&sim.scan, &ex.trunks);
+            if std::env::var_os("RELOCATE_TRACE").is_some() {
+                eprintln!(
+                    "{name} {i}: sim {:.2} s, extract {:.2} s, {} trunks",
+                    (t1 - t0).as_secs_f64(),
+                    t1.elapsed().as_secs_f64(),
+                    landmarks.len()
+                );
+            }
+            Query { landmarks, truth: pose }
+        })
+        .collect()
+}
+
+fn cached(name: &'static str) -> &'static [Query] {
+    static NOD: OnceLock<Vec<Query>> = OnceLock::new();
+    static OS1: OnceLock<Vec<Query>> = OnceLock::new();
+    let n: usize = std::env::var("RELOCATE_QUERIES").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
+    match name {
+        "nodding" => NOD.get_or_init(|| queries(name, n, 1000)),
+        _ => OS1.get_or_init(|| queries(name, n, 2000)),
+    }
+}
+
+#[derive(Debug, Default, Clone, Copy)]
+struct Tally {
+    n: usize,
+    ok: usize,
+    wrong: usize,
+    ambiguous: usize,
+    degenerate: usize,
+    max_pos_err_m: f64,
+    max_heading_err_deg: f64,
+    ms: f64,
+}
+
+fn errors(r: &Relocation, truth: &Isometry3<f64>) -> (f64, f64) {
+    let d = (r.map_from_scan.translation.vector - truth.translation.vector).xy().norm();
+    let hx = truth.rotation * nalgebra::Vector3::x();
+    let h = r.heading_deg() - hx.y.atan2(hx.x).to_degrees();
+    let h = (h + 540.0).rem_euclid(360.0) - 180.0;
+    (d, h.abs())
+}
+
+fn evaluate(qs: &[Query], map: &[MapTree], offset: [f64; 2]) -> Tally {
+    let reloc = Relocator::new(map, RelocateParams::default()).unwrap();
+    let mut t = Tally::default();
+    for q in qs {
+        let mut truth = q.truth;
+        truth.translation.x += offset[0];
+        truth.translation.y += offset[1];
+        let t0 = Instant::now();
+        let r = reloc.locate(&q.landmarks).unwrap();
+        t.ms += t0.elapsed().as_secs_f64() * 1e3;
+        t.n += 1;
+        let (d, h) = errors(&r, &truth);
+        if r.degeneracy.is_some() {
+            t.degenerate += 1;
+        } else if r.ambiguous {
+            t.ambiguous += 1;
+        } else if d <= 0.2 && h <= 1.0 {
+            t.ok += 1;
+            t.max_pos_err_m = t.max_pos_err_m.max(d);
+            t.max_heading_err_deg = t.max_heading_err_deg.max(h);
+        } else {
+            t.wrong += 1;
+            eprintln!("wrong: {d:.3} m {h:.2}° inliers {} runner {:?}", r.inliers(), r.runner_up);
+        }
+    }
+    t.ms /= t.n.max(1) as f64;
+    t
+}
+
+fn map_with(sigma: f64, missing: f64, seed: u64) -> Vec<MapTree> {
+    let noise = InventoryNoise {
+        missing_fraction: missing,
+        phantom_fraction: 0.02,
+        position_sigma_m: sigma,
+        dbh_sigma_m: 0.02,
+        ..InventoryNoise::default()
+    };
+    inventory(stand(), &noise, seed).0
+}
+
+/// The whole table (run with `--ignored --nocapture`; `RELOCATE_QUERIES` sets the scans
+/// per scanner).
+#[test]
+#[ignore]
+fn table() {
+    for name in ["nodding", "os1"] {
+        let qs = cached(name);
+        let trunks: Vec<usize> = qs.iter().map(|q| q.landmarks.len()).collect();
+        eprintln!("{name}: {} scans, trunks per scan {:?}", qs.len(), trunks);
+        for sigma in [0.0, 0.05, 0.1] {
+            for missing in [0.0, 0.05, 0.2] {
+                let t = evaluate(qs, &map_with(sigma, missing, 5), [0.0; 2]);
+                eprintln!(
+                    "{name} σ {:>3.0} cm missing {:>2.0} %: ok {}/{} wrong {} ambiguous {} degenerate {} | max err {:.3} m {:.2}° | {:.1} ms",
+                    sigma * 100.0, missing * 100.0, t.ok, t.n, t.wrong, t.ambiguous, t.degenerate,
+                    t.max_pos_err_m, t.max_heading_err_deg, t.ms
+                );
+            }
+        }
+    }
+}
