@@ -41,7 +41,14 @@ fn queries(name: &str, n: usize, seed: u64) -> Vec<Query> {
         .map(|i| {
             let pose = query_pose(scene, &mut rng, radius, 8f64.to_radians());
             let t0 = Instant::now();
-            let sim = simulate(scene, &sensor, &pose, &SimOptions::default(), seed + i as u64).unwrap();
+            let sim = simulate(
+                scene,
+                &sensor,
+                &pose,
+                &SimOptions::default(),
+                seed + i as u64,
+            )
+            .unwrap();
             let t1 = Instant::now();
             let ex = trunkline::trunk::extract(&sim.scan, &params).unwrap();
             let landmarks = landmarks_from_scan(&sim.scan, &ex.trunks);
@@ -53,7 +60,10 @@ fn queries(name: &str, n: usize, seed: u64) -> Vec<Query> {
                     landmarks.len()
                 );
             }
-            Query { landmarks, truth: pose }
+            Query {
+                landmarks,
+                truth: pose,
+            }
         })
         .collect()
 }
@@ -61,7 +71,10 @@ fn queries(name: &str, n: usize, seed: u64) -> Vec<Query> {
 fn cached(name: &'static str) -> &'static [Query] {
     static NOD: OnceLock<Vec<Query>> = OnceLock::new();
     static OS1: OnceLock<Vec<Query>> = OnceLock::new();
-    let n: usize = std::env::var("RELOCATE_QUERIES").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
+    let n: usize = std::env::var("RELOCATE_QUERIES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
     match name {
         "nodding" => NOD.get_or_init(|| queries(name, n, 1000)),
         _ => OS1.get_or_init(|| queries(name, n, 2000)),
@@ -83,7 +96,9 @@ struct Tally {
 }
 
 fn errors(r: &Relocation, truth: &Isometry3<f64>) -> (f64, f64) {
-    let d = (r.map_from_scan.translation.vector - truth.translation.vector).xy().norm();
+    let d = (r.map_from_scan.translation.vector - truth.translation.vector)
+        .xy()
+        .norm();
     let hx = truth.rotation * nalgebra::Vector3::x();
     let h = r.heading_deg() - hx.y.atan2(hx.x).to_degrees();
     let h = (h + 540.0).rem_euclid(360.0) - 180.0;
@@ -108,14 +123,24 @@ fn evaluate(qs: &[Query], map: &[MapTree], offset: [f64; 2]) -> Tally {
             t.ambiguous += 1;
         } else if d <= 0.2 && h <= 1.0 {
             t.ok += 1;
-            let share = r.runner_up.map_or(0.0, |u| u.inliers as f64 / r.inliers() as f64);
+            let share = r
+                .runner_up
+                .map_or(0.0, |u| u.inliers as f64 / r.inliers() as f64);
             t.max_runner_share = t.max_runner_share.max(share);
-            t.min_inliers = if t.ok == 1 { r.inliers() } else { t.min_inliers.min(r.inliers()) };
+            t.min_inliers = if t.ok == 1 {
+                r.inliers()
+            } else {
+                t.min_inliers.min(r.inliers())
+            };
             t.max_pos_err_m = t.max_pos_err_m.max(d);
             t.max_heading_err_deg = t.max_heading_err_deg.max(h);
         } else {
             t.wrong += 1;
-            eprintln!("wrong: {d:.3} m {h:.2}° inliers {} runner {:?}", r.inliers(), r.runner_up);
+            eprintln!(
+                "wrong: {d:.3} m {h:.2}° inliers {} runner {:?}",
+                r.inliers(),
+                r.runner_up
+            );
         }
     }
     t.ms /= t.n.max(1) as f64;
@@ -194,7 +219,10 @@ fn utm_offset_map_gives_the_same_answer() {
         Relocator::new(&shifted, RelocateParams::default()).unwrap(),
     );
     for q in qs.iter().take(8) {
-        let (ra, rb) = (a.locate(&q.landmarks).unwrap(), b.locate(&q.landmarks).unwrap());
+        let (ra, rb) = (
+            a.locate(&q.landmarks).unwrap(),
+            b.locate(&q.landmarks).unwrap(),
+        );
         assert!(ra.is_confident() && rb.is_confident());
         let (pa, pb) = (ra.position_m(), rb.position_m());
         assert!((pa[0] + off[0] - pb[0]).abs() < 1e-3 && (pa[1] + off[1] - pb[1]).abs() < 1e-3);
@@ -218,10 +246,24 @@ fn plantation_grid_is_ambiguous() {
     let mut ambiguous = 0;
     for (i, name) in ["nodding", "os1", "nodding", "os1"].iter().enumerate() {
         let pose = query_pose(&scene, &mut rng, 12.0, 8f64.to_radians());
-        let sim = simulate(&scene, &scanner(name), &pose, &SimOptions::default(), i as u64).unwrap();
+        let sim = simulate(
+            &scene,
+            &scanner(name),
+            &pose,
+            &SimOptions::default(),
+            i as u64,
+        )
+        .unwrap();
         let ex = trunkline::trunk::extract(&sim.scan, &params).unwrap();
-        let r = reloc.locate(&landmarks_from_scan(&sim.scan, &ex.trunks)).unwrap();
-        assert!(!r.is_confident(), "scan {i}: {:?} {:?}", r.runner_up, r.inliers());
+        let r = reloc
+            .locate(&landmarks_from_scan(&sim.scan, &ex.trunks))
+            .unwrap();
+        assert!(
+            !r.is_confident(),
+            "scan {i}: {:?} {:?}",
+            r.runner_up,
+            r.inliers()
+        );
         ambiguous += r.ambiguous as usize;
         if r.ambiguous {
             let u = r.runner_up.unwrap();
@@ -238,15 +280,25 @@ fn too_few_trunks_and_empty_map_are_degenerate() {
     let qs = cached("nodding");
     let reloc = Relocator::new(&map_with(0.0, 0.0, 1), RelocateParams::default()).unwrap();
     let r = reloc.locate(&qs[0].landmarks[..2]).unwrap();
-    assert_eq!(r.degeneracy, Some(RelocateDegeneracy::TooFewTrunks { found: 2 }));
+    assert_eq!(
+        r.degeneracy,
+        Some(RelocateDegeneracy::TooFewTrunks { found: 2 })
+    );
     let empty = Relocator::new(&[], RelocateParams::default()).unwrap();
     let r = empty.locate(&qs[0].landmarks).unwrap();
     assert_eq!(r.degeneracy, Some(RelocateDegeneracy::EmptyMap));
     // A scan far outside the map: no confident pose.
     let far: Vec<MapTree> = map_with(0.0, 0.0, 1)
         .iter()
-        .map(|t| MapTree { x_m: t.y_m * 1.7 + 3.0, y_m: -t.x_m * 0.6, ..*t })
+        .map(|t| MapTree {
+            x_m: t.y_m * 1.7 + 3.0,
+            y_m: -t.x_m * 0.6,
+            ..*t
+        })
         .collect();
-    let r = Relocator::new(&far, RelocateParams::default()).unwrap().locate(&qs[0].landmarks).unwrap();
+    let r = Relocator::new(&far, RelocateParams::default())
+        .unwrap()
+        .locate(&qs[0].landmarks)
+        .unwrap();
     assert!(!r.is_confident(), "{:?}", r.inliers());
 }

@@ -5,6 +5,7 @@ mod common;
 mod crown;
 mod extract;
 mod info;
+mod locate;
 mod odometry;
 mod register;
 mod report;
@@ -40,6 +41,8 @@ enum Command {
     Register(register::RegisterArgs),
     /// Trajectory (TUM) from trunk landmarks over a sequence of scans.
     Odometry(odometry::OdometryArgs),
+    /// Where a scan stands in a tree map (inventory or odometry map), no prior pose.
+    Locate(locate::LocateArgs),
 }
 
 /// Runs the command line; returns the process exit code (0 ok, 2 error).
@@ -54,6 +57,7 @@ pub fn main() -> i32 {
         Command::Branch(args) => branch::run(args),
         Command::Register(a) => register::run(a),
         Command::Odometry(a) => odometry::run(a),
+        Command::Locate(a) => locate::run(a),
     };
     match result {
         Ok(()) => 0,

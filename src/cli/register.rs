@@ -167,7 +167,7 @@ impl Iterator for ScanSequence {
 }
 
 /// Reads scan `index` of `path` (0 for LAS/LAZ).
-fn read_one(path: &Path, index: usize, input: &ScanInput, topics: &[String]) -> Result<Scan> {
+pub fn read_one(path: &Path, index: usize, input: &ScanInput, topics: &[String]) -> Result<Scan> {
     let mut seq = ScanSequence::new(&[path.to_path_buf()], input, topics);
     let skip = if is_mcap(path) { index } else { 0 };
     match seq.nth(skip) {

@@ -23,5 +23,6 @@ pub use self::las::{
 pub mod foxglove;
 pub mod mcap;
 pub mod pointcloud2;
+pub mod tree_map;
 
 pub(crate) use trunkline_core::{geometry, scan, trunk, Error, Result};
