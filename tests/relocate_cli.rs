@@ -148,3 +148,107 @@ fn locate_finds_the_pose_in_an_inventory_and_says_when_it_cannot() {
         (Some(true), Some(false))
     );
 }
+
+/// `odometry --relocate-map` reports the trajectory in the map's coordinates, and the
+/// JSON map `odometry --map` writes serves as a map for `locate`.
+#[test]
+fn odometry_starts_on_the_map_and_its_map_locates_scans() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = stand_scene(SceneKind::Normal, 1.0, 77).unwrap();
+    let map_csv = {
+        let noise = InventoryNoise {
+            position_sigma_m: 0.03,
+            offset_m: OFFSET,
+            ..InventoryNoise::default()
+        };
+        let (trees, _) = inventory(&scene, &noise, 4);
+        let mut csv = String::from("x,y,dbh_m\n");
+        for t in &trees {
+            writeln!(csv, "{:.3},{:.3},{:.3}", t.x_m, t.y_m, t.dbh_m.unwrap()).unwrap();
+        }
+        csv
+    };
+    std::fs::write(d.join("map.csv"), map_csv).unwrap();
+    let nod = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
+    let mut truth = Vec::new();
+    for k in 0..3 {
+        let x = 10.0 + 0.6 * k as f64;
+        let pose =
+            trunkline::sim::pose_on_ground(&scene, x, -7.0, 0.3 + 0.05 * k as f64, 0.02, -0.03);
+        let s = simulate(&scene, &nod, &pose, &SimOptions::default(), 10 + k).unwrap();
+        write_las(&d.join(format!("seq_{k}.las")), &s.scan).unwrap();
+        truth.push(pose);
+    }
+    let o = trunkline(
+        &[
+            "odometry",
+            "seq_0.las",
+            "seq_1.las",
+            "seq_2.las",
+            "-o",
+            "traj.tum",
+            "--map",
+            "odo.json",
+            "--relocate-map",
+            "map.csv",
+        ],
+        d,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && err.contains("placed in the map"),
+        "{err}"
+    );
+    let tum = std::fs::read_to_string(d.join("traj.tum")).unwrap();
+    let rows: Vec<Vec<f64>> = tum
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 3);
+    for (r, p) in rows.iter().zip(&truth) {
+        let t = p.translation.vector;
+        let e = (r[1] - OFFSET[0] - t.x).hypot(r[2] - OFFSET[1] - t.y);
+        assert!(e < 0.1, "{e} m: {r:?} vs {t:?}");
+    }
+    // The odometry map (first scan's frame) locates the last scan where odometry put it.
+    let o = trunkline(
+        &[
+            "odometry",
+            "seq_0.las",
+            "seq_1.las",
+            "seq_2.las",
+            "-o",
+            "plain.tum",
+            "--map",
+            "odo.json",
+        ],
+        d,
+    );
+    assert!(o.status.success());
+    let o = trunkline(
+        &[
+            "locate",
+            "seq_2.las",
+            "--map",
+            "odo.json",
+            "--format",
+            "json",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let plain = std::fs::read_to_string(d.join("plain.tum")).unwrap();
+    let last: Vec<f64> = plain
+        .lines()
+        .last()
+        .unwrap()
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(v["confident"], true, "{v}");
+    let e = (v["x"].as_f64().unwrap() - last[1]).hypot(v["y"].as_f64().unwrap() - last[2]);
+    assert!(e < 0.05, "{e} m: {v} vs {last:?}");
+}

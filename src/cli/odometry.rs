@@ -5,10 +5,12 @@ use super::common::ScanInput;
 use super::extract::PipelineArgs;
 use super::register::{load_register_params, origin_shift, scan_landmarks, ScanSequence};
 use anyhow::{Context, Result};
+use nalgebra::Isometry3;
 use std::io::Write;
 use std::path::PathBuf;
 use trunkline::io::write_atomic;
 use trunkline::localize::odometry::PoseSource;
+use trunkline::localize::relocate::Relocator;
 use trunkline::localize::{Odometry, OdometryParams};
 
 /// Track the sensor through a sequence of scans from their trunk landmarks.
@@ -27,6 +29,14 @@ pub struct OdometryArgs {
     /// Also write the landmark map (JSON, first scan's frame).
     #[arg(long, value_name = "FILE.json")]
     pub map: Option<PathBuf>,
+    /// Start on a known tree map (inventory CSV or an earlier `--map` JSON): the first scans
+    /// are located in it (`trunkline locate`) until one is confident, and the whole
+    /// trajectory is reported in the map's coordinates.
+    #[arg(long, value_name = "MAP")]
+    pub relocate_map: Option<PathBuf>,
+    /// Relocalisation parameters for `--relocate-map` (TOML, as for `locate`).
+    #[arg(long, value_name = "FILE", requires = "relocate_map")]
+    pub relocate_params: Option<PathBuf>,
     /// Scan to scan only (no scan-to-map refinement).
     #[arg(long)]
     pub no_map: bool,
@@ -57,29 +67,64 @@ pub fn run(args: OdometryArgs) -> Result<()> {
     };
     op.use_map = !args.no_map;
     let mut odo = Odometry::new(op)?;
+    let reloc = match &args.relocate_map {
+        Some(path) => {
+            let rp = super::locate::load_relocate_params(args.relocate_params.as_deref())?;
+            let map = super::locate::load_map(path)?;
+            Some(Relocator::new(&map.trees, rp).with_context(|| format!("{}", path.display()))?)
+        }
+        None => None,
+    };
+    // map_from_file: from the first scan's file coordinates into the map's, once placed.
+    let mut map_from_first: Option<Isometry3<f64>> = None;
     let mut file_from_first = None;
-    let mut lines = Vec::new();
+    let mut steps = Vec::new();
     let mut counts = [0usize; 4];
     for item in ScanSequence::new(&args.files, &args.input, &args.topics) {
         let (t, scan) = item?;
         let index = odo.trajectory().len();
         let landmarks = scan_landmarks(&scan, &params).with_context(|| format!("scan {index}"))?;
-        let step = odo.push(t, landmarks)?;
+        let step = odo.push(t, landmarks.clone())?;
+        let first = *file_from_first.get_or_insert_with(|| origin_shift(&scan));
+        if let (Some(r), None) = (&reloc, map_from_first) {
+            let found = r.locate(&landmarks)?;
+            if found.is_confident() {
+                // map_from_sensor · (first_file_from_sensor)⁻¹
+                let first_from_sensor = first * step.world_from_scan;
+                map_from_first = Some(found.map_from_scan * first_from_sensor.inverse());
+                eprintln!(
+                    "trunkline: scan {index} placed in the map ({} trunks agree)",
+                    found.inliers()
+                );
+            } else {
+                super::locate::warn_doubtful(&found);
+            }
+        }
         counts[match step.source {
             PoseSource::First => 0,
             PoseSource::ScanToMap => 1,
             PoseSource::ScanToScan => 2,
             PoseSource::ConstantVelocity => 3,
         }] += 1;
-        // Report poses in the first scan's file coordinates.
-        let first = *file_from_first.get_or_insert_with(|| origin_shift(&scan));
+        // Report poses in the first scan's file coordinates (the map's, once placed).
         let mut shown = step.clone();
         shown.world_from_scan = first * step.world_from_scan * origin_shift(&scan).inverse();
-        lines.push(shown.tum_line());
+        steps.push(shown);
     }
+    if let Some(m) = map_from_first {
+        for s in &mut steps {
+            s.world_from_scan = m * s.world_from_scan;
+        }
+    } else if let Some(path) = &args.relocate_map {
+        eprintln!(
+            "trunkline: warning: no scan could be placed in {}; poses are in the first scan's frame",
+            path.display()
+        );
+    }
+    let lines: Vec<String> = steps.iter().map(|s| s.tum_line()).collect();
     eprintln!(
         "trunkline: {} scans: {} scan-to-map, {} scan-to-scan only, {} constant velocity (not enough structure)",
-        lines.len(),
+        steps.len(),
         counts[1],
         counts[2],
         counts[3]
