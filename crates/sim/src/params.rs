@@ -182,7 +182,7 @@ impl SceneParams {
             0.0,
             20.0,
         )?;
-        finite_in("max_tree_distance_m", self.max_tree_distance_m, 1.0, 200.0)?;
+        finite_in("max_tree_distance_m", self.max_tree_distance_m, 1.0, 500.0)?;
         finite_in(
             "clear_radius_m",
             self.clear_radius_m,

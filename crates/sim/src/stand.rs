@@ -41,7 +41,8 @@ pub fn plantation_scene(radius_m: f64, spacing_m: f64, jitter_m: f64, seed: u64)
     });
     scene.seed = seed;
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    let jitter = Normal::new(0.0, jitter_m.max(0.0)).map_err(|e| crate::Error::Input(e.to_string()))?;
+    let jitter =
+        Normal::new(0.0, jitter_m.max(0.0)).map_err(|e| crate::Error::Input(e.to_string()))?;
     let n = (radius_m / spacing_m).ceil() as i64;
     for i in -n..=n {
         for j in -n..=n {
@@ -53,7 +54,14 @@ pub fn plantation_scene(radius_m: f64, spacing_m: f64, jitter_m: f64, seed: u64)
             }
             let r = rng.random_range(0.10..0.14);
             let base = Vec3::new(x, y, 0.0);
-            let top = base + Vec3::new(rng.random_range(-0.05..0.05), rng.random_range(-0.05..0.05), 1.0).normalize() * 10.0;
+            let top = base
+                + Vec3::new(
+                    rng.random_range(-0.05..0.05),
+                    rng.random_range(-0.05..0.05),
+                    1.0,
+                )
+                .normalize()
+                    * 10.0;
             let piece = TreePiece {
                 role: PieceRole::Trunk,
                 bottom_m: base,
@@ -113,7 +121,11 @@ pub fn tree_positions(scene: &Scene, breast_height_m: f64) -> Vec<(Vec3, f64)> {
 
 /// An inventory of `scene` (tree order kept, phantoms appended) and, per row, the tree it
 /// stands for (`None` for a phantom).
-pub fn inventory(scene: &Scene, noise: &InventoryNoise, seed: u64) -> (Vec<MapTree>, Vec<Option<u32>>) {
+pub fn inventory(
+    scene: &Scene,
+    noise: &InventoryNoise,
+    seed: u64,
+) -> (Vec<MapTree>, Vec<Option<u32>>) {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
     let pos = Normal::new(0.0, noise.position_sigma_m.max(0.0)).expect("finite σ");
     let dbh = Normal::new(0.0, noise.dbh_sigma_m.max(0.0)).expect("finite σ");
@@ -155,7 +167,12 @@ pub fn inventory(scene: &Scene, noise: &InventoryNoise, seed: u64) -> (Vec<MapTr
 /// A sensor pose inside the stand: uniform in the disc of `radius_m`, at least
 /// [`MIN_CLEARANCE_M`] from any trunk, any heading, roll and pitch uniform in
 /// `±max_tilt_rad`.
-pub fn query_pose<R: Rng>(scene: &Scene, rng: &mut R, radius_m: f64, max_tilt_rad: f64) -> Isometry3<f64> {
+pub fn query_pose<R: Rng>(
+    scene: &Scene,
+    rng: &mut R,
+    radius_m: f64,
+    max_tilt_rad: f64,
+) -> Isometry3<f64> {
     let (mut x, mut y) = (0.0, 0.0);
     for _ in 0..200 {
         let r = radius_m * rng.random_range(0.0f64..1.0).sqrt();
@@ -198,7 +215,10 @@ mod tests {
         let kept = ids.iter().filter(|i| i.is_some()).count();
         let frac = kept as f64 / truth.len() as f64;
         assert!((frac - 0.8).abs() < 0.08, "{frac}");
-        assert_eq!(rows.len() - kept, (0.05 * truth.len() as f64).round() as usize);
+        assert_eq!(
+            rows.len() - kept,
+            (0.05 * truth.len() as f64).round() as usize
+        );
         let err: Vec<f64> = rows
             .iter()
             .zip(&ids)

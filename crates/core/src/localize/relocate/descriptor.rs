@@ -81,12 +81,13 @@ pub fn triangles(
     (out, false)
 }
 
-/// The map's triangles hashed by binned sorted sides.
+/// The map's triangles hashed by binned sorted sides: stored sorted by bin, then by
+/// shortest side, so a bin is one contiguous run scanned in order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TriangleIndex {
-    /// The triangles.
+    /// The triangles, by bin.
     pub triangles: Vec<Triangle>,
-    bins: HashMap<[u16; 3], Vec<u32>>,
+    bins: HashMap<[u16; 3], (u32, u32)>,
     bin_m: f64,
 }
 
@@ -112,12 +113,18 @@ const PERMUTATIONS: [[usize; 3]; 6] = [
 
 impl TriangleIndex {
     /// Hashes `triangles` by sides binned by `bin_m`.
-    pub fn new(triangles: Vec<Triangle>, bin_m: f64) -> Self {
-        let mut bins: HashMap<[u16; 3], Vec<u32>> = HashMap::new();
+    pub fn new(mut triangles: Vec<Triangle>, bin_m: f64) -> Self {
+        let key = |t: &Triangle| t.sides_m.map(|s| bin(s, bin_m));
+        triangles.sort_by(|a, b| {
+            key(a)
+                .cmp(&key(b))
+                .then(a.sides_m[0].total_cmp(&b.sides_m[0]))
+                .then(a.v.cmp(&b.v))
+        });
+        let mut bins: HashMap<[u16; 3], (u32, u32)> = HashMap::new();
         for (i, t) in triangles.iter().enumerate() {
-            bins.entry(t.sides_m.map(|s| bin(s, bin_m)))
-                .or_default()
-                .push(i as u32);
+            let e = bins.entry(key(t)).or_insert((i as u32, i as u32));
+            e.1 = i as u32 + 1;
         }
         TriangleIndex {
             triangles,
@@ -152,11 +159,19 @@ impl TriangleIndex {
         for b0 in lo[0]..=hi[0] {
             for b1 in lo[1].max(b0)..=hi[1] {
                 for b2 in lo[2].max(b1)..=hi[2] {
-                    let Some(list) = self.bins.get(&[b0, b1, b2]) else {
+                    let Some(&(start, end)) = self.bins.get(&[b0, b1, b2]) else {
                         continue;
                     };
-                    for &ti in list {
-                        let m = &self.triangles[ti as usize];
+                    let run = &self.triangles[start as usize..end as usize];
+                    let first = run.partition_point(|m| m.sides_m[0] < q.sides_m[0] - tol_m);
+                    for m in &run[first..] {
+                        if m.sides_m[0] > q.sides_m[0] + tol_m {
+                            break;
+                        }
+                        // Sorted sides within the tolerance: necessary for any order.
+                        if (1..3).any(|k| (q.sides_m[k] - m.sides_m[k]).abs() > tol_m) {
+                            continue;
+                        }
                         for (pi, perm) in PERMUTATIONS.iter().enumerate() {
                             let flips = pi >= 3;
                             if (m.ccw != q.ccw) != flips {

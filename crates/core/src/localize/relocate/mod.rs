@@ -259,14 +259,15 @@ impl Relocator {
     fn vote(&self, map: &TreeMap, q: &Query) -> Votes {
         let p = &self.params;
         let mut votes = Votes::new(p.vote_bin_m, p.vote_bin_deg.to_radians());
+        let scan_radii: Vec<f64> = q.scan.landmarks.iter().map(|l| l.radius_m).collect();
         let accept = |qi: u32, mi: u32| {
-            radius_ok(
-                map.trees[mi as usize].radius_m,
-                q.scan.landmarks[qi as usize].radius_m,
-                p,
-            )
+            let r = map.radii_m[mi as usize];
+            radius_ok((!r.is_nan()).then_some(r), scan_radii[qi as usize], p)
         };
-        for t in &q.triangles {
+        let n = q.triangles.len().min(p.max_query_triangles);
+        let stride = q.triangles.len() as f64 / n.max(1) as f64;
+        for i in 0..n {
+            let t = &q.triangles[(i as f64 * stride) as usize];
             if votes.cast >= p.max_votes {
                 break;
             }

@@ -36,6 +36,9 @@ pub struct RelocateParams {
     pub max_candidates: usize,
     /// Scan trunks used per query, nearest to the sensor first (budget). Default 40.
     pub max_query_trunks: usize,
+    /// Scan triangles looked up per query, evenly spread over all of them (budget: the
+    /// query's time is about proportional to it). Default 500.
+    pub max_query_triangles: usize,
     /// Most map triangles matched per query before the vote stops (budget). Default
     /// 2 000 000.
     pub max_votes: usize,
@@ -81,6 +84,7 @@ impl Default for RelocateParams {
             vote_bin_deg: 4.0,
             max_candidates: 8,
             max_query_trunks: 40,
+            max_query_triangles: 500,
             max_votes: 2_000_000,
             max_map_triangles: 20_000_000,
             candidate_radius_m: 1.5,
@@ -111,6 +115,12 @@ impl Validate for RelocateParams {
         f("vote_bin_deg", self.vote_bin_deg, 0.1, 90.0)?;
         f("max_candidates", self.max_candidates as f64, 1.0, 1000.0)?;
         f("max_query_trunks", self.max_query_trunks as f64, 3.0, 500.0)?;
+        f(
+            "max_query_triangles",
+            self.max_query_triangles as f64,
+            1.0,
+            1e6,
+        )?;
         f("max_votes", self.max_votes as f64, 1.0, 1e9)?;
         f("max_map_triangles", self.max_map_triangles as f64, 1.0, 2e8)?;
         f("candidate_radius_m", self.candidate_radius_m, 0.01, 20.0)?;

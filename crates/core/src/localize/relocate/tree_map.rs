@@ -139,6 +139,8 @@ pub struct TreeMap {
     pub trees: Vec<LocalTree>,
     /// Positions (breast height, local XY), by tree.
     pub positions_m: Vec<Vector2<f64>>,
+    /// Radii by tree, NaN where unknown (compact, for the vote's radius test).
+    pub radii_m: Vec<f64>,
     /// Neighbour grid over `positions_m`.
     pub grid: Grid,
     /// Whether any tree has a ground elevation.
@@ -229,6 +231,7 @@ impl TreeMap {
         }
         let positions_m: Vec<Vector2<f64>> = out.iter().map(|t| t.position_m).collect();
         let grid = Grid::new(&positions_m, grid_cell_m.max(0.5));
+        let radii_m = out.iter().map(|t| t.radius_m.unwrap_or(f64::NAN)).collect();
         let map_from_local =
             Isometry3::from_parts(Translation3::from(origin), local_from_shifted.inverse());
         Ok(TreeMap {
@@ -237,6 +240,7 @@ impl TreeMap {
             has_axes,
             trees: out,
             positions_m,
+            radii_m,
             grid,
         })
     }

@@ -47,6 +47,34 @@ pub fn fit_pose2(from: &[Vector2<f64>], to: &[Vector2<f64>]) -> Option<Pose2> {
     })
 }
 
+/// A fast hasher for the integer bin keys (the multiply-rotate of rustc's FxHash): the
+/// vote does one hash-map update per triangle match.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FxHasher(u64);
+
+impl std::hash::Hasher for FxHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_i64(&mut self, v: i64) {
+        self.write_u64(v as u64);
+    }
+}
+
+/// [`FxHasher`] as a `BuildHasher`.
+pub type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
+
+/// Bins (by their own votes) whose neighbourhoods are summed, per candidate asked for.
+const NEIGHBOURHOODS_PER_CANDIDATE: usize = 32;
+
 #[derive(Debug, Clone, Copy, Default)]
 struct Bin {
     votes: u32,
@@ -60,7 +88,7 @@ pub struct Votes {
     bin_m: f64,
     bin_rad: f64,
     headings: i64,
-    bins: HashMap<(i64, i64, i64), Bin>,
+    bins: HashMap<(i64, i64, i64), Bin, FxBuild>,
     /// Votes cast.
     pub cast: usize,
 }
@@ -82,7 +110,7 @@ impl Votes {
             bin_m,
             bin_rad: TAU / headings as f64,
             headings,
-            bins: HashMap::new(),
+            bins: HashMap::default(),
             cast: 0,
         }
     }
@@ -125,10 +153,19 @@ impl Votes {
     /// The `k` best neighbourhoods, each at least `min_sep_m` or `min_sep_rad` from the
     /// better ones, best first (ties in bin order, so the result is deterministic).
     pub fn best(&self, k: usize, min_sep_m: f64, min_sep_rad: f64) -> Vec<CandidatePose> {
-        let mut scored: Vec<((i64, i64, i64), Bin)> = self
-            .bins
-            .keys()
-            .map(|&key| (key, self.neighbourhood(key)))
+        // Only the bins with the most votes of their own can head the best
+        // neighbourhoods: summing the neighbourhood of every bin would cost 27 look-ups
+        // per vote.
+        let mut own: Vec<((i64, i64, i64), u32)> =
+            self.bins.iter().map(|(&k, b)| (k, b.votes)).collect();
+        let keep = (k * NEIGHBOURHOODS_PER_CANDIDATE).min(own.len());
+        if keep < own.len() {
+            own.select_nth_unstable_by(keep, |a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+            own.truncate(keep);
+        }
+        let mut scored: Vec<((i64, i64, i64), Bin)> = own
+            .into_iter()
+            .map(|(key, _)| (key, self.neighbourhood(key)))
             .collect();
         scored.sort_by(|a, b| b.1.votes.cmp(&a.1.votes).then(a.0.cmp(&b.0)));
         let mut out: Vec<CandidatePose> = Vec::new();
