@@ -252,3 +252,60 @@ fn odometry_starts_on_the_map_and_its_map_locates_scans() {
     let e = (v["x"].as_f64().unwrap() - last[1]).hypot(v["y"].as_f64().unwrap() - last[2]);
     assert!(e < 0.05, "{e} m: {v} vs {last:?}");
 }
+
+/// Writes inputs for timing `trunkline locate` as a whole process (`--ignored`, directory
+/// in `RELOCATE_DEMO_DIR`): scans of both scanners in a 1 ha stand and its inventory, and
+/// the same for a 16 ha stand.
+#[test]
+#[ignore]
+fn write_timing_inputs() {
+    let dir = std::path::PathBuf::from(
+        std::env::var("RELOCATE_DEMO_DIR").unwrap_or("/tmp/relocate_demo".into()),
+    );
+    std::fs::create_dir_all(&dir).unwrap();
+    for ha in [1.0, 16.0] {
+        let scene = stand_scene(SceneKind::Normal, ha, 77).unwrap();
+        let noise = InventoryNoise {
+            missing_fraction: 0.05,
+            position_sigma_m: 0.05,
+            dbh_sigma_m: 0.02,
+            offset_m: OFFSET,
+            with_z: true,
+            ..InventoryNoise::default()
+        };
+        let (trees, _) = inventory(&scene, &noise, 2);
+        let mut csv = String::from("x,y,z,dbh_m\n");
+        for t in &trees {
+            writeln!(
+                csv,
+                "{:.3},{:.3},{:.2},{:.3}",
+                t.x_m,
+                t.y_m,
+                t.z_m.unwrap(),
+                t.dbh_m.unwrap()
+            )
+            .unwrap();
+        }
+        std::fs::write(dir.join(format!("map_{ha}ha.csv")), csv).unwrap();
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        for k in 0..if ha > 1.0 { 2 } else { 4 } {
+            let pose = query_pose(&scene, &mut rng, 40.0, 8f64.to_radians());
+            for (name, sensor) in [
+                ("nodding", Sensor::Nodding(NoddingSensor::hokuyo_utm30lx())),
+                (
+                    "os1",
+                    Sensor::Spinning(trunkline::scan::SpinningSensor::os1_64()),
+                ),
+            ] {
+                let s = simulate(&scene, &sensor, &pose, &SimOptions::default(), k).unwrap();
+                write_las(&dir.join(format!("{name}_{ha}ha_{k}.las")), &s.scan).unwrap();
+            }
+            let t = pose.translation.vector;
+            eprintln!(
+                "{ha} ha scan {k}: x {:.3} y {:.3}",
+                t.x + OFFSET[0],
+                t.y + OFFSET[1]
+            );
+        }
+    }
+}

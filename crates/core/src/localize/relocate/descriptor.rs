@@ -113,19 +113,21 @@ const PERMUTATIONS: [[usize; 3]; 6] = [
 
 impl TriangleIndex {
     /// Hashes `triangles` by sides binned by `bin_m`.
-    pub fn new(mut triangles: Vec<Triangle>, bin_m: f64) -> Self {
+    pub fn new(triangles: Vec<Triangle>, bin_m: f64) -> Self {
         let key = |t: &Triangle| t.sides_m.map(|s| bin(s, bin_m));
-        triangles.sort_by(|a, b| {
-            key(a)
-                .cmp(&key(b))
-                .then(a.sides_m[0].total_cmp(&b.sides_m[0]))
-                .then(a.v.cmp(&b.v))
+        let mut keyed: Vec<([u16; 3], Triangle)> =
+            triangles.into_iter().map(|t| (key(&t), t)).collect();
+        keyed.sort_unstable_by(|a, b| {
+            a.0.cmp(&b.0)
+                .then(a.1.sides_m[0].total_cmp(&b.1.sides_m[0]))
+                .then(a.1.v.cmp(&b.1.v))
         });
         let mut bins: HashMap<[u16; 3], (u32, u32)> = HashMap::new();
-        for (i, t) in triangles.iter().enumerate() {
-            let e = bins.entry(key(t)).or_insert((i as u32, i as u32));
+        for (i, (k, _)) in keyed.iter().enumerate() {
+            let e = bins.entry(*k).or_insert((i as u32, i as u32));
             e.1 = i as u32 + 1;
         }
+        let triangles: Vec<Triangle> = keyed.into_iter().map(|(_, t)| t).collect();
         TriangleIndex {
             triangles,
             bins,
