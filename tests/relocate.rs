@@ -93,6 +93,8 @@ struct Tally {
     ms: f64,
     max_runner_share: f64,
     min_inliers: usize,
+    max_heading_std_deg: f64,
+    max_position_std_m: f64,
 }
 
 fn errors(r: &Relocation, truth: &Isometry3<f64>) -> (f64, f64) {
@@ -127,6 +129,8 @@ fn evaluate(qs: &[Query], map: &[MapTree], offset: [f64; 2]) -> Tally {
                 .runner_up
                 .map_or(0.0, |u| u.inliers as f64 / r.inliers() as f64);
             t.max_runner_share = t.max_runner_share.max(share);
+            t.max_heading_std_deg = t.max_heading_std_deg.max(r.heading_std_deg);
+            t.max_position_std_m = t.max_position_std_m.max(r.position_std_m);
             t.min_inliers = if t.ok == 1 {
                 r.inliers()
             } else {
@@ -171,9 +175,9 @@ fn table() {
             for missing in [0.0, 0.05, 0.2] {
                 let t = evaluate(qs, &map_with(sigma, missing, 5), [0.0; 2]);
                 eprintln!(
-                    "{name} σ {:>3.0} cm missing {:>2.0} %: ok {}/{} wrong {} ambiguous {} degenerate {} | max err {:.3} m {:.2}° | fewest inliers {} runner-up share ≤ {:.2} | {:.1} ms",
+                    "{name} σ {:>3.0} cm missing {:>2.0} %: ok {}/{} wrong {} ambiguous {} degenerate {} | max err {:.3} m {:.2}° | fewest inliers {} runner-up share ≤ {:.2} σ ≤ {:.3}° {:.3} m | {:.1} ms",
                     sigma * 100.0, missing * 100.0, t.ok, t.n, t.wrong, t.ambiguous, t.degenerate,
-                    t.max_pos_err_m, t.max_heading_err_deg, t.min_inliers, t.max_runner_share, t.ms
+                    t.max_pos_err_m, t.max_heading_err_deg, t.min_inliers, t.max_runner_share, t.max_heading_std_deg, t.max_position_std_m, t.ms
                 );
             }
         }
@@ -301,4 +305,33 @@ fn too_few_trunks_and_empty_map_are_degenerate() {
         .locate(&qs[0].landmarks)
         .unwrap();
     assert!(!r.is_confident(), "{:?}", r.inliers());
+}
+
+/// Few trunks (the nearest k of each scan) and a noisier map: fewer answers, but no
+/// confident wrong one.
+#[test]
+fn few_trunks_or_a_noisy_map_never_give_a_confident_wrong_pose() {
+    let report = std::env::var_os("RELOCATE_TRACE").is_some();
+    for name in ["nodding", "os1"] {
+        let qs = cached(name);
+        for (k, sigma) in [(4, 0.05), (6, 0.05), (8, 0.05), (12, 0.05), (1000, 0.2)] {
+            let sub: Vec<Query> = qs
+                .iter()
+                .map(|q| {
+                    let mut l = q.landmarks.clone();
+                    l.sort_by(|a, b| a.bottom_m.xy().norm().total_cmp(&b.bottom_m.xy().norm()));
+                    l.truncate(k);
+                    Query {
+                        landmarks: l,
+                        truth: q.truth,
+                    }
+                })
+                .collect();
+            let t = evaluate(&sub, &map_with(sigma, 0.05, 6), [0.0; 2]);
+            if report {
+                eprintln!("{name} nearest {k} trunks, σ {sigma} m: {t:?}");
+            }
+            assert_eq!(t.wrong, 0, "{name} nearest {k}, σ {sigma}: {t:?}");
+        }
+    }
 }

@@ -72,6 +72,10 @@ pub struct LocateRecord {
     pub inliers: usize,
     /// RMS residual of the inliers, metres.
     pub rms_m: f64,
+    /// Heading standard deviation from the refinement, degrees (null when unknown).
+    pub heading_std_deg: Option<f64>,
+    /// Horizontal position standard deviation from the refinement, metres.
+    pub position_std_m: Option<f64>,
     /// Votes for the winning pose.
     pub votes: u32,
     /// The best different pose, if any was verified.
@@ -169,6 +173,8 @@ pub fn run(args: LocateArgs) -> Result<()> {
         matches: r.matches.clone(),
         inliers: r.inliers(),
         rms_m: r.rms_m,
+        heading_std_deg: Some(r.heading_std_deg).filter(|v| v.is_finite()),
+        position_std_m: Some(r.position_std_m).filter(|v| v.is_finite()),
         votes: r.votes,
         runner_up: r.runner_up,
         ambiguous: r.ambiguous,

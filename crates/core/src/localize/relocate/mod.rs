@@ -232,6 +232,9 @@ impl Relocator {
                 heading_deg: heading(&iso).to_degrees(),
             }
         });
+        let (heading_std_deg, position_std_m) = best
+            .std
+            .map_or((f64::INFINITY, f64::INFINITY), |(h, x)| (h.to_degrees(), x));
         let ambiguous = runner_up
             .is_some_and(|r| r.inliers >= 3 && r.inliers as f64 >= p.ambiguity_ratio * n as f64);
         Ok(Relocation {
@@ -249,8 +252,20 @@ impl Relocator {
             votes: *best_votes,
             runner_up,
             ambiguous,
-            degeneracy: (n < p.min_inliers)
-                .then_some(RelocateDegeneracy::TooFewInliers { found: n }),
+            heading_std_deg,
+            position_std_m,
+            degeneracy: if n < p.min_inliers {
+                Some(RelocateDegeneracy::TooFewInliers { found: n })
+            } else if heading_std_deg > p.max_heading_std_deg
+                || position_std_m > p.max_position_std_m
+            {
+                Some(RelocateDegeneracy::WeaklyConstrained {
+                    heading_std_deg,
+                    position_std_m,
+                })
+            } else {
+                None
+            },
             candidates_verified: cands.len(),
             votes_cast: votes.cast,
         })

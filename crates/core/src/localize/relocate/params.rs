@@ -61,6 +61,12 @@ pub struct RelocateParams {
     pub max_clique_steps: usize,
     /// Fewest inliers for a confident pose. Default 6.
     pub min_inliers: usize,
+    /// Largest heading standard deviation of a confident pose, degrees (from the
+    /// refinement's information, scaled by the residuals). Default 0.25 (4 σ = 1°).
+    pub max_heading_std_deg: f64,
+    /// Largest horizontal position standard deviation of a confident pose, metres.
+    /// Default 0.05 (4 σ = 0.2 m).
+    pub max_position_std_m: f64,
     /// Two poses differing by more than this are different answers, metres. Default 1.
     pub distinct_distance_m: f64,
     /// … or by more than this heading, degrees. Default 5.
@@ -93,6 +99,8 @@ impl Default for RelocateParams {
             pair_distance_tol_m: 0.4,
             max_clique_steps: 100_000,
             min_inliers: 6,
+            max_heading_std_deg: 0.25,
+            max_position_std_m: 0.05,
             distinct_distance_m: 1.0,
             distinct_heading_deg: 5.0,
             ambiguity_ratio: 0.6,
@@ -129,6 +137,8 @@ impl Validate for RelocateParams {
         f("pair_distance_tol_m", self.pair_distance_tol_m, 1e-3, 5.0)?;
         f("max_clique_steps", self.max_clique_steps as f64, 1.0, 1e8)?;
         f("min_inliers", self.min_inliers as f64, 3.0, 1e5)?;
+        f("max_heading_std_deg", self.max_heading_std_deg, 1e-4, 180.0)?;
+        f("max_position_std_m", self.max_position_std_m, 1e-5, 100.0)?;
         f("distinct_distance_m", self.distinct_distance_m, 1e-3, 1e3)?;
         f(
             "distinct_heading_deg",

@@ -3,7 +3,7 @@
 use nalgebra::Isometry3;
 
 /// Why a query gave no pose.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 #[serde(rename_all = "snake_case", tag = "reason")]
 pub enum RelocateDegeneracy {
     /// The map holds no trees.
@@ -20,6 +20,13 @@ pub enum RelocateDegeneracy {
         /// Inliers of the best pose.
         found: usize,
     },
+    /// The inliers fix the heading or the position too loosely (few or clustered trunks).
+    WeaklyConstrained {
+        /// Heading standard deviation, degrees (∞ when singular).
+        heading_std_deg: f64,
+        /// Horizontal position standard deviation, metres (∞ when singular).
+        position_std_m: f64,
+    },
 }
 
 impl std::fmt::Display for RelocateDegeneracy {
@@ -35,6 +42,14 @@ impl std::fmt::Display for RelocateDegeneracy {
             RelocateDegeneracy::TooFewInliers { found } => {
                 write!(f, "the best pose explains only {found} trunk(s)")
             }
+            RelocateDegeneracy::WeaklyConstrained {
+                heading_std_deg,
+                position_std_m,
+            } => write!(
+                f,
+                "the matched trunks fix the pose too loosely (σ heading {heading_std_deg:.2}°, σ position {:.0} mm)",
+                position_std_m * 1e3
+            ),
         }
     }
 }
@@ -72,6 +87,10 @@ pub struct Relocation {
     pub matches: Vec<RelocateMatch>,
     /// RMS of the inlier residuals, metres.
     pub rms_m: f64,
+    /// Standard deviation of the heading, degrees (∞ when unknown).
+    pub heading_std_deg: f64,
+    /// Standard deviation of the horizontal position, metres (∞ when unknown).
+    pub position_std_m: f64,
     /// Votes of the winning candidate's bin neighbourhood.
     pub votes: u32,
     /// The best different pose ([`super::RelocateParams::distinct_distance_m`]).
@@ -95,6 +114,8 @@ impl Relocation {
             map_from_scan: Isometry3::identity(),
             matches: Vec::new(),
             rms_m: 0.0,
+            heading_std_deg: f64::INFINITY,
+            position_std_m: f64::INFINITY,
             votes: 0,
             runner_up: None,
             ambiguous: false,

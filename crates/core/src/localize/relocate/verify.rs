@@ -10,7 +10,7 @@ use super::super::associate::{compatibility_graph, Candidate};
 use super::super::clique::max_clique;
 use super::super::landmark::{Landmark, ScanLandmarks};
 use super::super::params::{AssociateParams, RegisterParams};
-use super::super::refine::pair_fit;
+use super::super::refine::{pair_fit, Matrix6};
 use super::params::RelocateParams;
 use super::query::Query;
 use super::tree_map::TreeMap;
@@ -33,6 +33,23 @@ pub struct Verified {
     pub inliers: Vec<(usize, usize, f64)>,
     /// RMS of the residuals, metres.
     pub rms_m: f64,
+    /// Standard deviations of the heading (rad) and of the horizontal position (m, the
+    /// larger axis) from the refinement's information with the height left out
+    /// (vertical map axes leave it free); `None` when singular.
+    pub std: Option<(f64, f64)>,
+}
+
+/// Heading and horizontal-position standard deviations from a 6 × 6 information matrix
+/// (ω_x, ω_y, ω_z, v_x, v_y, v_z) with v_z left out, scaled by the reduced χ² when above 1.
+pub fn heading_position_std(info: &Matrix6, chi2: f64, rows: usize) -> Option<(f64, f64)> {
+    let keep = [0, 1, 2, 3, 4];
+    let sub = nalgebra::SMatrix::<f64, 5, 5>::from_fn(|r, c| info[(keep[r], keep[c])]);
+    let scale = sub.diagonal().max().max(1e-300);
+    let cov = (sub / scale).try_inverse()? / scale;
+    let s = (chi2 / rows.saturating_sub(5).max(1) as f64).max(1.0);
+    let (yaw, x, y) = (cov[(2, 2)] * s, cov[(3, 3)] * s, cov[(4, 4)] * s);
+    (yaw >= 0.0 && x >= 0.0 && y >= 0.0 && yaw.is_finite() && x.is_finite() && y.is_finite())
+        .then(|| (yaw.sqrt(), x.max(y).sqrt()))
 }
 
 /// The registration parameters the verification runs with.
@@ -155,9 +172,29 @@ pub fn verify(
     inliers.sort_by_key(|x| x.1);
     let rms_m =
         (inliers.iter().map(|x| x.2 * x.2).sum::<f64>() / inliers.len().max(1) as f64).sqrt();
+    let r = &hyp.refined;
     Some(Verified {
         local_from_scan: to_c.inverse() * c_from_scan,
         inliers,
         rms_m,
+        std: heading_position_std(&r.information, r.chi2, r.rows),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn std_of_a_diagonal_information_and_a_free_height() {
+        let mut info =
+            Matrix6::from_diagonal(&nalgebra::Vector6::new(1e4, 1e4, 400.0, 100.0, 25.0, 0.0));
+        let (yaw, pos) = heading_position_std(&info, 0.0, 100).unwrap();
+        assert!((yaw - 0.05).abs() < 1e-12 && (pos - 0.2).abs() < 1e-12);
+        // χ² above the rows scales the variances.
+        let (yaw2, _) = heading_position_std(&info, 4.0 * 95.0, 100).unwrap();
+        assert!((yaw2 - 0.1).abs() < 1e-12);
+        info[(4, 4)] = 0.0;
+        assert!(heading_position_std(&info, 0.0, 100).is_none());
+    }
 }
