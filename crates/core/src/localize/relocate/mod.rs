@@ -82,6 +82,10 @@ use query::Query;
 use verify::{radius_ok, Verified};
 use vote::{angle_diff, fit_pose2, Votes};
 
+/// The query's triangles are drawn from at most this many times `max_query_triangles`
+/// (memory bound for scans with many trunks).
+const QUERY_TRIANGLE_POOL: usize = 20;
+
 /// A tree map with its triangle index, ready for queries (module docs).
 #[derive(Debug, Clone)]
 pub struct Relocator {
@@ -179,6 +183,7 @@ impl Relocator {
             p.breast_height_m,
             p.min_side_m,
             p.max_side_m,
+            p.max_query_triangles.saturating_mul(QUERY_TRIANGLE_POOL),
         );
         let votes = self.vote(map, &q);
         let cands = votes.best(

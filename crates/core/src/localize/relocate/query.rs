@@ -48,13 +48,15 @@ fn at_height(l: &Landmark, z: f64) -> Vec3 {
 }
 
 impl Query {
-    /// Prepares `landmarks` (sensor frame): keeps the `max_trunks` nearest the sensor.
+    /// Prepares `landmarks` (sensor frame): keeps the `max_trunks` nearest the sensor and
+    /// at most `max_triangles` triangles (those of the nearest trunks first).
     pub fn new(
         landmarks: &[Landmark],
         max_trunks: usize,
         breast_height_m: f64,
         min_side_m: f64,
         max_side_m: f64,
+        max_triangles: usize,
     ) -> Self {
         let mut order: Vec<usize> = (0..landmarks.len()).collect();
         let range = |l: &Landmark| 0.5 * (l.bottom_m + l.top_m).xy().norm();
@@ -90,7 +92,7 @@ impl Query {
             |_| (0..n).collect(),
             min_side_m,
             max_side_m,
-            usize::MAX,
+            max_triangles,
         );
         Query {
             input_index: order,
@@ -139,7 +141,7 @@ mod tests {
             .iter()
             .map(|l| l.transformed(&scan_from_world))
             .collect();
-        let q = Query::new(&scan, 40, 1.3, 1.0, 20.0);
+        let q = Query::new(&scan, 40, 1.3, 1.0, 20.0, usize::MAX);
         assert!((q.ground_z_m + 1.0).abs() < 1e-9);
         for (k, &i) in q.input_index.iter().enumerate() {
             let (x, y) = trees[i];
