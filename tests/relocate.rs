@@ -262,6 +262,15 @@ fn plantation_grid_is_ambiguous() {
         let r = reloc
             .locate(&landmarks_from_scan(&sim.scan, &ex.trunks))
             .unwrap();
+        if std::env::var_os("RELOCATE_TRACE").is_some() {
+            eprintln!(
+                "plantation scan {i}: {} inliers, runner-up {:?}, ambiguous {}, {:?}",
+                r.inliers(),
+                r.runner_up.map(|u| u.inliers),
+                r.ambiguous,
+                r.degeneracy
+            );
+        }
         assert!(
             !r.is_confident(),
             "scan {i}: {:?} {:?}",
@@ -274,7 +283,7 @@ fn plantation_grid_is_ambiguous() {
             assert!(u.inliers as f64 >= 0.6 * r.inliers() as f64);
         }
     }
-    assert!(ambiguous >= 3, "{ambiguous} of 4 ambiguous");
+    assert_eq!(ambiguous, 4, "{ambiguous} of 4 ambiguous");
 }
 
 /// Fewer than 3 trunks, an empty map: degenerate with the reason, not an error.
