@@ -171,7 +171,7 @@ impl Iterator for ScanSequence {
 }
 
 /// Reads scan `index` of `path` (0 for LAS/LAZ).
-fn read_one(path: &Path, index: usize, input: &ScanInput, topics: &[String]) -> Result<Scan> {
+pub fn read_one(path: &Path, index: usize, input: &ScanInput, topics: &[String]) -> Result<Scan> {
     let opts = OpenOptions::new(input.read_options()?, topics);
     Ok(read_scan_at(path, index, &opts)?.into_scan())
 }

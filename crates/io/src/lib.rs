@@ -29,5 +29,6 @@ pub use rows::{ReadOptions, RowProvenance};
 pub mod scans;
 pub mod tree_list;
 pub use scans::{open_scans, read_scan_at, FileScan, OpenOptions, ScanFile, ScanFormat};
+pub mod tree_map;
 
 pub(crate) use trunkline_core::{geometry, scan, trunk, Error, Result};
