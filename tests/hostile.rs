@@ -698,7 +698,8 @@ fn fifos_are_refused_not_waited_for() {
         Duration::from_secs(60),
     )
     .expect("report hangs on a FIFO in its folder");
-    assert_eq!(o.status.code(), Some(2));
+    // Some inputs failed, the others are reported: exit 1.
+    assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
     assert!(
         e.contains("b.laz") && e.contains("not a regular file"),

@@ -114,7 +114,7 @@ fn json_numbers_match_an_independent_extraction() {
     let r = read_json(&json);
 
     // Independently: `trunkline extract --format json` on the same files.
-    let mut args = vec!["extract", "--format", "json"];
+    let mut args = vec!["extract", "--format", "jsonl"];
     args.extend(files.iter().map(|f| s(f)));
     let o = trunkline(&args);
     assert!(o.status.success());
@@ -276,7 +276,8 @@ fn bad_inputs_are_reported_and_the_rest_still_runs() {
         "--json",
         s(&json),
     ]);
-    assert_eq!(o.status.code(), Some(2));
+    // Some inputs failed, the good one is reported: exit 1.
+    assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("empty folder"), "{err}");
     assert!(err.contains("1 other files ignored"), "{err}");

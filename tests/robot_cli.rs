@@ -165,7 +165,7 @@ fn las_in_foxglove_out_and_ply() {
 }
 
 #[test]
-fn bad_message_is_reported_others_processed_exit_2() {
+fn bad_message_is_reported_others_processed_exit_1() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write_mcap(&d.join("in.mcap"), 4, Some(2));
@@ -182,7 +182,8 @@ fn bad_message_is_reported_others_processed_exit_2() {
         ],
         d,
     );
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // One message failed, the others are in the outputs: exit 1.
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
         e.contains("topic /points, message 2") && e.contains("fields lack `z`"),
@@ -203,7 +204,7 @@ fn bad_message_is_reported_others_processed_exit_2() {
 }
 
 #[test]
-fn unknown_topic_and_truncated_file_exit_2() {
+fn unknown_topic_exits_2_and_truncated_file_exits_1() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write_mcap(&d.join("in.mcap"), 2, None);
@@ -217,7 +218,8 @@ fn unknown_topic_and_truncated_file_exit_2() {
     let bytes = std::fs::read(d.join("in.mcap")).unwrap();
     std::fs::write(d.join("cut.mcap"), &bytes[..bytes.len() * 3 / 4]).unwrap();
     let o = trunkline(&["extract", "cut.mcap", "--format", "json"], d);
-    assert_eq!(o.status.code(), Some(2));
+    // The messages before the cut are processed: exit 1, some input failed.
+    assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("truncated"), "{}", stderr(&o));
     assert!(
         !o.stdout.is_empty(),

@@ -18,14 +18,16 @@ pub struct ExtractArgs {
     /// messages (one scan per message, streamed).
     #[arg(required_unless_present = "print_params")]
     pub files: Vec<PathBuf>,
-    /// Output format: `json` (one document per input; JSON Lines for several inputs),
+    /// Output format: `json` (one document: an object for one input, an array of them for
+    /// several inputs or MCAP topics), `jsonl` (JSON Lines: one object per input or topic),
     /// `csv` (one row per trunk), `trees` (the tree list: position at breast height, DBH,
     /// length, tilt, arc coverage, e_k, label; columns in docs/outputs.md), `table`
     /// (readable) or `ply` (trunks as 12-sided frustum
     /// meshes, needs -o; `.obj` writes OBJ) [default: table, or json when -o is given].
     #[arg(long, value_name = "FORMAT")]
     pub format: Option<String>,
-    /// Output file (written atomically) instead of standard output.
+    /// Output file (written atomically) instead of standard output; `-` is standard
+    /// output.
     #[arg(short = 'o', long, value_name = "OUT")]
     pub output: Option<PathBuf>,
     #[command(flatten)]
@@ -85,22 +87,24 @@ pub fn run(args: ExtractArgs) -> Result<()> {
         return Ok(());
     }
     let format = match (args.format.as_deref(), &args.output) {
-        (Some(f @ ("json" | "csv" | "trees" | "table" | "ply")), _) => f,
+        (Some(f @ ("json" | "jsonl" | "csv" | "trees" | "table" | "ply")), _) => f,
         (Some(other), _) => {
-            bail!("--format: expected json, csv, trees, table or ply, got `{other}`")
+            bail!("--format: expected json, jsonl, csv, trees, table or ply, got `{other}`")
         }
         (None, Some(_)) => "json",
         (None, None) => "table",
     };
-    if format == "ply" && args.output.is_none() {
+    // `-o -` is standard output.
+    let out_file = args
+        .output
+        .as_deref()
+        .filter(|o| !output::is_stdout(Some(o)));
+    if format == "ply" && out_file.is_none() {
         bail!("--format ply needs -o FILE.ply");
     }
     let inputs: Vec<&std::path::Path> = args.files.iter().map(PathBuf::as_path).collect();
     output::check(
-        &[
-            ("-o", args.output.as_deref()),
-            ("--mcap-out", args.mcap_out.as_deref()),
-        ],
+        &[("-o", out_file), ("--mcap-out", args.mcap_out.as_deref())],
         &inputs,
     )?;
     let run = super::robot::extract_inputs(
@@ -123,36 +127,45 @@ pub fn run(args: ExtractArgs) -> Result<()> {
     let render = |w: &mut dyn Write| -> std::io::Result<()> {
         match format {
             "json" => write_json(w, &records),
+            "jsonl" => write_jsonl(w, &records),
             "csv" => write_csv(w, &records),
             "trees" => write_trees(w, &records),
             _ => write_table(w, &records),
         }
     };
     let mut staged: Vec<_> = run.mcap.into_iter().collect();
-    match &args.output {
+    match out_file {
         Some(out) if format == "ply" => staged.push(super::robot::stage_ply(out, &records)?),
         Some(out) => staged.push(output::stage(out, render)?),
         None => output::to_stdout(render)?,
     }
     output::publish(staged)?;
     if run.problems > 0 {
-        bail!(
+        return Err(output::PartialFailure(format!(
             "{} input messages, chunks or files could not be read (reported above); the outputs hold the rest",
             run.problems
-        );
+        ))
+        .into());
     }
     Ok(())
 }
 
+/// One JSON document: the source's object for one source, an array of them for several
+/// (inputs, or topics of an MCAP file).
 fn write_json(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<()> {
     if records.len() == 1 {
         serde_json::to_writer_pretty(&mut *w, &records[0])?;
-        writeln!(w)?;
     } else {
-        for r in records {
-            serde_json::to_writer(&mut *w, r)?;
-            writeln!(w)?;
-        }
+        serde_json::to_writer_pretty(&mut *w, records)?;
+    }
+    writeln!(w)
+}
+
+/// JSON Lines: one compact source object per line, the streaming form.
+fn write_jsonl(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<()> {
+    for r in records {
+        serde_json::to_writer(&mut *w, r)?;
+        writeln!(w)?;
     }
     Ok(())
 }

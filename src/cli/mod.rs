@@ -18,7 +18,13 @@ use clap::{Parser, Subcommand};
 
 /// Tree-trunk landmarks from forest LiDAR scans.
 #[derive(Parser, Debug)]
-#[command(name = "trunkline", version, about, long_about = None)]
+#[command(
+    name = "trunkline",
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit status: 0 success; 1 some inputs (files, MCAP messages or chunks) failed and the\noutputs hold the others; 2 a usage error, or nothing could be read or written."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -48,7 +54,8 @@ enum Command {
     Locate(locate::LocateArgs),
 }
 
-/// Runs the command line; returns the process exit code (0 ok, 2 error).
+/// Runs the command line; returns the process exit code: 0 success, 1 some inputs failed
+/// (the outputs hold the others), 2 usage error or nothing could be done.
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -66,6 +73,10 @@ pub fn main() -> i32 {
     match result {
         Ok(()) => 0,
         Err(e) if output::is_broken_pipe(&e) => 0,
+        Err(e) if output::is_partial(&e) => {
+            eprintln!("trunkline: error: {}", output::message(&e));
+            1
+        }
         Err(e) => {
             eprintln!("trunkline: error: {}", output::message(&e));
             if e.chain().any(|c| {

@@ -41,6 +41,30 @@ macro_rules! out {
 
 pub(crate) use {out, outln};
 
+/// Some inputs (files, messages, chunks) failed while the others were processed and the
+/// outputs hold them: the command exits with code 1, not 2.
+#[derive(Debug)]
+pub struct PartialFailure(pub String);
+
+impl std::fmt::Display for PartialFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for PartialFailure {}
+
+/// True when `e` is a [`PartialFailure`].
+pub fn is_partial(e: &anyhow::Error) -> bool {
+    e.chain()
+        .any(|c| c.downcast_ref::<PartialFailure>().is_some())
+}
+
+/// `-o -` means standard output.
+pub fn is_stdout(path: Option<&Path>) -> bool {
+    path.is_some_and(|p| p.as_os_str() == "-")
+}
+
 /// Runs `render` on standard output (flushed).
 pub fn to_stdout(
     render: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,

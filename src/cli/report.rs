@@ -122,9 +122,11 @@ pub fn run(args: ReportArgs) -> Result<()> {
     eprintln!("{}", summary_line(&report, &args.output));
     match report.failures.len() {
         0 => Ok(()),
-        n => bail!(
+        n if report.set.scans == 0 => bail!("all {n} input(s) or scan(s) failed"),
+        n => Err(super::output::PartialFailure(format!(
             "{n} input(s) or scan(s) failed; the report covers the {} that succeeded",
             report.set.scans
-        ),
+        ))
+        .into()),
     }
 }

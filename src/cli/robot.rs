@@ -189,23 +189,46 @@ pub fn extract_inputs(
         problems: 0,
         mcap: None,
     };
-    let formats = files
-        .iter()
-        .map(|f| ScanFormat::sniff(f))
-        .collect::<std::result::Result<Vec<_>, _>>()?;
-    if writer.is_none() && !formats.contains(&ScanFormat::Mcap) {
+    // With several inputs, one that cannot be read is reported and counted, and the
+    // others go on (exit code 1); a single input's error is the command's.
+    let single = files.len() == 1;
+    let failed = |e: anyhow::Error, run: &mut ExtractRun| -> Result<()> {
+        if single {
+            return Err(e);
+        }
+        eprintln!("trunkline: error: {}", super::output::message(&e));
+        run.problems += 1;
+        Ok(())
+    };
+    let mut formats = Vec::with_capacity(files.len());
+    for f in files {
+        match ScanFormat::sniff(f) {
+            Ok(format) => formats.push(Some(format)),
+            Err(e) => {
+                failed(e.into(), &mut run)?;
+                formats.push(None);
+            }
+        }
+    }
+    if writer.is_none() && !formats.contains(&Some(ScanFormat::Mcap)) {
         let results: Vec<Result<SourceRecord>> = files
             .par_iter()
-            .map(|f| extract_las_streamed(f, input, params))
+            .zip(&formats)
+            .filter(|(_, format)| format.is_some())
+            .map(|(f, _)| extract_las_streamed(f, input, params))
             .collect();
         for r in results {
-            run.records.push(r?);
+            match r {
+                Ok(record) => run.records.push(record),
+                Err(e) => failed(e, &mut run)?,
+            }
         }
         return Ok(run);
     }
     for (k, (f, format)) in files.iter().zip(formats).enumerate() {
+        let Some(format) = format else { continue };
         if format == ScanFormat::Mcap {
-            extract_mcap(
+            let done = extract_mcap(
                 f,
                 input,
                 topics,
@@ -213,10 +236,19 @@ pub fn extract_inputs(
                 params,
                 writer.as_mut(),
                 &mut run,
-            )?;
+            );
+            if let Err(e) = done {
+                failed(e, &mut run)?;
+            }
             continue;
         }
-        let (record, scan, ex) = extract_las(f, input, params)?;
+        let (record, scan, ex) = match extract_las(f, input, params) {
+            Ok(done) => done,
+            Err(e) => {
+                failed(e, &mut run)?;
+                continue;
+            }
+        };
         if let Some(w) = writer.as_mut() {
             // LAS scans go out in the sensor frame, the cloud as an unorganised PointCloud2
             // with `ring` = row; scans without a time are spaced 0.1 s apart.

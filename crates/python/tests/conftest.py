@@ -23,12 +23,10 @@ def run_cli(*args, check=True):
 
 
 def cli_json(*args):
-    """JSON documents of `trunkline extract ARGS --format json` (one per line or one pretty)."""
-    out = run_cli("extract", *args, "--format", "json").stdout
-    try:
-        return [json.loads(out)]
-    except json.JSONDecodeError:
-        return [json.loads(line) for line in out.splitlines() if line.strip()]
+    """Source documents of `trunkline extract ARGS --format json`: one object for one
+    source, an array of them for several."""
+    doc = json.loads(run_cli("extract", *args, "--format", "json").stdout)
+    return doc if isinstance(doc, list) else [doc]
 
 
 @pytest.fixture(scope="session")

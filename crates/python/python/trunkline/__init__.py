@@ -16,7 +16,7 @@ Entry points:
 - :mod:`trunkline.batch` -- many scans as Dask tasks into one Parquet table.
 
 Results are :class:`Trunks`: ``to_dicts()``, ``to_arrow()``, ``to_pandas()``, with the
-columns of the trunk CSV schema (:data:`COLUMNS`), and ``records()``, the JSON documents
+columns of the trunk CSV schema (:data:`COLUMNS`), and ``records()``, the source objects
 of ``trunkline extract --format json``.
 """
 
@@ -192,7 +192,8 @@ class Trunks:
         return self._native.errors
 
     def records(self) -> List[Dict[str, Any]]:
-        """The JSON documents of ``trunkline extract --format json``: one per LAS/LAZ file
+        """The source objects of ``trunkline extract --format json`` (the elements of its
+        array for several sources, the lines of ``--format jsonl``): one per LAS/LAZ file
         or per MCAP topic, ``{"source", "scans": [{"index", "timestamp", "points",
         "rows", "elapsed_s", "trunks": [...], "stats": {...}}]}``."""
         return [json.loads(s) for s in self._native.to_json()]
