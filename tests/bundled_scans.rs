@@ -106,7 +106,7 @@ fn print_params_needs_no_input_and_merges_the_params_file() {
 }
 
 #[test]
-fn a_bad_file_among_good_ones_is_named_once_and_exits_2() {
+fn a_bad_file_among_good_ones_is_named_once_and_exits_1() {
     let dir = tempfile::tempdir().unwrap();
     let cut = dir.path().join("cut.laz");
     let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/scans/normal.laz")).unwrap();
@@ -117,9 +117,12 @@ fn a_bad_file_among_good_ones_is_named_once_and_exits_2() {
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    // Some inputs failed, the good one is in the output: exit 1.
+    assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.matches("cut.laz").count(), 1, "{err}");
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("scans/normal.laz (scan 0)"), "{table}");
 }
 
 #[test]
