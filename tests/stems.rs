@@ -1,6 +1,9 @@
 //! The multi-view stem pipeline against simulated ground truth: merged submaps of
 //! several scans from different poses (sensor-free world coordinates) over a slope.
 
+mod support;
+use support::write_plain_las;
+
 use trunkline::geometry::Vec3;
 use trunkline::scan::{NoddingSensor, Sensor};
 use trunkline::sim::{
@@ -175,29 +178,6 @@ fn merged_submaps_are_multiview_and_single_scans_are_not() {
         eprintln!("{n} scans: {e:?}");
         assert_eq!(e.multiview, multiview, "{n} scans: {e:?}");
     }
-}
-
-/// A LAS 1.4 file of plain points (no row, column or ring): a registered plot.
-fn write_plain_las(path: &std::path::Path, xyz: &[[f64; 3]]) {
-    let mut builder = las::Builder::from((1, 4));
-    builder.point_format = las::point::Format::new(6).unwrap();
-    let t = las::Transform {
-        scale: 1e-4,
-        offset: 0.0,
-    };
-    builder.transforms = las::Vector { x: t, y: t, z: t };
-    let mut w = las::Writer::from_path(path, builder.into_header().unwrap()).unwrap();
-    for p in xyz {
-        w.write_point(las::Point {
-            x: p[0],
-            y: p[1],
-            z: p[2],
-            gps_time: Some(0.0),
-            ..Default::default()
-        })
-        .unwrap();
-    }
-    w.close().unwrap();
 }
 
 #[test]

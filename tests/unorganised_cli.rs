@@ -2,6 +2,9 @@
 //! no flags: the virtual-row projection and steps come from the cloud, are printed, and
 //! the recall is the organised scan's.
 
+mod support;
+use support::write_plain_las;
+
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
@@ -23,39 +26,6 @@ fn sim(sensor: Sensor, seed: u64) -> Simulated {
     let scene = generate_scene(SceneKind::Normal, seed);
     let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
     simulate(&scene, &sensor, &pose, &SimOptions::default(), seed).unwrap()
-}
-
-/// Writes `xyz` as LAS 1.4 format 6 without extra bytes, in the given order.
-fn write_plain_las(path: &Path, xyz: &[[f64; 3]]) {
-    let mut builder = las::Builder::from((1, 4));
-    builder.point_format = las::point::Format::new(6).unwrap();
-    builder.transforms = las::Vector {
-        x: las::Transform {
-            scale: 1e-4,
-            offset: 0.0,
-        },
-        y: las::Transform {
-            scale: 1e-4,
-            offset: 0.0,
-        },
-        z: las::Transform {
-            scale: 1e-4,
-            offset: 0.0,
-        },
-    };
-    let header = builder.into_header().unwrap();
-    let mut w = las::Writer::from_path(path, header).unwrap();
-    for p in xyz {
-        w.write_point(las::Point {
-            x: p[0],
-            y: p[1],
-            z: p[2],
-            gps_time: Some(0.0),
-            ..Default::default()
-        })
-        .unwrap();
-    }
-    w.close().unwrap();
 }
 
 fn shuffled_file(dir: &Path, name: &str, s: &Simulated, seed: u64) -> PathBuf {

@@ -31,3 +31,27 @@ pub fn shared_data(sub: &str, probe: &str, test: &str) -> Option<PathBuf> {
     eprintln!("SKIPPED: {why}");
     None
 }
+
+/// Writes `xyz` as a LAS 1.4 file of plain points (point format 6, 0.1 mm scale, no row,
+/// column or ring): a cloud without a single viewpoint's rows.
+pub fn write_plain_las(path: &Path, xyz: &[[f64; 3]]) {
+    let mut builder = las::Builder::from((1, 4));
+    builder.point_format = las::point::Format::new(6).unwrap();
+    let t = las::Transform {
+        scale: 1e-4,
+        offset: 0.0,
+    };
+    builder.transforms = las::Vector { x: t, y: t, z: t };
+    let mut w = las::Writer::from_path(path, builder.into_header().unwrap()).unwrap();
+    for p in xyz {
+        w.write_point(las::Point {
+            x: p[0],
+            y: p[1],
+            z: p[2],
+            gps_time: Some(0.0),
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    w.close().unwrap();
+}
