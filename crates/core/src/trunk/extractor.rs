@@ -359,7 +359,15 @@ impl Extractor {
 /// Runs the whole pipeline over a scan held in memory.
 pub fn extract(scan: &Scan, params: &Params) -> Result<Extraction> {
     let mut ex = Extractor::new(params.clone())?;
-    ex.set_columns(scan.points().map(|p| p.column.saturating_add(1)).max());
+    // Rows are in ascending column order (push_row refuses others): the last point of
+    // each row holds its highest column, so no pass over every point is needed.
+    ex.set_columns(
+        scan.rows
+            .iter()
+            .filter_map(|r| r.points.last())
+            .map(|p| p.column.saturating_add(1))
+            .max(),
+    );
     for row in &scan.rows {
         ex.push_row(row)?;
     }
