@@ -105,7 +105,21 @@ fn cli_writes_mesh_disparity_and_json() {
         d.data[70 * 220 + 120]
     );
     assert!(d.data.iter().any(|v| v.is_infinite()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("mask 6.6% of the image (given)")
+            && stdout.contains("1 skeleton branches")
+            && stdout.contains("0 warning(s)"),
+        "{stdout}"
+    );
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(j["warnings"], serde_json::json!([]));
+    assert!(j["mask_otsu"].is_null());
     let branches = j["branches"].as_array().unwrap();
     assert_eq!(branches.len(), 1, "{j}");
     let v = branches[0]["vertices"].as_array().unwrap();
@@ -135,6 +149,112 @@ fn cli_writes_mesh_disparity_and_json() {
         .unwrap()
         .lines()
         .any(|l| l.starts_with("f ")));
+}
+
+/// A bright branch band (columns 112–128, disparity 64) on a dark wall (disparity 50).
+fn write_bright_pair(dir: &Path) -> [PathBuf; 2] {
+    let on = |x: i64| (112..=128).contains(&x);
+    let px = |x: i64, y: i64, d_fg: i64, d_bg: i64| -> u8 {
+        if on(x + d_fg) {
+            (170.0 + 0.3 * texture(1, x + d_fg, y)) as u8
+        } else {
+            (20.0 + 0.3 * texture(2, x + d_bg, y)) as u8
+        }
+    };
+    let img = |d_fg, d_bg| {
+        image::GrayImage::from_fn(220, 140, |x, y| {
+            image::Luma([px(x as i64, y as i64, d_fg, d_bg)])
+        })
+    };
+    let paths = ["bl.png", "br.png"].map(|n| dir.join(n));
+    img(0, 0).save(&paths[0]).unwrap();
+    img(64, 50).save(&paths[1]).unwrap();
+    paths
+}
+
+fn branch_cli(l: &Path, r: &Path, extra: &[&str], dir: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .arg("branch")
+        .args([l, r])
+        .args(["--focal", "640", "--baseline", "0.1", "--window", "15"])
+        .args(extra)
+        .arg("-o")
+        .arg(dir.join("m.ply"))
+        .arg("--json")
+        .arg(dir.join("m.json"))
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn otsu_takes_the_smaller_side_as_branch() {
+    let dir = tempfile::tempdir().unwrap();
+    let [l, r] = write_bright_pair(dir.path());
+    let out = branch_cli(&l, &r, &[], dir.path());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("m.json")).unwrap()).unwrap();
+    // The band, all 17 × 140 pixels of it, bright side; one branch 1 m away.
+    assert_eq!(j["mask_otsu"]["foreground"], "bright", "{}", j["mask_otsu"]);
+    assert_eq!(j["mask_px"], 17 * 140);
+    assert_eq!(j["branches"].as_array().unwrap().len(), 1);
+    let z = j["branches"][0]["end_points_m"][0][2].as_f64().unwrap();
+    assert!((z - 1.0).abs() < 0.01, "{z}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("bright side"));
+    // Forcing the other side makes the wall the "branch".
+    let dark = branch_cli(&l, &r, &["--foreground", "dark"], dir.path());
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("m.json")).unwrap()).unwrap();
+    assert!(dark.status.success());
+    assert_eq!(j["mask_px"], 220 * 140 - 17 * 140);
+}
+
+#[test]
+fn doubtful_models_warn_and_empty_ones_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let [l, r, _] = write_pair(dir.path());
+    // No mask: Otsu cuts the texture into specks.
+    let out = branch_cli(&l, &r, &[], dir.path());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning: branch: the mask is fragmented"),
+        "{stderr}"
+    );
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("m.json")).unwrap()).unwrap();
+    assert_eq!(j["warnings"][0]["kind"], "fragmented", "{}", j["warnings"]);
+    assert!(j["warnings"][0]["median_px"].as_u64().unwrap() < 15);
+    // The same image twice: nothing lies at disparity 48–96, so no branch has a depth.
+    let (ply, json) = (dir.path().join("e.ply"), dir.path().join("e.json"));
+    let out = Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .arg("branch")
+        .args([&l, &l])
+        .args([
+            "--focal",
+            "640",
+            "--baseline",
+            "0.1",
+            "--foreground",
+            "bright",
+        ])
+        .arg("-o")
+        .arg(&ply)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("no branch could be placed in 3D") && stderr.contains("nothing written"),
+        "{stderr}"
+    );
+    assert!(!ply.exists() && !json.exists());
 }
 
 #[test]

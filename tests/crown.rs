@@ -203,6 +203,13 @@ fn cli_end_to_end() {
     );
     let text = std::fs::read(&ply).unwrap();
     assert!(text.starts_with(b"ply\n"));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("limbs (depth ≤ 4)")
+            && String::from_utf8_lossy(&out.stdout).contains("0 warning(s)")
+            && out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let m = &doc["matches"][0];
     for k in ["u1", "v1", "u2", "v2", "score", "ratio"] {
@@ -217,14 +224,46 @@ fn cli_end_to_end() {
     );
     assert!(doc["En"].is_number());
     assert!(doc["points"].as_array().unwrap().len() > 10);
-    let t = &doc["skeleton"]["trunks"][1];
+    let t = &doc["skeleton"]["limbs"][1];
     assert!(
         t["parent"].is_number()
             && t["depth"].is_number()
             && t["start"].is_array()
             && t["end"].is_array()
     );
-    assert!(doc["skeleton"]["trunks"][0]["parent"].is_null());
+    assert!(doc["skeleton"]["limbs"][0]["parent"].is_null());
+    assert_eq!(doc["warnings"], serde_json::json!([]));
+
+    // Doubtful pairs: the first image against itself mirrored (unrelated content), and
+    // against itself (nothing correlates at the 20–50 px searched).
+    let mirrored = dir.path().join("mirrored.png");
+    image::imageops::flip_horizontal(&pair.image1)
+        .save(&mirrored)
+        .unwrap();
+    for (second, kind) in [(&mirrored, "weak_correlation"), (&l, "weak_correlation")] {
+        let out = bin()
+            .arg("crown")
+            .args([&l, second])
+            .args(geo)
+            .arg("-o")
+            .arg(&ply)
+            .arg("--json")
+            .arg(&json)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        let doc: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+        let kinds: Vec<&str> = doc["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|w| w["kind"].as_str())
+            .collect();
+        assert!(kinds.contains(&kind), "{kind}: {kinds:?} / {err}");
+        assert!(err.contains("warning: crown:"), "{err}");
+    }
 
     // Errors: one line, exit code 2, nothing written.
     let bad_ply = dir.path().join("bad.ply");

@@ -1,11 +1,13 @@
 //! `trunkline branch`: branch model from a rectified stereo pair (the stereo fruit-tree paper).
 
-use super::output::{self, out};
+use super::output::{self, out, outln};
 use anyhow::Context;
 use clap::Args;
 use serde_json::{json, Value};
 use std::path::PathBuf;
-use trunkline::branch::{self, BranchParams, Channel, Foreground, MatchMeasure, StereoCamera};
+use trunkline::branch::{
+    self, BranchParams, BranchWarning, Channel, Foreground, MatchMeasure, StereoCamera,
+};
 use trunkline::io::{image as img, mesh::stage_mesh, pfm::encode_pfm};
 
 /// Flags of `trunkline branch`.
@@ -49,8 +51,12 @@ pub struct BranchArgs {
     /// Channel thresholded for the mask when no --mask is given [default: gray].
     #[arg(long, value_enum)]
     pub channel: Option<ChannelArg>,
-    /// Branches are brighter than the background (for Otsu; default darker).
-    #[arg(long)]
+    /// Side of Otsu's threshold that is branch, when no --mask is given [default: auto,
+    /// the side covering less of the image].
+    #[arg(long, value_enum)]
+    pub foreground: Option<ForegroundArg>,
+    /// Same as --foreground bright.
+    #[arg(long, conflicts_with = "foreground")]
     pub bright: bool,
     /// Output mesh (.ply or .obj).
     #[arg(short = 'o', long = "output", required_unless_present = "print_params")]
@@ -76,6 +82,17 @@ pub enum MeasureArg {
     Sad,
     /// Sum of squared differences (eq. 2).
     Ssd,
+}
+
+/// `--foreground`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ForegroundArg {
+    /// The side of the threshold covering less of the image.
+    Auto,
+    /// Branches darker than the background.
+    Dark,
+    /// Branches brighter than the background.
+    Bright,
 }
 
 /// `--channel`.
@@ -115,6 +132,13 @@ fn branch_params(a: &BranchArgs) -> anyhow::Result<BranchParams> {
     }
     if a.bright {
         params.mask.foreground = Foreground::Bright;
+    }
+    if let Some(f) = a.foreground {
+        params.mask.foreground = match f {
+            ForegroundArg::Auto => Foreground::Auto,
+            ForegroundArg::Dark => Foreground::Dark,
+            ForegroundArg::Bright => Foreground::Bright,
+        };
     }
     trunkline::validate::Validate::validate(&params)?;
     Ok(params)
@@ -162,8 +186,25 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
     camera.cy_px = a.cy.unwrap_or(camera.cy_px);
     output::check_principal("--cx", camera.cx_px, left.width())?;
     output::check_principal("--cy", camera.cy_px, left.height())?;
+    let pair = format!("{} / {}", left_path.display(), right_path.display());
     let rec = branch::reconstruct(&left, &right, mask.as_ref(), &camera, &params)
-        .with_context(|| format!("{} / {}", left_path.display(), right_path.display()))?;
+        .with_context(|| pair.clone())?;
+    let doubts = || {
+        rec.warnings
+            .iter()
+            .filter(|w| !matches!(w, BranchWarning::Empty))
+            .map(|w| format!("; {w}"))
+            .collect::<String>()
+    };
+    if rec.model.pieces.is_empty() {
+        anyhow::bail!(
+            "{pair}: no branch could be placed in 3D: no piece of the skeleton has a disparity \
+             at both ends ({} mask pixels, disparity density {:.1}%){}; nothing written",
+            rec.mask.count(),
+            100.0 * rec.disparity.density(),
+            doubts()
+        );
+    }
     // All outputs or none: each is staged, then they are published together.
     let mut staged = vec![stage_mesh(&output_path, &rec.model.mesh, None)?];
     if let Some(p) = &a.disparity {
@@ -176,6 +217,39 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
         staged.push(output::stage(p, |w| w.write_all(text.as_bytes()))?);
     }
     output::publish(staged)?;
+    for w in &rec.warnings {
+        eprintln!("trunkline: warning: branch: {w}");
+    }
+    let mask_from = match rec.otsu {
+        None => "given".to_string(),
+        Some(o) => format!(
+            "Otsu level {}, {} side",
+            o.level,
+            match o.foreground {
+                Foreground::Bright => "bright",
+                _ => "dark",
+            }
+        ),
+    };
+    let mut lengths: Vec<usize> = rec.model.branches.iter().map(|b| b.skeleton_px).collect();
+    let median_px = if lengths.is_empty() {
+        0
+    } else {
+        let mid = lengths.len() / 2;
+        *lengths.select_nth_unstable(mid).1
+    };
+    let px = (rec.mask.width * rec.mask.height).max(1) as f64;
+    outln!(
+        "branch: mask {:.1}% of the image ({mask_from}), disparity {:.1}% dense, {} skeleton \
+         branches (median {median_px} px), {} pieces, {} vertices, {} warning(s) → {}",
+        100.0 * rec.mask.count() as f64 / px,
+        100.0 * rec.disparity.density(),
+        rec.model.branches.len(),
+        rec.model.pieces.len(),
+        rec.model.mesh.vertices.len(),
+        rec.warnings.len(),
+        output_path.display()
+    );
     Ok(())
 }
 
@@ -228,6 +302,8 @@ fn report(
         "params": params,
         "disparity": { "density": rec.disparity.density(), "stats": rec.disparity.stats },
         "mask_px": rec.mask.count(),
+        "mask_otsu": rec.otsu,
+        "warnings": output::warnings_json(&rec.warnings),
         "skeleton_px": rec.skeleton.count(),
         "pruning": rec.pruning,
         "branches": branches,

@@ -190,12 +190,13 @@ pub fn to_json(r: &CrownReconstruction) -> Value {
         .zip(&r.points_tree_m)
         .map(|(p, t)| json!({"region": p.region_id, "camera": v3(&p.camera_m), "tree": v3(t)}))
         .collect();
-    let trunks: Vec<Value> = r
+    let limbs: Vec<Value> = r
         .skeleton
         .trunks
         .iter()
         .map(|t| json!({"id": t.id, "parent": t.parent, "depth": t.depth, "start": v3(&t.start_m), "end": v3(&t.end_m)}))
         .collect();
+    let warnings = super::output::warnings_json(&r.warnings);
     json!({
         "regions": regions,
         "region_stats": {"count": s.region_count, "min_pixels": s.min_px, "max_pixels": s.max_px, "mean_pixels": s.mean_px, "bins": bins},
@@ -204,8 +205,9 @@ pub fn to_json(r: &CrownReconstruction) -> Value {
         "En": r.registration_error_px,
         "points": points,
         "tree_frame": {"ground_depth": r.frame.ground_depth_m, "x": "X", "y": "-Y", "z": "ground_depth - Z"},
-        "skeleton": {"height": r.skeleton.height_m, "max_depth": r.skeleton.max_depth, "trunks": trunks},
+        "skeleton": {"height": r.skeleton.height_m, "max_depth": r.skeleton.max_depth, "limbs": limbs},
         "lsystem": r.model.lsystem,
+        "warnings": warnings,
     })
 }
 
@@ -280,8 +282,11 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
         })?);
     }
     output::publish(staged)?;
+    for w in &r.warnings {
+        eprintln!("trunkline: warning: crown: {w}");
+    }
     outln!(
-        "crown: {} regions, {} candidates, {} accepted (K ≤ {}), En = {}, {} trunks (depth ≤ {}), {} vertices → {}",
+        "crown: {} regions, {} candidates, {} accepted (K ≤ {}), En = {}, {} limbs (depth ≤ {}), {} vertices, {} warning(s) → {}",
         r.regions.regions.len(),
         r.candidates.candidates.len(),
         r.accepted.len(),
@@ -290,6 +295,7 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
         r.skeleton.trunks.len(),
         r.skeleton.max_depth,
         r.model.mesh.vertices.len(),
+        r.warnings.len(),
         output_path.display()
     );
     Ok(())

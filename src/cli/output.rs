@@ -183,6 +183,20 @@ pub fn compact_numbers(text: &str) -> String {
     out
 }
 
+/// Warnings as JSON: each one's fields (tagged by `kind`) and its `message`.
+pub fn warnings_json<W: serde::Serialize + std::fmt::Display>(warnings: &[W]) -> serde_json::Value {
+    warnings
+        .iter()
+        .map(|w| {
+            let mut v = serde_json::to_value(w).unwrap_or(serde_json::Value::Null);
+            if let Some(o) = v.as_object_mut() {
+                o.insert("message".into(), serde_json::Value::String(w.to_string()));
+            }
+            v
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -73,11 +73,27 @@ pub fn require_foreground(mask: &BinaryImage) -> Result<()> {
     }
 }
 
+/// A mask by Otsu's threshold and the side of it taken as branch.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OtsuMask {
+    /// The mask.
+    pub mask: BinaryImage,
+    /// Otsu's level: dark pixels are `≤ level`.
+    pub level: u8,
+    /// Branch side used ([`Foreground::Dark`] or [`Foreground::Bright`], never `Auto`).
+    pub foreground: Foreground,
+}
+
 /// Branch mask by Otsu's threshold on the chosen channel of `image`.
 ///
 /// Errors when the channel holds a single grey level (no threshold exists) or the
 /// threshold leaves no branch pixel.
 pub fn otsu_mask(image: &RgbImage, p: &MaskParams) -> Result<BinaryImage> {
+    otsu_mask_side(image, p).map(|m| m.mask)
+}
+
+/// [`otsu_mask`], also saying which side of the threshold was taken.
+pub fn otsu_mask_side(image: &RgbImage, p: &MaskParams) -> Result<OtsuMask> {
     let value = |px: &image::Rgb<u8>| -> u8 {
         let [r, g, b] = px.0;
         match p.channel {
@@ -97,20 +113,30 @@ pub fn otsu_mask(image: &RgbImage, p: &MaskParams) -> Result<BinaryImage> {
             p.channel
         ))
     })?;
-    let pixels = values
-        .iter()
-        .map(|&v| match p.foreground {
-            Foreground::Dark => v <= t,
-            Foreground::Bright => v > t,
-        })
-        .collect();
+    let foreground = match p.foreground {
+        Foreground::Auto => {
+            let dark = values.iter().filter(|&&v| v <= t).count();
+            if 2 * dark <= values.len() {
+                Foreground::Dark
+            } else {
+                Foreground::Bright
+            }
+        }
+        side => side,
+    };
+    let bright = foreground == Foreground::Bright;
+    let pixels = values.iter().map(|&v| (v > t) == bright).collect();
     let mask = BinaryImage {
         width: image.width() as usize,
         height: image.height() as usize,
         pixels,
     };
     require_foreground(&mask)?;
-    Ok(mask)
+    Ok(OtsuMask {
+        mask,
+        level: t,
+        foreground,
+    })
 }
 
 #[cfg(test)]
@@ -128,6 +154,20 @@ mod tests {
         });
         let m = otsu_mask(&img, &MaskParams::default()).unwrap();
         assert_eq!(m.count(), 40);
+        // The smaller side is the branch, whichever it is.
+        let inverted = RgbImage::from_fn(20, 10, |x, y| {
+            let p = img.get_pixel(x, y).0;
+            image::Rgb(p.map(|c| 255 - c))
+        });
+        let auto = otsu_mask_side(&inverted, &MaskParams::default()).unwrap();
+        assert_eq!(auto.foreground, Foreground::Bright);
+        assert_eq!(auto.mask, m);
+        let dark = MaskParams {
+            foreground: Foreground::Dark,
+            ..Default::default()
+        };
+        assert_eq!(otsu_mask(&img, &dark).unwrap(), m);
+        assert_eq!(otsu_mask(&inverted, &dark).unwrap().count(), 160);
         assert!(m.get(9, 3) && !m.get(2, 3) && !m.get(-1, 0));
         let bright = otsu_mask(
             &img,

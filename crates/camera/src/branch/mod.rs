@@ -12,7 +12,9 @@
 //! 4. spur pruning of end branches shorter than 15 px (§2.2, [`prune`]);
 //! 5. skeleton branches ([`graph`]) → multi-segment polylines, radii from the exact
 //!    distance transform, 3D points `Z = f·B/d` (§2–3, [`model`]);
-//! 6. one 12-sided frustum per piece, joined into one mesh (§4).
+//! 6. one 12-sided frustum per piece, joined into one mesh (§4);
+//! 7. warnings when the mask is fragmented, the disparity sparse or the model empty
+//!    (our addition, [`quality`]).
 //!
 //! The core does no I/O: images come in as `image` buffers, results go out as structs.
 
@@ -25,16 +27,18 @@ pub mod model;
 pub mod params;
 pub mod prefilter;
 pub mod prune;
+pub mod quality;
 pub mod speckle;
 pub mod thinning;
 
 pub use disparity::{compute_disparity, DisparityMap, DisparityStats};
 pub use evaluate::{score_disparity, DisparityScore};
 pub use graph::{trace_branches, SkeletonBranch};
-pub use mask::{otsu_mask, BinaryImage};
+pub use mask::{otsu_mask, otsu_mask_side, BinaryImage, OtsuMask};
 pub use model::{build_model, Branch, BranchModel, BranchPiece, BranchVertex};
 pub use params::*;
 pub use prune::{end_points, prune_spurs, PruneReport};
+pub use quality::BranchWarning;
 pub use thinning::yokoi_thin;
 
 use crate::imaging::euclidean_distance;
@@ -54,6 +58,19 @@ pub struct BranchReconstruction {
     pub pruning: PruneReport,
     /// Branches, pieces and mesh.
     pub model: BranchModel,
+    /// How the mask was obtained: `None` when given, else Otsu's level and side.
+    pub otsu: Option<OtsuChoice>,
+    /// Reasons to doubt the result (empty when none).
+    pub warnings: Vec<BranchWarning>,
+}
+
+/// Otsu's level and the side of it taken as branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct OtsuChoice {
+    /// Dark pixels are `≤ level`.
+    pub level: u8,
+    /// [`Foreground::Dark`] or [`Foreground::Bright`].
+    pub foreground: Foreground,
 }
 
 /// Reconstructs the branches seen by a rectified stereo pair.
@@ -89,10 +106,18 @@ pub fn reconstruct(
             }
             let b = BinaryImage::from_gray(m);
             mask::require_foreground(&b)?;
-            b
+            (b, None)
         }
-        None => otsu_mask(left, &params.mask)?,
+        None => {
+            let o = otsu_mask_side(left, &params.mask)?;
+            let choice = OtsuChoice {
+                level: o.level,
+                foreground: o.foreground,
+            };
+            (o.mask, Some(choice))
+        }
     };
+    let (mask, otsu) = mask;
     // §2.1–2.2: thinning and pruning.
     let thin = yokoi_thin(&mask);
     let (skeleton, pruning) = prune_spurs(&thin, params.skeleton.min_branch_px);
@@ -108,12 +133,22 @@ pub fn reconstruct(
         camera,
         &params.model,
     );
+    let warnings = quality::assess(
+        &mask,
+        &disparity,
+        &model,
+        params.skeleton.min_branch_px,
+        params.quality.min_disparity_share,
+        (params.disparity.d_min, params.disparity.d_max),
+    );
     Ok(BranchReconstruction {
         disparity,
         mask,
         skeleton,
         pruning,
         model,
+        otsu,
+        warnings,
     })
 }
 

@@ -172,8 +172,12 @@ pub enum Channel {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Foreground {
-    /// Branches darker than the background (bark against sky or a backdrop).
+    /// The smaller side of the threshold: a branch mask covers less of the picture than
+    /// what lies behind it (dark bark against sky, bright vessels on black). Our addition;
+    /// the paper shows dark branches.
     #[default]
+    Auto,
+    /// Branches darker than the background (bark against sky or a backdrop).
     Dark,
     /// Branches brighter than the background.
     Bright,
@@ -185,7 +189,7 @@ pub enum Foreground {
 pub struct MaskParams {
     /// Channel thresholded. Default luma.
     pub channel: Channel,
-    /// Branch side of the threshold. Default dark.
+    /// Branch side of the threshold. Default auto (the smaller side).
     pub foreground: Foreground,
 }
 
@@ -228,6 +232,23 @@ impl Default for BranchModelParams {
     }
 }
 
+/// When a branch model is doubtful ([`super::quality`], our addition). They decide
+/// which warnings a result carries, not the result.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BranchQualityParams {
+    /// Smallest share of mask pixels with a valid disparity, 0..1. Default 0.25.
+    pub min_disparity_share: f64,
+}
+
+impl Default for BranchQualityParams {
+    fn default() -> Self {
+        BranchQualityParams {
+            min_disparity_share: 0.25,
+        }
+    }
+}
+
 /// All parameters of the branch module.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -240,12 +261,20 @@ pub struct BranchParams {
     pub skeleton: BranchSkeletonParams,
     /// Polyline, radius and 3D stage.
     pub model: BranchModelParams,
+    /// When to warn that the result is doubtful.
+    pub quality: BranchQualityParams,
 }
 
 impl BranchParams {
     /// Checks every part.
     pub fn validate(&self) -> Result<()> {
         self.disparity.validate()?;
+        if !(0.0..=1.0).contains(&self.quality.min_disparity_share) {
+            return Err(Error::param(
+                "quality.min_disparity_share",
+                "must lie in 0..=1",
+            ));
+        }
         if self.skeleton.min_branch_px > 100_000 {
             return Err(Error::param(
                 "skeleton.min_branch_px",

@@ -17,7 +17,9 @@
 //! 5. [`skeleton`] — main trunk through the highest point, 30° branches to the nearest
 //!    points, depth ≤ 4 (Xu et al. §3.3);
 //! 6. [`lsystem`] — the skeleton as a bracketed L-system string, drawn by a 3D turtle
-//!    (H, L, U) into frustum limbs and leaf quads.
+//!    (H, L, U) into frustum limbs and leaf quads;
+//! 7. [`quality`] (our addition) — warnings when the matches do not look like a true
+//!    pair: too few, weakly correlated, or piled at the end of the disparity search.
 //!
 //! The core does no I/O: the CLI loads the images (`io::image`) and writes the mesh
 //! (`io::mesh`).
@@ -44,6 +46,7 @@ pub mod input;
 pub mod lsystem;
 pub mod matching;
 pub mod params;
+pub mod quality;
 pub mod regions;
 pub mod registration;
 pub mod skeleton;
@@ -55,8 +58,9 @@ pub use lsystem::CrownModel;
 pub use matching::{MatchSet, RegionMatch};
 pub use params::{
     CrownModelParams, CrownParams, CrownSkeletonParams, InputParams, MatchParams, PixelRect,
-    RegionParams, StereoRig,
+    QualityParams, RegionParams, StereoRig,
 };
+pub use quality::CrownWarning;
 pub use regions::{FeatureRegion, FeatureRegions, RegionSizeStats};
 pub use skeleton::{Limb, Skeleton, TreeFrame};
 
@@ -88,6 +92,8 @@ pub struct CrownReconstruction {
     pub skeleton: Skeleton,
     /// L-system string and mesh (tree frame).
     pub model: CrownModel,
+    /// Reasons to doubt the result (empty when it looks like a true pair).
+    pub warnings: Vec<CrownWarning>,
 }
 
 /// Output of [`find_matches`].
@@ -179,6 +185,7 @@ pub fn reconstruct(
         .collect();
     let skeleton = skeleton::build_skeleton(&points_tree_m, &params.skeleton)?;
     let model = lsystem::build_model(&skeleton, &params.model)?;
+    let warnings = quality::assess(&accepted, &params.matching, &params.quality);
     Ok(CrownReconstruction {
         regions,
         candidates,
@@ -189,5 +196,6 @@ pub fn reconstruct(
         points_tree_m,
         skeleton,
         model,
+        warnings,
     })
 }

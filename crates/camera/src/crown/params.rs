@@ -167,6 +167,33 @@ impl Default for CrownModelParams {
     }
 }
 
+/// Stage 7 (our addition) — when a reconstruction is doubtful ([`super::quality`]).
+/// None of these change the result; they decide which warnings it carries.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct QualityParams {
+    /// Fewest accepted matches for a crown, count. Not in the papers (their crowns give
+    /// 40–150 regions). Default 20.
+    pub min_matches: usize,
+    /// Smallest median best score `c` of the accepted matches (eq. 5, −3..3): a mean
+    /// correlation of 2/3 per channel. True pairs give 2.85–2.88, unrelated aerial tiles
+    /// 1.46–1.6. Default 2.0.
+    pub min_median_score: f64,
+    /// Largest share of accepted matches at the smallest or largest disparity searched,
+    /// 0..1. Default 0.25.
+    pub max_bound_share: f64,
+}
+
+impl Default for QualityParams {
+    fn default() -> Self {
+        QualityParams {
+            min_matches: 20,
+            min_median_score: 2.0,
+            max_bound_share: 0.25,
+        }
+    }
+}
+
 /// Every parameter of the crown module, one part per stage.
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -181,6 +208,8 @@ pub struct CrownParams {
     pub skeleton: CrownSkeletonParams,
     /// Model geometry.
     pub model: CrownModelParams,
+    /// When to warn that the result is doubtful.
+    pub quality: QualityParams,
 }
 
 use trunkline_core::validate::ensure as check;
@@ -290,6 +319,17 @@ impl CrownParams {
             g.leaves_per_tip <= 64,
             "model.leaves_per_tip",
             "must be ≤ 64",
+        )?;
+        let q = &self.quality;
+        check(
+            q.min_median_score.is_finite() && q.min_median_score <= 3.0,
+            "quality.min_median_score",
+            "must be a number ≤ 3",
+        )?;
+        check(
+            (0.0..=1.0).contains(&q.max_bound_share),
+            "quality.max_bound_share",
+            "must lie in 0..=1",
         )?;
         Ok(())
     }
