@@ -364,3 +364,112 @@ fn middlebury_accuracy_meets_the_stereobm_goal() {
     let s = score_disparity(&compute_disparity(&l, &r, &p).unwrap(), &gt, 5.0, 149.0).unwrap();
     assert!(s.density > 0.3 && s.bad2_pct < 12.0, "Jadeplant {s:?}");
 }
+
+#[test]
+fn middlebury_calib_gives_depth_with_the_disparity_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let [l, r, m] = write_pair(dir.path());
+    // f = 640 px, B = 100 mm, doffs 16 px: Z = 640 · 0.1 / (64 + 16) = 0.8 m.
+    let calib = dir.path().join("calib.txt");
+    std::fs::write(
+        &calib,
+        "cam0=[640 0 109.5; 0 640 69.5; 0 0 1]\ncam1=[640 0 125.5; 0 640 69.5; 0 0 1]\n\
+         doffs=16\nbaseline=100\nwidth=220\nheight=140\nndisp=128\nvmin=48\nvmax=96\n",
+    )
+    .unwrap();
+    let out = branch_cli(
+        &l,
+        &r,
+        &[
+            "--calib",
+            calib.to_str().unwrap(),
+            "--mask",
+            m.to_str().unwrap(),
+        ][..],
+        dir.path(),
+    );
+    // branch_cli passes --focal 640 --baseline 0.1 too: the same values as the file.
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("m.json")).unwrap()).unwrap();
+    assert_eq!(j["camera"]["doffs_px"], 16.0);
+    assert_eq!(j["params"]["disparity"]["d_min"], 48);
+    let z = j["branches"][0]["end_points_m"][0][2].as_f64().unwrap();
+    assert!((z - 0.8).abs() < 0.01, "{z}");
+    // A malformed file is named with its fault.
+    std::fs::write(&calib, "cam0=[640 0 1; 0 640 1]\n").unwrap();
+    let out = branch_cli(
+        &l,
+        &r,
+        &["--calib", calib.to_str().unwrap()][..],
+        dir.path(),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("calib.txt") && err.contains("cam0"), "{err}");
+}
+
+#[test]
+fn jadeplant_depths_match_its_ground_truth() {
+    let Some(data) = camera_data("jadeplant_depths_match_its_ground_truth") else {
+        return;
+    };
+    let jade = data.join("mb2014_Q/Jadeplant");
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("j.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .arg("branch")
+        .args([jade.join("im0.png"), jade.join("im1.png")])
+        .arg("--calib")
+        .arg(jade.join("calib.txt"))
+        .arg("-o")
+        .arg(dir.path().join("j.ply"))
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let gt = load_pfm(&jade.join("disp0GT.pfm")).unwrap();
+    let c = &j["camera"];
+    let (f, b, doffs) = (
+        c["focal_px"].as_f64().unwrap(),
+        c["baseline_m"].as_f64().unwrap(),
+        c["doffs_px"].as_f64().unwrap(),
+    );
+    let mut errs: Vec<f64> = Vec::new();
+    for br in j["branches"].as_array().unwrap() {
+        for v in br["vertices"].as_array().unwrap() {
+            let Some(z) = v["point_m"][2].as_f64() else {
+                continue;
+            };
+            let (u, row) = (
+                v["u_px"].as_f64().unwrap().round() as usize,
+                v["v_px"].as_f64().unwrap().round() as usize,
+            );
+            let g = gt.data[row * gt.width + u] as f64;
+            if g.is_finite() {
+                let z_gt = f * b / (g + doffs);
+                errs.push((z - z_gt).abs() / z_gt);
+            }
+        }
+    }
+    errs.sort_by(f64::total_cmp);
+    let within = errs.iter().filter(|&&e| e < 0.02).count() as f64 / errs.len() as f64;
+    eprintln!(
+        "Jadeplant: {} vertices, median depth error {:.3} %, {:.3} within 2 %",
+        errs.len(),
+        100.0 * errs[errs.len() / 2],
+        within
+    );
+    // Measured: 1,860 vertices, median 0.06 %, 0.898 within 2 %.
+    assert!(errs.len() > 1500 && errs[errs.len() / 2] < 0.002 && within > 0.88);
+}

@@ -4,10 +4,11 @@ use super::output::{self, out, outln};
 use anyhow::Context;
 use clap::Args;
 use serde_json::{json, Value};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use trunkline::branch::{
     self, BranchParams, BranchWarning, Channel, Foreground, MatchMeasure, StereoCamera,
 };
+use trunkline::io::middlebury::{read_calib, MiddleburyCalib};
 use trunkline::io::{image as img, mesh::stage_mesh, pfm::encode_pfm};
 
 /// Flags of `trunkline branch`.
@@ -25,11 +26,19 @@ pub struct BranchArgs {
     #[command(flatten)]
     pub params_file: super::common::ParamsFile,
     /// Focal length, pixels.
-    #[arg(long, required_unless_present = "print_params")]
+    #[arg(long, required_unless_present_any = ["print_params", "calib"])]
     pub focal: Option<f64>,
     /// Baseline, metres.
-    #[arg(long, required_unless_present = "print_params")]
+    #[arg(long, required_unless_present_any = ["print_params", "calib"])]
     pub baseline: Option<f64>,
+    /// Disparity offset `cx_right − cx_left`, pixels (Middlebury 2014 `doffs`): depth is
+    /// f·B/(d + doffs) [default: 0].
+    #[arg(long)]
+    pub doffs: Option<f64>,
+    /// A Middlebury `calib.txt`: focal length, principal point, baseline (mm), doffs and
+    /// the scene's disparity range; flags given beside it override its values.
+    #[arg(long, value_name = "CALIB.TXT")]
+    pub calib: Option<PathBuf>,
     /// Principal point column, pixels (default: image centre).
     #[arg(long)]
     pub cx: Option<f64>,
@@ -108,10 +117,16 @@ pub enum ChannelArg {
     Gray,
 }
 
-/// `--params` (or the defaults) with the flags applied, validated.
-fn branch_params(a: &BranchArgs) -> anyhow::Result<BranchParams> {
+/// `--params` (or the defaults) with `--calib`'s disparity range and the flags applied,
+/// validated.
+fn branch_params(a: &BranchArgs, calib: Option<&MiddleburyCalib>) -> anyhow::Result<BranchParams> {
     let mut params: BranchParams = super::common::load_toml(a.params_file.params.as_deref())?;
     let d = &mut params.disparity;
+    if let Some((lo, hi)) = calib.and_then(|c| c.disparity_range_px) {
+        // The scene's range, widened to whole pixels.
+        d.d_min = lo.floor().max(1.0) as u32;
+        d.d_max = (hi.ceil() as u32).max(d.d_min);
+    }
     d.d_min = a.dmin.unwrap_or(d.d_min);
     d.d_max = a.dmax.unwrap_or(d.d_max);
     d.window = a.window.unwrap_or(d.window);
@@ -146,7 +161,8 @@ fn branch_params(a: &BranchArgs) -> anyhow::Result<BranchParams> {
 
 /// Runs the command.
 pub fn run(a: BranchArgs) -> anyhow::Result<()> {
-    let params = branch_params(&a)?;
+    let calib = a.calib.as_deref().map(read_calib).transpose()?;
+    let params = branch_params(&a, calib.as_ref())?;
     if a.params_file.print_params {
         out!("{}", trunkline::validate::to_toml_string(&params)?);
         return Ok(());
@@ -159,12 +175,15 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
     let output_path = need(&a.output, "-o")?;
     let focal = a
         .focal
+        .or(calib.map(|c| c.focal_px))
         .ok_or_else(|| anyhow::anyhow!("--focal is required"))?;
     let baseline = a
         .baseline
+        .or(calib.map(|c| c.baseline_m))
         .ok_or_else(|| anyhow::anyhow!("--baseline is required"))?;
     let mut inputs = vec![left_path.as_path(), right_path.as_path()];
     inputs.extend(a.mask.as_deref());
+    inputs.extend(a.calib.as_deref());
     output::check(
         &[
             ("-o", Some(&output_path)),
@@ -182,8 +201,21 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
         .map(|m| img::load_mask_within(m, max_px))
         .transpose()?;
     let mut camera = StereoCamera::centered(focal, baseline, left.width(), left.height());
+    if let Some(c) = &calib {
+        if let Some((w, h)) = c.size_px.filter(|&s| s != left.dimensions()) {
+            eprintln!(
+                "trunkline: warning: branch: {} is for {w}×{h} images, {} is {}×{}",
+                a.calib.as_deref().unwrap_or(Path::new("")).display(),
+                left_path.display(),
+                left.width(),
+                left.height()
+            );
+        }
+        (camera.cx_px, camera.cy_px, camera.doffs_px) = (c.cx_px, c.cy_px, c.doffs_px);
+    }
     camera.cx_px = a.cx.unwrap_or(camera.cx_px);
     camera.cy_px = a.cy.unwrap_or(camera.cy_px);
+    camera.doffs_px = a.doffs.unwrap_or(camera.doffs_px);
     output::check_principal("--cx", camera.cx_px, left.width())?;
     output::check_principal("--cy", camera.cy_px, left.height())?;
     let pair = format!("{} / {}", left_path.display(), right_path.display());

@@ -8,6 +8,7 @@
 pub mod atomic;
 pub mod image;
 pub mod mesh;
+pub mod middlebury;
 pub mod pfm;
 pub mod regular;
 

@@ -309,6 +309,11 @@ pub struct StereoCamera {
     pub cx_px: f64,
     /// Principal point row `v0` of the left image, pixels.
     pub cy_px: f64,
+    /// Disparity offset, pixels: `cx_right − cx_left` when the two principal points
+    /// differ, as in the Middlebury 2014 pairs (`doffs`); 0 for a pair rectified to one
+    /// principal point, as the paper's.
+    #[serde(default)]
+    pub doffs_px: f64,
 }
 
 impl StereoCamera {
@@ -320,6 +325,7 @@ impl StereoCamera {
             baseline_m,
             cx_px: (width as f64 - 1.0) / 2.0,
             cy_px: (height as f64 - 1.0) / 2.0,
+            doffs_px: 0.0,
         }
     }
 
@@ -337,6 +343,9 @@ impl StereoCamera {
                 "must be a positive number of metres",
             ));
         }
+        if !self.doffs_px.is_finite() {
+            return Err(Error::param("camera.doffs_px", "must be finite"));
+        }
         if !(self.cx_px.is_finite() && self.cy_px.is_finite()) {
             return Err(Error::param(
                 "camera.cx_px",
@@ -346,14 +355,15 @@ impl StereoCamera {
         Ok(())
     }
 
-    /// Triangulates left pixel `(u, v)` at disparity `d` (paper §3): `Z = f·B/d`,
+    /// Triangulates left pixel `(u, v)` at disparity `d` (paper §3): `Z = f·B/(d + doffs)`,
     /// `X = (u − u0)·Z/f`, `Y = (v − v0)·Z/f`, metres, in the left camera frame (X right,
-    /// Y down, Z forward). `None` for a non-positive or non-finite disparity.
+    /// Y down, Z forward). `None` for a non-finite disparity or `d + doffs ≤ 0`.
     pub fn triangulate(&self, u_px: f64, v_px: f64, d_px: f64) -> Option<crate::geometry::Vec3> {
-        if !(d_px.is_finite() && d_px > 0.0) {
+        let d = d_px + self.doffs_px;
+        if !(d_px.is_finite() && d > 0.0) {
             return None;
         }
-        let z = self.focal_px * self.baseline_m / d_px;
+        let z = self.focal_px * self.baseline_m / d;
         Some(crate::geometry::Vec3::new(
             (u_px - self.cx_px) * z / self.focal_px,
             (v_px - self.cy_px) * z / self.focal_px,
@@ -389,6 +399,13 @@ mod tests {
         let p3 = c.triangulate(15.0, 4.0, 50.0).unwrap();
         assert!((p3.z - 1.0).abs() < 1e-12 && (p3.x - 0.02).abs() < 1e-12 && p3.y == 0.0);
         assert!(c.triangulate(1.0, 1.0, 0.0).is_none());
+        // Middlebury: Z = f·B/(d + doffs).
+        let m = StereoCamera {
+            doffs_px: 30.0,
+            ..c
+        };
+        assert!((m.triangulate(15.0, 4.0, 20.0).unwrap().z - 1.0).abs() < 1e-12);
+        assert!(m.triangulate(15.0, 4.0, -30.0).is_none());
         assert!(StereoCamera {
             focal_px: -1.0,
             ..c
