@@ -95,7 +95,7 @@ def main():
         if ent.timestamp.seconds != stamp["sec"] or ent.timestamp.nanos != stamp["nsec"]:
             fail("entity timestamp differs from the trunk array's")
         for c, t in zip(ent.cylinders, trunks):
-            b, top, r = t["bottom"], t["top"], t["radius"]
+            b, top, r = t["bottom_m"], t["top_m"], t["radius_m"]
             length = math.dist(b, top)
             if abs(c.size.x - 2 * r) > 1e-9 or abs(c.size.y - 2 * r) > 1e-9:
                 fail(f"cylinder diameter {c.size.x} for radius {r}")

@@ -61,21 +61,33 @@ fn extract_json_and_csv_agree() {
     let json: serde_json::Value = serde_json::from_str(&run("json")).unwrap();
     let trunks = json["scans"][0]["trunks"].as_array().unwrap();
     assert_eq!(json["source"], "scans/sloped.laz");
+    assert_eq!(
+        json["schema_version"],
+        trunkline::io::landmarks::SCHEMA_VERSION
+    );
     assert_eq!(json["scans"][0]["rows"], 180);
     let csv = run("csv");
     assert_eq!(csv.lines().count(), trunks.len() + 1);
     for (t, line) in trunks.iter().zip(csv.lines().skip(1)) {
         let f: Vec<&str> = line.split(',').collect();
-        let r: f64 = f[13].parse().unwrap();
-        assert!((r - t["radius"].as_f64().unwrap()).abs() < 1e-6);
-        assert_eq!(f[15], t["label"].as_str().unwrap());
+        let col = |name: &str| {
+            f[trunkline::io::landmarks::CSV_HEADER
+                .iter()
+                .position(|h| *h == name)
+                .unwrap()]
+        };
+        let r: f64 = col("radius_m").parse().unwrap();
+        assert!((r - t["radius_m"].as_f64().unwrap()).abs() < 1e-6);
+        assert_eq!(col("label"), t["label"].as_str().unwrap());
+        let tilt: f64 = col("tilt_deg").parse().unwrap();
+        assert!((tilt - t["tilt_deg"].as_f64().unwrap()).abs() < 1e-3);
         let d = &t["direction"];
         let norm = (0..3)
             .map(|i| d[i].as_f64().unwrap().powi(2))
             .sum::<f64>()
             .sqrt();
         assert!((norm - 1.0).abs() < 1e-9 && d[2].as_f64().unwrap() > 0.0);
-        assert!(t["bottom"][2].as_f64().unwrap() <= t["top"][2].as_f64().unwrap());
+        assert!(t["bottom_m"][2].as_f64().unwrap() <= t["top_m"][2].as_f64().unwrap());
     }
 }
 

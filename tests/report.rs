@@ -128,7 +128,7 @@ fn json_numbers_match_an_independent_extraction() {
             .as_array()
             .unwrap()
             .iter()
-            .map(|t| t["fitting_error"].as_f64().unwrap())
+            .map(|t| t["fitting_error_m"].as_f64().unwrap())
             .collect();
         for t in scan["trunks"].as_array().unwrap() {
             *labels
@@ -178,14 +178,14 @@ fn json_numbers_match_an_independent_extraction() {
         for (t, et) in trunks.iter().zip(es["trunks"].as_array().unwrap()) {
             assert!(close(
                 t["fitting_error_m"].as_f64().unwrap(),
-                et["fitting_error"].as_f64().unwrap()
+                et["fitting_error_m"].as_f64().unwrap()
             ));
             assert!(close(
                 t["radius_m"].as_f64().unwrap(),
-                et["radius"].as_f64().unwrap()
+                et["radius_m"].as_f64().unwrap()
             ));
             assert_eq!(t["label"], et["label"]);
-            let (b, tp) = (&et["bottom"], &et["top"]);
+            let (b, tp) = (&et["bottom_m"], &et["top_m"]);
             let len = (0..3)
                 .map(|i| (tp[i].as_f64().unwrap() - b[i].as_f64().unwrap()).powi(2))
                 .sum::<f64>()

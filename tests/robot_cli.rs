@@ -110,7 +110,7 @@ fn mcap_in_json_and_foxglove_out() {
     assert_eq!(got.len(), 3);
     for (k, (s, want)) in got.iter().zip(&scans).enumerate() {
         assert_eq!(s["index"], k);
-        assert!((s["timestamp"].as_f64().unwrap() - want.timestamp_s.unwrap()).abs() < 1e-6);
+        assert!((s["timestamp_s"].as_f64().unwrap() - want.timestamp_s.unwrap()).abs() < 1e-6);
         let n = trunkline::trunk::extract(want, &Default::default())
             .unwrap()
             .trunks

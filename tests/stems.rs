@@ -2,52 +2,11 @@
 //! several scans from different poses (sensor-free world coordinates) over a slope.
 
 mod support;
-use support::write_plain_las;
+use support::{slope_plot as plot, submap, write_plain_las};
 
 use trunkline::geometry::Vec3;
-use trunkline::scan::{NoddingSensor, Sensor};
-use trunkline::sim::{
-    generate_scene_with, pose_on_ground, simulate, PieceRole, Scene, SceneKind, SceneParams,
-    SimOptions,
-};
+use trunkline::sim::{pose_on_ground, PieceRole, Scene};
 use trunkline::stems::{detect_multiview, extract_stems, StemParams};
-
-/// A plot of radius 9 m on a 25° slope, dense enough for ~15 stems.
-fn plot(seed: u64) -> Scene {
-    let p = SceneParams {
-        tree_density_per_100m2: 6.0,
-        max_tree_distance_m: 9.0,
-        clear_radius_m: 0.5,
-        ground_slope_rad: 25f64.to_radians(),
-        ..SceneParams::for_kind(SceneKind::Sloped)
-    };
-    generate_scene_with(&p, seed).unwrap()
-}
-
-/// `n` nodding scans (1 to 5): the plot centre, then four stations 5.5 m around it,
-/// each with its own heading; points merged in world coordinates.
-fn submap(scene: &Scene, n: usize) -> Vec<[f64; 3]> {
-    let stations = [
-        (0.0, 0.0, 0.0),
-        (5.5, 0.0, 2.0),
-        (0.0, 5.5, -1.0),
-        (-5.5, 0.0, 0.7),
-        (0.0, -5.5, 2.6),
-    ];
-    let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
-    let mut out = Vec::new();
-    for (k, &(x, y, yaw)) in stations.iter().take(n).enumerate() {
-        let pose = pose_on_ground(scene, x, y, yaw, 0.0, 0.0);
-        let sim = simulate(scene, &sensor, &pose, &SimOptions::default(), 11 + k as u64).unwrap();
-        for row in &sim.scan.rows {
-            for p in &row.points {
-                let w = pose * nalgebra::Point3::new(p.x as f64, p.y as f64, p.z as f64);
-                out.push([w.x, w.y, w.z]);
-            }
-        }
-    }
-    out
-}
 
 /// Axis point and radius of the main stem at `z_m`.
 fn stem_at(scene: &Scene, id: usize, z_m: f64) -> Option<(Vec3, f64)> {

@@ -176,7 +176,7 @@ fn write_csv(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<()>
     for r in records {
         for s in &r.scans {
             for t in &s.trunks {
-                c.write_record(csv_row(&r.source, s, t))?;
+                c.write_record(csv_row(&r.source, s.index, s.timestamp_s, t))?;
             }
         }
     }
@@ -211,21 +211,17 @@ fn write_table(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<(
                 "  id      x_m      y_m     z_m radius_m   len_m  tilt°   e_k_mm  label"
             )?;
             for t in &s.trunks {
-                let len = ((t.top[0] - t.bottom[0]).powi(2)
-                    + (t.top[1] - t.bottom[1]).powi(2)
-                    + (t.top[2] - t.bottom[2]).powi(2))
-                .sqrt();
                 writeln!(
                     w,
                     "{:>4} {:>8.3} {:>8.3} {:>7.3} {:>8.3} {:>7.2} {:>6.1} {:>8.2}  {}",
                     t.id,
-                    t.bottom[0],
-                    t.bottom[1],
-                    t.bottom[2],
-                    t.radius,
-                    len,
-                    t.direction[2].clamp(-1.0, 1.0).acos().to_degrees(),
-                    t.fitting_error * 1e3,
+                    t.bottom_m[0],
+                    t.bottom_m[1],
+                    t.bottom_m[2],
+                    t.radius_m,
+                    t.length_m,
+                    t.tilt_deg,
+                    t.fitting_error_m * 1e3,
                     t.label
                 )?;
             }

@@ -137,6 +137,7 @@ pub fn extract_las(
         ScanRecord::new(0, read.scan.timestamp_s, read.scan.origin_m, &ex, elapsed);
     scan_record.virtual_rows = read.rows.virtual_choice().map(VirtualRowsRecord::new);
     let record = SourceRecord {
+        schema_version: trunkline::io::landmarks::SCHEMA_VERSION,
         source: path.display().to_string(),
         scans: vec![scan_record],
     };
@@ -165,6 +166,7 @@ pub fn extract_las_streamed(
     let ex = ex.finish();
     let elapsed = ex.stats.timings.total_s();
     Ok(SourceRecord {
+        schema_version: trunkline::io::landmarks::SCHEMA_VERSION,
         source: path.display().to_string(),
         scans: vec![ScanRecord::new(0, None, opts.origin_m, &ex, elapsed)],
     })
@@ -359,6 +361,7 @@ fn extract_mcap(
             match by_topic.iter_mut().find(|r| r.source == source) {
                 Some(r) => r.scans.push(record),
                 None => by_topic.push(SourceRecord {
+                    schema_version: trunkline::io::landmarks::SCHEMA_VERSION,
                     source: source.clone(),
                     scans: vec![record],
                 }),
@@ -413,7 +416,7 @@ pub fn stage_ply(path: &Path, records: &[SourceRecord]) -> Result<trunkline::io:
         .flat_map(|r| &r.scans)
         .flat_map(|s| &s.trunks)
     {
-        let Some(m) = frustum(v(t.bottom), t.radius, v(t.top), t.radius) else {
+        let Some(m) = frustum(v(t.bottom_m), t.radius_m, v(t.top_m), t.radius_m) else {
             continue;
         };
         let c = match t.label.as_str() {

@@ -64,6 +64,7 @@ pub fn extract_multiview(
     let run = extract_stems(&points, p).with_context(|| name.clone())?;
     let elapsed = t0.elapsed().as_secs_f64();
     let record = SourceRecord {
+        schema_version: trunkline::io::landmarks::SCHEMA_VERSION,
         source: name,
         scans: vec![ScanRecord::new(0, None, origin_m, &run.extraction, elapsed)],
     };

@@ -7,21 +7,41 @@ use crate::scan::{GridChoice, Projection};
 use crate::trunk::{Extraction, Stats, Trunk};
 use serde::{Deserialize, Serialize};
 
-/// One trunk as written.
+/// Version of the trunk record and of the documents around it ([`SourceRecord`], the
+/// report's JSON). Raised when a field changes meaning or goes away; new fields may be
+/// added within a version. Documented field by field in `docs/outputs.md`.
+pub const SCHEMA_VERSION: u32 = 2;
+
+/// One trunk as written: the one record behind `extract`'s JSON and CSV, the report's
+/// trunks and the landmark maps. Units are in the names; coordinates are metres in the
+/// input file's frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrunkRecord {
     /// Index within the scan.
     pub id: u32,
     /// Axis point at the lowest point's height, metres.
-    pub bottom: [f64; 3],
+    #[serde(alias = "bottom")]
+    pub bottom_m: [f64; 3],
     /// Axis point at the highest point's height, metres.
-    pub top: [f64; 3],
+    #[serde(alias = "top")]
+    pub top_m: [f64; 3],
     /// Unit direction, up.
     pub direction: [f64; 3],
-    /// Radius, metres.
-    pub radius: f64,
-    /// Fitting error e_k (eq. 13), metres.
-    pub fitting_error: f64,
+    /// Lean of the axis from vertical, degrees.
+    #[serde(default)]
+    pub tilt_deg: f64,
+    /// Radius R_k, metres.
+    #[serde(alias = "radius")]
+    pub radius_m: f64,
+    /// Axis length, bottom to top, metres.
+    #[serde(default)]
+    pub length_m: f64,
+    /// Horizontal distance from the sensor origin to the axis midpoint, metres.
+    #[serde(default)]
+    pub range_m: f64,
+    /// Fitting error e_k (eq. 13 of Song, Sun & Iagnemma), signed, metres.
+    #[serde(alias = "fitting_error")]
+    pub fitting_error_m: f64,
     /// WHOLE, NON_BRANCHED or BRANCHED.
     pub label: String,
     /// Sections merged.
@@ -30,16 +50,20 @@ pub struct TrunkRecord {
     pub circles: u32,
     /// Points.
     pub points: u32,
-    /// Diameter at breast height, metres (multi-view stems; absent otherwise).
+    /// Diameter at breast height, metres (absent where none was measured).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dbh_m: Option<f64>,
-    /// Axis point at breast height, metres (file coordinates).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dbh_position: Option<[f64; 3]>,
+    /// Axis point at breast height, metres.
+    #[serde(
+        default,
+        alias = "dbh_position",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub dbh_position_m: Option<[f64; 3]>,
     /// Breast height above the ground used, metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub breast_height_m: Option<f64>,
-    /// Ground height at the stem (uphill side), metres (file coordinates).
+    /// Ground height at the stem (uphill side), metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground_z_m: Option<f64>,
     /// Whether ground points were measured near the stem (else interpolated).
@@ -57,29 +81,30 @@ pub struct TrunkRecord {
     /// RMS residual of the breast-height fit, metres.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dbh_residual_m: Option<f64>,
-    /// Lean of the axis from vertical, degrees.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tilt_deg: Option<f64>,
 }
 
 impl TrunkRecord {
-    /// The record of `t`, shifted by `origin_m`.
+    /// The record of `t` (sensor frame), shifted by `origin_m` into the file's frame.
     pub fn new(t: &Trunk, origin_m: [f64; 3]) -> Self {
         let shift =
             |v: &crate::geometry::Vec3| [v.x + origin_m[0], v.y + origin_m[1], v.z + origin_m[2]];
+        let mid = (t.bottom_m + t.top_m) * 0.5;
         TrunkRecord {
             id: t.id,
-            bottom: shift(&t.bottom_m),
-            top: shift(&t.top_m),
+            bottom_m: shift(&t.bottom_m),
+            top_m: shift(&t.top_m),
             direction: [t.direction.x, t.direction.y, t.direction.z],
-            radius: t.radius_m,
-            fitting_error: t.fitting_error_m,
+            tilt_deg: t.direction.z.abs().clamp(0.0, 1.0).acos().to_degrees(),
+            radius_m: t.radius_m,
+            length_m: t.length_m(),
+            range_m: mid.xy().norm(),
+            fitting_error_m: t.fitting_error_m,
             label: t.label.as_str().to_string(),
             sections: t.sections,
             circles: t.circles,
             points: t.points,
             dbh_m: t.dbh.as_ref().map(|d| d.diameter_m),
-            dbh_position: t.dbh.as_ref().map(|d| shift(&d.position_m)),
+            dbh_position_m: t.dbh.as_ref().map(|d| shift(&d.position_m)),
             breast_height_m: t.dbh.as_ref().map(|d| d.height_m),
             ground_z_m: t.dbh.as_ref().map(|d| d.ground_z_m + origin_m[2]),
             ground_seen: t.dbh.as_ref().map(|d| d.ground_seen),
@@ -87,10 +112,6 @@ impl TrunkRecord {
             dbh_circles: t.dbh.as_ref().map(|d| d.circles),
             dbh_points: t.dbh.as_ref().map(|d| d.points),
             dbh_residual_m: t.dbh.as_ref().map(|d| d.residual_m),
-            tilt_deg: t
-                .dbh
-                .as_ref()
-                .map(|_| t.direction.z.clamp(-1.0, 1.0).acos().to_degrees()),
         }
     }
 }
@@ -101,7 +122,7 @@ pub struct ScanRecord {
     /// Scan index within the source (0 for LAS/LAZ).
     pub index: usize,
     /// Scan time, seconds, if known.
-    pub timestamp: Option<f64>,
+    pub timestamp_s: Option<f64>,
     /// Points in the scan.
     pub points: u64,
     /// Rows in the scan.
@@ -171,7 +192,7 @@ impl ScanRecord {
     ) -> Self {
         ScanRecord {
             index,
-            timestamp,
+            timestamp_s: timestamp,
             points: ex.stats.points,
             rows: ex.stats.rows,
             elapsed_s,
@@ -189,6 +210,8 @@ impl ScanRecord {
 /// One input file as written: the JSON document of `trunkline extract`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SourceRecord {
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: u32,
     /// Input path as given.
     pub source: String,
     /// Its scans.
@@ -196,30 +219,33 @@ pub struct SourceRecord {
 }
 
 /// CSV header matching [`csv_row`].
-pub const CSV_HEADER: [&str; 29] = [
+pub const CSV_HEADER: [&str; 32] = [
     "source",
     "scan",
-    "timestamp",
+    "timestamp_s",
     "id",
-    "bottom_x",
-    "bottom_y",
-    "bottom_z",
-    "top_x",
-    "top_y",
-    "top_z",
+    "bottom_x_m",
+    "bottom_y_m",
+    "bottom_z_m",
+    "top_x_m",
+    "top_y_m",
+    "top_z_m",
     "direction_x",
     "direction_y",
     "direction_z",
-    "radius",
-    "fitting_error",
+    "tilt_deg",
+    "radius_m",
+    "length_m",
+    "range_m",
+    "fitting_error_m",
     "label",
     "sections",
     "circles",
     "points",
     "dbh_m",
-    "dbh_x",
-    "dbh_y",
-    "dbh_z",
+    "dbh_x_m",
+    "dbh_y_m",
+    "dbh_z_m",
     "ground_z_m",
     "ground_seen",
     "dbh_arc_coverage_deg",
@@ -228,35 +254,41 @@ pub const CSV_HEADER: [&str; 29] = [
     "dbh_residual_m",
 ];
 
-/// One CSV row for a trunk.
-pub fn csv_row(source: &str, scan: &ScanRecord, t: &TrunkRecord) -> Vec<String> {
+/// One CSV row for trunk `t` of scan `scan` (its index within the source) of `source`.
+pub fn csv_row(
+    source: &str,
+    scan: usize,
+    timestamp_s: Option<f64>,
+    t: &TrunkRecord,
+) -> Vec<String> {
     let f = |v: f64| format!("{v:.6}");
     vec![
         source.to_string(),
-        scan.index.to_string(),
-        scan.timestamp
-            .map(|t| format!("{t:.9}"))
-            .unwrap_or_default(),
+        scan.to_string(),
+        timestamp_s.map(|t| format!("{t:.9}")).unwrap_or_default(),
         t.id.to_string(),
-        f(t.bottom[0]),
-        f(t.bottom[1]),
-        f(t.bottom[2]),
-        f(t.top[0]),
-        f(t.top[1]),
-        f(t.top[2]),
+        f(t.bottom_m[0]),
+        f(t.bottom_m[1]),
+        f(t.bottom_m[2]),
+        f(t.top_m[0]),
+        f(t.top_m[1]),
+        f(t.top_m[2]),
         f(t.direction[0]),
         f(t.direction[1]),
         f(t.direction[2]),
-        f(t.radius),
-        f(t.fitting_error),
+        format!("{:.3}", t.tilt_deg),
+        f(t.radius_m),
+        f(t.length_m),
+        f(t.range_m),
+        f(t.fitting_error_m),
         t.label.clone(),
         t.sections.to_string(),
         t.circles.to_string(),
         t.points.to_string(),
         t.dbh_m.map(f).unwrap_or_default(),
-        t.dbh_position.map(|p| f(p[0])).unwrap_or_default(),
-        t.dbh_position.map(|p| f(p[1])).unwrap_or_default(),
-        t.dbh_position.map(|p| f(p[2])).unwrap_or_default(),
+        t.dbh_position_m.map(|p| f(p[0])).unwrap_or_default(),
+        t.dbh_position_m.map(|p| f(p[1])).unwrap_or_default(),
+        t.dbh_position_m.map(|p| f(p[2])).unwrap_or_default(),
         t.ground_z_m.map(f).unwrap_or_default(),
         t.ground_seen.map(|b| b.to_string()).unwrap_or_default(),
         t.dbh_arc_coverage_deg

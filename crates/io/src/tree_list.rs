@@ -24,27 +24,16 @@ pub const TREE_LIST_HEADER: [&str; 16] = [
     "ground_seen",
 ];
 
-/// The trunk's length along its axis, metres.
-fn length_m(t: &TrunkRecord) -> f64 {
-    (0..3)
-        .map(|k| (t.top[k] - t.bottom[k]).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
-
 /// One tree-list row: position at breast height where the ground and DBH are known
 /// (`position_at` = `breast_height`), else the axis bottom (`bottom`); `dbh_m` empty where
 /// no DBH was measured, `diameter_m` always the trunk fit's 2R; tilt from vertical.
 pub fn tree_row(source: &str, scan: &ScanRecord, t: &TrunkRecord) -> Vec<String> {
     let f = |v: f64| format!("{v:.6}");
     let opt = |v: Option<f64>| v.map(f).unwrap_or_default();
-    let (p, at) = match t.dbh_position {
+    let (p, at) = match t.dbh_position_m {
         Some(p) => (p, "breast_height"),
-        None => (t.bottom, "bottom"),
+        None => (t.bottom_m, "bottom"),
     };
-    let tilt = t
-        .tilt_deg
-        .unwrap_or_else(|| t.direction[2].clamp(-1.0, 1.0).acos().to_degrees());
     vec![
         source.to_string(),
         scan.index.to_string(),
@@ -54,13 +43,13 @@ pub fn tree_row(source: &str, scan: &ScanRecord, t: &TrunkRecord) -> Vec<String>
         f(p[2]),
         at.to_string(),
         opt(t.dbh_m),
-        f(2.0 * t.radius),
-        f(length_m(t)),
-        format!("{tilt:.3}"),
+        f(2.0 * t.radius_m),
+        f(t.length_m),
+        format!("{:.3}", t.tilt_deg),
         t.dbh_arc_coverage_deg
             .map(|a| format!("{a:.1}"))
             .unwrap_or_default(),
-        f(t.fitting_error),
+        f(t.fitting_error_m),
         t.label.clone(),
         opt(t.ground_z_m),
         t.ground_seen
@@ -83,35 +72,39 @@ mod tests {
     use super::*;
 
     fn record(dbh: bool) -> TrunkRecord {
-        TrunkRecord {
+        use crate::geometry::Vec3;
+        // A 3-4-5 axis from (1, 2, 0) to (1, 5, 4), in a scan whose origin is (0, 0, 0).
+        let t = crate::trunk::Trunk {
             id: 4,
-            bottom: [1.0, 2.0, 0.0],
-            top: [1.0, 5.0, 4.0],
-            direction: [0.0, 0.6, 0.8],
-            radius: 0.15,
-            fitting_error: 0.002,
-            label: "WHOLE".into(),
+            bottom_m: Vec3::new(1.0, 2.0, 0.0),
+            top_m: Vec3::new(1.0, 5.0, 4.0),
+            direction: Vec3::new(0.0, 0.6, 0.8),
+            radius_m: 0.15,
+            fitting_error_m: 0.002,
+            label: crate::trunk::Label::Whole,
             sections: 1,
             circles: 10,
             points: 300,
-            dbh_m: dbh.then_some(0.31),
-            dbh_position: dbh.then_some([1.0, 2.9, 1.2]),
-            breast_height_m: dbh.then_some(1.3),
-            ground_z_m: dbh.then_some(-0.1),
-            ground_seen: dbh.then_some(true),
-            dbh_arc_coverage_deg: dbh.then_some(270.0),
-            dbh_circles: dbh.then_some(3),
-            dbh_points: dbh.then_some(120),
-            dbh_residual_m: dbh.then_some(0.004),
-            tilt_deg: None,
+            section_ids: Vec::new(),
+            dbh: None,
+        };
+        let mut r = TrunkRecord::new(&t, [0.0; 3]);
+        if dbh {
+            r.dbh_m = Some(0.31);
+            r.dbh_position_m = Some([1.0, 2.9, 1.2]);
+            r.breast_height_m = Some(1.3);
+            r.ground_z_m = Some(-0.1);
+            r.ground_seen = Some(true);
+            r.dbh_arc_coverage_deg = Some(270.0);
         }
+        r
     }
 
     #[test]
     fn rows_match_the_header_and_the_geometry() {
         let scan = ScanRecord {
             index: 2,
-            timestamp: None,
+            timestamp_s: None,
             points: 0,
             rows: 0,
             elapsed_s: 0.0,

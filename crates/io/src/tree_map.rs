@@ -68,7 +68,8 @@ fn parse_json(text: &str) -> std::result::Result<LoadedMap, String> {
     };
     for (i, r) in records.iter().enumerate() {
         let t = MapTree::from_record(r);
-        let finite = r.bottom.iter().chain(&r.top).all(|v| v.is_finite()) && r.radius.is_finite();
+        let finite =
+            r.bottom_m.iter().chain(&r.top_m).all(|v| v.is_finite()) && r.radius_m.is_finite();
         if finite {
             out.trees.push(t);
         } else {

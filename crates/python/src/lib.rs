@@ -195,22 +195,25 @@ impl PyExtraction {
                     PyList::new(py, rows.iter().map(|r| r.2.label.as_str()))?,
                 )?,
                 "scan" => d.set_item(name, u(&|r| r.1.index as i64))?,
-                "timestamp" => d.set_item(name, f(&|r| r.1.timestamp.unwrap_or(f64::NAN)))?,
+                "timestamp_s" => d.set_item(name, f(&|r| r.1.timestamp_s.unwrap_or(f64::NAN)))?,
                 "id" => d.set_item(name, u(&|r| r.2.id as i64))?,
                 "sections" => d.set_item(name, u(&|r| r.2.sections as i64))?,
                 "circles" => d.set_item(name, u(&|r| r.2.circles as i64))?,
                 "points" => d.set_item(name, u(&|r| r.2.points as i64))?,
-                "radius" => d.set_item(name, f(&|r| r.2.radius))?,
-                "fitting_error" => d.set_item(name, f(&|r| r.2.fitting_error))?,
+                "radius_m" => d.set_item(name, f(&|r| r.2.radius_m))?,
+                "fitting_error_m" => d.set_item(name, f(&|r| r.2.fitting_error_m))?,
+                "tilt_deg" => d.set_item(name, f(&|r| r.2.tilt_deg))?,
+                "length_m" => d.set_item(name, f(&|r| r.2.length_m))?,
+                "range_m" => d.set_item(name, f(&|r| r.2.range_m))?,
                 // Ground and DBH: NaN where unknown (no ground seen, or no DBH band).
                 "dbh_m" => d.set_item(name, f(&|r| r.2.dbh_m.unwrap_or(f64::NAN)))?,
-                "dbh_x" | "dbh_y" | "dbh_z" => {
+                "dbh_x_m" | "dbh_y_m" | "dbh_z_m" => {
                     let k = match name {
-                        "dbh_x" => 0,
-                        "dbh_y" => 1,
+                        "dbh_x_m" => 0,
+                        "dbh_y_m" => 1,
                         _ => 2,
                     };
-                    d.set_item(name, f(&|r| r.2.dbh_position.map_or(f64::NAN, |p| p[k])))?
+                    d.set_item(name, f(&|r| r.2.dbh_position_m.map_or(f64::NAN, |p| p[k])))?
                 }
                 "ground_z_m" => d.set_item(name, f(&|r| r.2.ground_z_m.unwrap_or(f64::NAN)))?,
                 "ground_seen" => d.set_item(
@@ -230,8 +233,9 @@ impl PyExtraction {
                     d.set_item(name, f(&|r| r.2.dbh_residual_m.unwrap_or(f64::NAN)))?
                 }
                 _ => {
+                    // bottom_x_m … top_z_m, direction_x … direction_z.
                     let (vec, axis) = name.split_once('_').expect("CSV column names vec_axis");
-                    let k = match axis {
+                    let k = match axis.trim_end_matches("_m") {
                         "x" => 0,
                         "y" => 1,
                         _ => 2,
@@ -239,8 +243,8 @@ impl PyExtraction {
                     let col: Vec<f64> = rows
                         .iter()
                         .map(|r| match vec {
-                            "bottom" => r.2.bottom[k],
-                            "top" => r.2.top[k],
+                            "bottom" => r.2.bottom_m[k],
+                            "top" => r.2.top_m[k],
                             _ => r.2.direction[k],
                         })
                         .collect();
@@ -257,6 +261,7 @@ impl PyExtraction {
         let record = ScanRecord::new(index, scan.timestamp_s, scan.origin_m, &ex, elapsed_s);
         PyExtraction {
             records: vec![SourceRecord {
+                schema_version: trunkline_io::landmarks::SCHEMA_VERSION,
                 source,
                 scans: vec![record],
             }],
@@ -325,6 +330,7 @@ fn extract_las_file(
         let record = ScanRecord::new(0, None, opts.origin_m, &ex, elapsed);
         return Ok(PyExtraction {
             records: vec![SourceRecord {
+                schema_version: trunkline_io::landmarks::SCHEMA_VERSION,
                 source,
                 scans: vec![record],
             }],
@@ -409,6 +415,7 @@ fn extract_mcap_file(
                 Some(k) => k,
                 None => {
                     out.records.push(SourceRecord {
+                        schema_version: trunkline_io::landmarks::SCHEMA_VERSION,
                         source,
                         scans: Vec::new(),
                     });
@@ -883,6 +890,7 @@ impl PyExtractor {
         let record = ScanRecord::new(0, self.timestamp_s, self.origin_m, &ex, elapsed);
         Ok(PyExtraction {
             records: vec![SourceRecord {
+                schema_version: trunkline_io::landmarks::SCHEMA_VERSION,
                 source: self.source.clone(),
                 scans: vec![record],
             }],

@@ -66,13 +66,13 @@ def test_table_forms_agree():
     assert table.num_rows == len(df) == len(dicts) == len(doc) == len(t)
     for d, j in zip(dicts, doc):
         assert d["id"] == j["id"] and d["label"] == j["label"]
-        assert [d["bottom_x"], d["bottom_y"], d["bottom_z"]] == j["bottom"]
+        assert [d["bottom_x_m"], d["bottom_y_m"], d["bottom_z_m"]] == j["bottom_m"]
         assert [d["direction_x"], d["direction_y"], d["direction_z"]] == j["direction"]
-        assert d["radius"] == j["radius"] and d["fitting_error"] == j["fitting_error"]
-        assert d["timestamp"] is None
-    assert table.column("timestamp").null_count == len(t)
+        assert d["radius_m"] == j["radius_m"] and d["fitting_error_m"] == j["fitting_error_m"]
+        assert d["timestamp_s"] is None
+    assert table.column("timestamp_s").null_count == len(t)
     assert df["points"].dtype == np.int64
-    assert df["radius"].tolist() == [j["radius"] for j in doc]
+    assert df["radius_m"].tolist() == [j["radius_m"] for j in doc]
 
 
 def test_csv_columns_match_cli_header():
@@ -146,8 +146,8 @@ def test_origin_shifts_results(normal):
     got = trunkline.extract_points(xyz + off, rows, cols, origin=off).to_dicts()
     assert len(got) == len(ref)
     for g, r in zip(got, ref):
-        assert g["bottom_x"] == pytest.approx(r["bottom_x"] + 500.0, abs=1e-9)
-        assert g["radius"] == r["radius"]
+        assert g["bottom_x_m"] == pytest.approx(r["bottom_x_m"] + 500.0, abs=1e-9)
+        assert g["radius_m"] == r["radius_m"]
 
 
 def test_virtual_rows_like_cli(tmp_path):

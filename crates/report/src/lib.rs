@@ -48,7 +48,7 @@ pub mod stats;
 pub mod svg;
 pub mod trunks_csv;
 
-pub(crate) use trunkline_core::{geometry, params, scan, trunk, Error, Result};
+pub(crate) use trunkline_core::{params, scan, trunk, Error, Result};
 pub(crate) use trunkline_io as io;
 pub(crate) use trunkline_sim as sim;
 pub(crate) use trunkline_sim::eval;
@@ -62,6 +62,7 @@ use crate::scan::Scan;
 use crate::sim::Truth;
 use crate::trunk::Extraction;
 use serde::Serialize;
+use trunkline_io::landmarks::TrunkRecord;
 
 /// Decimated points kept per scan for its top-down map.
 pub const MAP_POINTS: usize = 3000;
@@ -88,37 +89,24 @@ pub struct ScanMeta {
     pub extract_s: f64,
 }
 
-/// One trunk as reported; coordinates in the input file's frame (sensor frame shifted by
-/// the scan origin), metres.
+/// One trunk as reported: the trunk record every output shares
+/// ([`trunkline_io::landmarks::TrunkRecord`], coordinates in the input file's frame) and,
+/// with truth, its errors. Derefs to the record.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrunkSummary {
-    /// Index within the scan.
-    pub id: u32,
-    /// Axis point at the lowest point's height.
-    pub bottom_m: [f64; 3],
-    /// Axis point at the highest point's height.
-    pub top_m: [f64; 3],
-    /// Unit direction, up.
-    pub direction: [f64; 3],
-    /// Tilt of the axis from vertical, degrees.
-    pub tilt_deg: f64,
-    /// Radius R_k.
-    pub radius_m: f64,
-    /// Axis length.
-    pub length_m: f64,
-    /// Horizontal distance from the sensor to the axis midpoint.
-    pub range_m: f64,
-    /// Fitting error e_k (eq. 13), signed.
-    pub fitting_error_m: f64,
-    /// WHOLE, NON_BRANCHED or BRANCHED.
-    pub label: String,
-    /// Points of the merged sections.
-    pub points: u32,
-    /// Sections merged.
-    pub sections: u32,
+    /// The trunk record.
+    #[serde(flatten)]
+    pub record: TrunkRecord,
     /// Against the truth, when the scan has some and the trunk matched a tree.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub truth: Option<TrunkTruthError>,
+}
+
+impl std::ops::Deref for TrunkSummary {
+    type Target = TrunkRecord;
+    fn deref(&self) -> &TrunkRecord {
+        &self.record
+    }
 }
 
 /// Errors of one matched trunk against its true tree ([`crate::eval::TrunkMatch`]).
@@ -250,28 +238,12 @@ pub fn summarize_scan(
     ex: &Extraction,
     truth: Option<&Truth>,
 ) -> ScanSummary {
-    let o = scan.origin_m;
-    let shift = |v: &crate::geometry::Vec3| [v.x + o[0], v.y + o[1], v.z + o[2]];
     let mut trunks: Vec<TrunkSummary> = ex
         .trunks
         .iter()
-        .map(|t| {
-            let mid = (t.bottom_m + t.top_m) * 0.5;
-            TrunkSummary {
-                id: t.id,
-                bottom_m: shift(&t.bottom_m),
-                top_m: shift(&t.top_m),
-                direction: [t.direction.x, t.direction.y, t.direction.z],
-                tilt_deg: t.direction.z.abs().clamp(0.0, 1.0).acos().to_degrees(),
-                radius_m: t.radius_m,
-                length_m: t.length_m(),
-                range_m: mid.xy().norm(),
-                fitting_error_m: t.fitting_error_m,
-                label: t.label.as_str().to_string(),
-                points: t.points,
-                sections: t.sections,
-                truth: None,
-            }
+        .map(|t| TrunkSummary {
+            record: TrunkRecord::new(t, scan.origin_m),
+            truth: None,
         })
         .collect();
     let truth = truth.map(|truth| {
@@ -313,7 +285,7 @@ pub fn summarize_scan(
     ScanSummary {
         meta,
         timestamp_s: scan.timestamp_s,
-        origin_m: o,
+        origin_m: scan.origin_m,
         points: ex.stats.points,
         rows: ex.stats.rows,
         scene: truth.and_then(|t| t.scene_kind).map(str::to_string),
@@ -338,6 +310,9 @@ pub fn side_view_key(s: &ScanSummary) -> (std::cmp::Reverse<usize>, &str, usize)
 /// failures. Serialises as the `--json` document.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Report {
+    /// Version of the document and its trunk records
+    /// ([`trunkline_io::landmarks::SCHEMA_VERSION`]).
+    pub schema_version: u32,
     /// trunkline version that made it.
     pub version: &'static str,
     /// Over every scan.
@@ -389,6 +364,7 @@ impl Report {
             Vec::new()
         };
         Report {
+            schema_version: trunkline_io::landmarks::SCHEMA_VERSION,
             version: env!("CARGO_PKG_VERSION"),
             set,
             groups,

@@ -25,14 +25,17 @@ const FIT_SAMPLES: usize = 5;
 pub struct MapRecord {
     /// Map id.
     pub id: usize,
-    /// Lower end of the fused axis segment.
-    pub bottom: [f64; 3],
-    /// Upper end.
-    pub top: [f64; 3],
+    /// Lower end of the fused axis segment, metres.
+    #[serde(alias = "bottom")]
+    pub bottom_m: [f64; 3],
+    /// Upper end, metres.
+    #[serde(alias = "top")]
+    pub top_m: [f64; 3],
     /// Unit direction, bottom to top.
     pub direction: [f64; 3],
-    /// Radius.
-    pub radius: f64,
+    /// Radius, metres.
+    #[serde(alias = "radius")]
+    pub radius_m: f64,
     /// Scans that saw it.
     pub observations: usize,
     /// Index of the last scan that saw it.
@@ -155,10 +158,10 @@ impl LandmarkMap {
             .iter()
             .map(|m| MapRecord {
                 id: m.id,
-                bottom: a(&m.landmark.bottom_m),
-                top: a(&m.landmark.top_m),
+                bottom_m: a(&m.landmark.bottom_m),
+                top_m: a(&m.landmark.top_m),
                 direction: a(&m.landmark.direction),
-                radius: m.landmark.radius_m,
+                radius_m: m.landmark.radius_m,
                 observations: m.observations,
                 last_seen: m.last_seen,
             })

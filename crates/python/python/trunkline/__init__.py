@@ -61,7 +61,7 @@ and DBH columns (``dbh_m`` … ``dbh_residual_m``) are float64 and NaN where unk
 _INT_COLUMNS = ("scan", "id", "sections", "circles", "points")
 # Float columns that are unknown for some trunks: NaN in NumPy and pandas, None in dicts,
 # null in Arrow.
-_OPTIONAL_COLUMNS = ("timestamp",) + COLUMNS[COLUMNS.index("dbh_m") :]
+_OPTIONAL_COLUMNS = ("timestamp_s",) + COLUMNS[COLUMNS.index("dbh_m") :]
 _STR_COLUMNS = ("source", "label")
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -194,13 +194,13 @@ class Trunks:
     def records(self) -> List[Dict[str, Any]]:
         """The source objects of ``trunkline extract --format json`` (the elements of its
         array for several sources, the lines of ``--format jsonl``): one per LAS/LAZ file
-        or per MCAP topic, ``{"source", "scans": [{"index", "timestamp", "points",
+        or per MCAP topic, ``{"schema_version", "source", "scans": [{"index", "timestamp_s", "points",
         "rows", "elapsed_s", "trunks": [...], "stats": {...}}]}``."""
         return [json.loads(s) for s in self._native.to_json()]
 
     @property
     def scans(self) -> List[Dict[str, Any]]:
-        """Per scan: ``source``, ``index``, ``timestamp``, ``points``, ``rows``,
+        """Per scan: ``source``, ``index``, ``timestamp_s``, ``points``, ``rows``,
         ``elapsed_s``, ``trunks`` (count) and ``stats`` (per-stage counts and timings)."""
         out = []
         for r in self.records():
@@ -212,11 +212,11 @@ class Trunks:
 
     def columns(self) -> Dict[str, Union[np.ndarray, List[str]]]:
         """The table as columns: NumPy arrays (float64, int64), lists of str for
-        ``source`` and ``label``; ``timestamp`` is NaN when unknown."""
+        ``source`` and ``label``; ``timestamp_s`` is NaN when unknown."""
         return self._native.columns()
 
     def to_dicts(self) -> List[Dict[str, Any]]:
-        """One plain dict per trunk with the :data:`COLUMNS` (``timestamp`` None when
+        """One plain dict per trunk with the :data:`COLUMNS` (``timestamp_s`` None when
         unknown)."""
         cols = self.columns()
         n = len(self)
@@ -226,7 +226,7 @@ class Trunks:
         return [{k: lists[k][i] for k in COLUMNS} for i in range(n)]
 
     def to_arrow(self):
-        """A ``pyarrow.Table`` with the :data:`COLUMNS` (``timestamp`` null when
+        """A ``pyarrow.Table`` with the :data:`COLUMNS` (``timestamp_s`` null when
         unknown)."""
         import pyarrow as pa
 
@@ -245,7 +245,7 @@ class Trunks:
         return pa.Table.from_arrays(arrays, schema=arrow_schema())
 
     def to_pandas(self):
-        """A ``pandas.DataFrame`` with the :data:`COLUMNS` (``timestamp`` NaN when
+        """A ``pandas.DataFrame`` with the :data:`COLUMNS` (``timestamp_s`` NaN when
         unknown)."""
         import pandas as pd
 

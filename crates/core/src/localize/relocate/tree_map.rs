@@ -48,11 +48,11 @@ impl MapTree {
     /// A trunk of an odometry map.
     pub fn from_record(r: &MapRecord) -> Self {
         MapTree {
-            x_m: r.bottom[0],
-            y_m: r.bottom[1],
+            x_m: r.bottom_m[0],
+            y_m: r.bottom_m[1],
             z_m: None,
-            dbh_m: Some(2.0 * r.radius),
-            axis_m: Some([r.bottom, r.top]),
+            dbh_m: Some(2.0 * r.radius_m),
+            axis_m: Some([r.bottom_m, r.top_m]),
         }
     }
 
