@@ -15,7 +15,7 @@ use trunkline::params::Params;
 )]
 pub struct ExtractArgs {
     /// LAS/LAZ scans (several run in parallel) or MCAP files of ROS 2 PointCloud2
-    /// messages (one scan per message, streamed).
+    /// messages (one scan per message, streamed); `-` is standard input.
     #[arg(required_unless_present = "print_params")]
     pub files: Vec<PathBuf>,
     /// Output format: `json` (one document: an object for one input, an array of them for
@@ -43,6 +43,13 @@ pub struct ExtractArgs {
     /// per trunk), a trunkline.TrunkArray (JSON landmarks) and the input cloud.
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap_out: Option<PathBuf>,
+    /// Also write the scan's points as LAS/LAZ (`.laz` compresses) with the trunk each
+    /// was made of: the extra-bytes dimension `trunk_id` (the trunk's id, -1 for none)
+    /// and the classification (5 trunk, 2 ground from the stem pipeline's ground model,
+    /// else the input's class or 1). A LAS/LAZ input keeps its points, scale, offset and
+    /// CRS. One input only.
+    #[arg(long, value_name = "FILE.laz")]
+    pub labelled_out: Option<PathBuf>,
     /// Memory budget of one decompressed MCAP chunk, MiB: a chunk announcing more is
     /// skipped (reported). Reading takes about 6.5 times the chunk at the peak.
     #[arg(long, value_name = "MB", default_value_t = 128)]
@@ -102,20 +109,63 @@ pub fn run(args: ExtractArgs) -> Result<()> {
     if format == "ply" && out_file.is_none() {
         bail!("--format ply needs -o FILE.ply");
     }
-    let inputs: Vec<&std::path::Path> = args.files.iter().map(PathBuf::as_path).collect();
+    if let Some(l) = &args.labelled_out {
+        if output::is_stdout(Some(l)) {
+            bail!("--labelled-out: give a file (.las or .laz); a LAS file cannot go to standard output");
+        }
+        if args.files.len() != 1 {
+            bail!(
+                "--labelled-out takes one input (got {}): the file holds one scan file's points",
+                args.files.len()
+            );
+        }
+    }
+    // `-`: standard input, copied to a temporary file kept until the end.
+    let (files, stdin) = stdin_inputs(&args.files)?;
+    let inputs: Vec<&std::path::Path> = files.iter().map(PathBuf::as_path).collect();
     output::check(
-        &[("-o", out_file), ("--mcap-out", args.mcap_out.as_deref())],
+        &[
+            ("-o", out_file),
+            ("--mcap-out", args.mcap_out.as_deref()),
+            ("--labelled-out", args.labelled_out.as_deref()),
+        ],
         &inputs,
     )?;
-    let run = super::robot::extract_inputs(
-        &args.files,
-        &args.input,
-        &args.topics,
-        args.mcap_out.as_deref(),
-        args.max_chunk_mb.saturating_mul(1 << 20),
-        &params,
-    )?;
+    let max_chunk_bytes = args.max_chunk_mb.saturating_mul(1 << 20);
+    let (mut run, labelled) = match &args.labelled_out {
+        Some(l) => {
+            let (run, staged) = super::labelled::extract_labelled(
+                &files[0],
+                &args.input,
+                &args.topics,
+                args.mcap_out.as_deref(),
+                max_chunk_bytes,
+                &params,
+                l,
+            )?;
+            (run, Some(staged))
+        }
+        None => (
+            super::robot::extract_inputs(
+                &files,
+                &args.input,
+                &args.topics,
+                args.mcap_out.as_deref(),
+                max_chunk_bytes,
+                &params,
+            )?,
+            None,
+        ),
+    };
+    if let Some(s) = &stdin {
+        rename_source(&mut run.records, s.path(), "-");
+    }
     let records = run.records;
+    for r in &records {
+        for s in &r.scans {
+            detail_scan(&r.source, s);
+        }
+    }
     // Nothing read at all (an unknown topic, a file cut before its first message): the
     // outputs keep what they held.
     if run.problems > 0 && records.iter().all(|r| r.scans.is_empty()) {
@@ -133,7 +183,7 @@ pub fn run(args: ExtractArgs) -> Result<()> {
             _ => write_table(w, &records),
         }
     };
-    let mut staged: Vec<_> = run.mcap.into_iter().collect();
+    let mut staged: Vec<_> = run.mcap.into_iter().chain(labelled).collect();
     match out_file {
         Some(out) if format == "ply" => staged.push(super::robot::stage_ply(out, &records)?),
         Some(out) => staged.push(output::stage(out, render)?),
@@ -148,6 +198,71 @@ pub fn run(args: ExtractArgs) -> Result<()> {
         .into());
     }
     Ok(())
+}
+
+/// The inputs with `-` (at most one) replaced by a temporary copy of standard input.
+pub fn stdin_inputs(
+    files: &[PathBuf],
+) -> Result<(Vec<PathBuf>, Option<trunkline::io::stdin::StdinInput>)> {
+    let dashes = files.iter().filter(|f| f.as_os_str() == "-").count();
+    if dashes == 0 {
+        return Ok((files.to_vec(), None));
+    }
+    if dashes > 1 {
+        bail!("`-` (standard input) can be given once");
+    }
+    let copy = trunkline::io::stdin::StdinInput::read_from(&mut std::io::stdin().lock())?;
+    super::output::detail!(
+        "trunkline: standard input: {} bytes read into {}",
+        copy.bytes(),
+        copy.path().display()
+    );
+    let files = files
+        .iter()
+        .map(|f| {
+            if f.as_os_str() == "-" {
+                copy.path().to_path_buf()
+            } else {
+                f.clone()
+            }
+        })
+        .collect();
+    Ok((files, Some(copy)))
+}
+
+/// Names the sources read from `tmp` (standard input) `name`, MCAP topics after it.
+fn rename_source(records: &mut [SourceRecord], tmp: &std::path::Path, name: &str) {
+    let tmp = tmp.display().to_string();
+    for r in records {
+        if let Some(rest) = r.source.strip_prefix(&tmp) {
+            r.source = format!("{name}{rest}");
+        }
+    }
+}
+
+/// `-v`: the stage counts and timings of one scan.
+fn detail_scan(source: &str, s: &trunkline::io::landmarks::ScanRecord) {
+    let st = &s.stats;
+    let t = &st.timings;
+    output::detail!(
+        "trunkline: {source} (scan {}): {} points, {} rows; {} segments ({} kept), {} sections ({} kept), circles {} valid / {} invalid, {} clusters, {} trunks; segment+assemble {:.1} ms, circle+axis {:.1} ms, cross lines {:.1} ms, cluster+integrate {:.1} ms, total {:.1} ms",
+        s.index,
+        s.points,
+        s.rows,
+        st.segments,
+        st.segments_kept,
+        st.sections,
+        st.sections_kept,
+        st.circles_valid,
+        st.circles_invalid,
+        st.clusters,
+        s.trunks.len(),
+        t.segment_assemble_s * 1e3,
+        t.circle_axis_s * 1e3,
+        t.cross_s * 1e3,
+        t.cluster_integrate_s * 1e3,
+        s.elapsed_s * 1e3
+    );
 }
 
 /// One JSON document: the source's object for one source, an array of them for several

@@ -13,7 +13,7 @@ use trunkline::io::{open_scans, FileScan, OpenOptions, RowProvenance, ScanFile, 
     after_help = "For MCAP files: the topics with their schemas, and for each PointCloud2 topic its\nscans, frame ids, time range and points per scan.\n\nExamples:\n  trunkline info scans/normal.laz\n  trunkline info drive.mcap\n  trunkline info plot.laz --origin 10,5,1.3"
 )]
 pub struct InfoArgs {
-    /// LAS/LAZ or MCAP files (recognised by their first bytes).
+    /// LAS/LAZ or MCAP files (recognised by their first bytes); `-` is standard input.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     #[command(flatten)]
@@ -21,12 +21,14 @@ pub struct InfoArgs {
 }
 
 pub fn run(args: InfoArgs) -> Result<()> {
-    for path in &args.files {
+    let (files, stdin) = super::extract::stdin_inputs(&args.files)?;
+    for (path, given) in files.iter().zip(&args.files) {
+        let shown = given.display();
         let opts = OpenOptions::new(args.input.read_options()?, &[]);
         let mut file = open_scans(path, &opts)?;
         let read = match file.format() {
             ScanFormat::Mcap => {
-                mcap_info(path, file)?;
+                mcap_info(path, &shown.to_string(), file)?;
                 continue;
             }
             ScanFormat::Las => match file.next() {
@@ -39,7 +41,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
         let scan = &read.scan;
         let columns = scan.points().map(|p| p.column).max().map_or(0, |c| c + 1);
         let b = info.bounds_m;
-        outln!("{}", path.display());
+        outln!("{shown}");
         outln!(
             "  format      LAS {} point format {}{}",
             info.version,
@@ -96,7 +98,12 @@ pub fn run(args: InfoArgs) -> Result<()> {
         if !info.extra_dimensions.is_empty() {
             outln!("  extra dims  {}", info.extra_dimensions.join(", "));
         }
+        outln!(
+            "  crs         {}",
+            info.crs.as_deref().unwrap_or("none declared")
+        );
     }
+    drop(stdin);
     Ok(())
 }
 
@@ -122,7 +129,7 @@ fn rows_name(rows: &RowProvenance) -> &'static str {
 }
 
 /// Prints the topics of an MCAP file and, per PointCloud2 topic, what its scans hold.
-fn mcap_info(path: &Path, mut file: ScanFile) -> Result<()> {
+fn mcap_info(path: &Path, shown: &str, mut file: ScanFile) -> Result<()> {
     let mut topics: BTreeMap<String, TopicSummary> = BTreeMap::new();
     let mut errors = 0u64;
     for item in file.by_ref() {
@@ -130,7 +137,7 @@ fn mcap_info(path: &Path, mut file: ScanFile) -> Result<()> {
             Ok(FileScan::Mcap(s)) => s,
             Ok(FileScan::Las(_)) => anyhow::bail!("{}: not an MCAP file", path.display()),
             Err(e) => {
-                eprintln!("trunkline: warning: {e}");
+                super::output::warning!("trunkline: warning: {e}");
                 errors += 1;
                 continue;
             }
@@ -156,7 +163,7 @@ fn mcap_info(path: &Path, mut file: ScanFile) -> Result<()> {
         }
     }
     let stats = file.mcap_stats().cloned().unwrap_or_default();
-    outln!("{}", path.display());
+    outln!("{shown}");
     outln!(
         "  format      MCAP, {} messages on {} topics, {} PointCloud2 scans read",
         stats.messages_total,
@@ -190,6 +197,7 @@ fn mcap_info(path: &Path, mut file: ScanFile) -> Result<()> {
             ),
         }
     }
+    outln!("  crs         none (PointCloud2 messages carry no CRS; frames are named above)");
     if errors > 0 || stats.chunks_skipped > 0 {
         outln!(
             "  problems    {errors} messages could not be read, {} chunks skipped",

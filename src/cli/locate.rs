@@ -100,7 +100,7 @@ pub struct LocateRecord {
 pub fn load_map(path: &Path) -> Result<LoadedMap> {
     let m = read_tree_map(path)?;
     if m.skipped_rows > 0 {
-        eprintln!(
+        super::output::warning!(
             "trunkline: warning: {}: skipped {} row(s) without finite x and y (first at line {})",
             path.display(),
             m.skipped_rows,
@@ -122,10 +122,10 @@ pub fn load_relocate_params(path: Option<&Path>) -> Result<RelocateParams> {
 /// Says on standard error why `r` is not a pose to act on.
 pub fn warn_doubtful(r: &Relocation) {
     if let Some(d) = &r.degeneracy {
-        eprintln!("trunkline: no pose: {d}");
+        super::output::warning!("trunkline: no pose: {d}");
     } else if r.ambiguous {
         let u = r.runner_up.expect("ambiguous results have a runner-up");
-        eprintln!(
+        super::output::warning!(
             "trunkline: ambiguous: {} trunks fit this pose and {} fit another at ({:.2}, {:.2}), heading {:.1}°",
             r.inliers(),
             u.inliers,

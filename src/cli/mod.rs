@@ -5,6 +5,7 @@ mod common;
 mod crown;
 mod extract;
 mod info;
+mod labelled;
 mod locate;
 mod odometry;
 pub(crate) mod output;
@@ -28,6 +29,12 @@ use clap::{Parser, Subcommand};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Print only warnings and errors on standard error (no choices, no summaries).
+    #[arg(short = 'q', long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Also print the time and counts of each stage on standard error.
+    #[arg(short = 'v', long, global = true)]
+    verbose: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -58,6 +65,12 @@ enum Command {
 /// (the outputs hold the others), 2 usage error or nothing could be done.
 pub fn main() -> i32 {
     let cli = Cli::parse();
+    output::set_verbosity(match (cli.quiet, cli.verbose) {
+        (true, _) => -1,
+        (_, true) => 1,
+        _ => 0,
+    });
+    let t0 = std::time::Instant::now();
     let result = match cli.command {
         Command::Crown(args) => crown::run(args),
         Command::Extract(a) => extract::run(a),
@@ -70,22 +83,23 @@ pub fn main() -> i32 {
         Command::Locate(a) => locate::run(a),
     };
     let result = result.and_then(|()| output::to_stdout(|_| Ok(())));
+    output::detail!("trunkline: done in {:.3} s", t0.elapsed().as_secs_f64());
     match result {
         Ok(()) => 0,
         Err(e) if output::is_broken_pipe(&e) => 0,
         Err(e) if output::is_partial(&e) => {
-            eprintln!("trunkline: error: {}", output::message(&e));
+            output::warning!("trunkline: error: {}", output::message(&e));
             1
         }
         Err(e) => {
-            eprintln!("trunkline: error: {}", output::message(&e));
+            output::warning!("trunkline: error: {}", output::message(&e));
             if e.chain().any(|c| {
                 matches!(
                     c.downcast_ref::<trunkline::Error>(),
                     Some(trunkline::Error::FarFromOrigin { .. })
                 )
             }) {
-                eprintln!(
+                output::warning!(
                     "trunkline: hint: give the sensor position in the file's coordinates with \
                      --origin X,Y,Z (a geo-referenced plot: a point near its centre, about 1.5 m \
                      above the ground)"

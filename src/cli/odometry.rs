@@ -102,7 +102,7 @@ pub fn run(args: OdometryArgs) -> Result<()> {
                 // map_from_sensor · (first_file_from_sensor)⁻¹
                 let first_from_sensor = first * step.world_from_scan;
                 map_from_first = Some(found.map_from_scan * first_from_sensor.inverse());
-                eprintln!(
+                super::output::note!(
                     "trunkline: scan {index} placed in the map ({} trunks agree)",
                     found.inliers()
                 );
@@ -126,13 +126,13 @@ pub fn run(args: OdometryArgs) -> Result<()> {
             s.world_from_scan = m * s.world_from_scan;
         }
     } else if let Some(path) = &args.relocate_map {
-        eprintln!(
+        super::output::warning!(
             "trunkline: warning: no scan could be placed in {}; poses are in the first scan's frame",
             path.display()
         );
     }
     let lines: Vec<String> = steps.iter().map(|s| s.tum_line()).collect();
-    eprintln!(
+    super::output::note!(
         "trunkline: {} scans: {} scan-to-map, {} scan-to-scan only, {} constant velocity (not enough structure)",
         steps.len(),
         counts[1],

@@ -41,6 +41,68 @@ macro_rules! out {
 
 pub(crate) use {out, outln};
 
+/// How much goes to standard error besides errors and warnings: `-q` nothing, `-v` the
+/// stage timings and counts as well (set once, by `main`).
+static VERBOSITY: std::sync::atomic::AtomicI8 = std::sync::atomic::AtomicI8::new(0);
+
+/// Sets the verbosity: −1 quiet (`-q`), 0 normal, 1 verbose (`-v`).
+pub fn set_verbosity(level: i8) {
+    VERBOSITY.store(level, std::sync::atomic::Ordering::Relaxed);
+}
+
+fn verbosity() -> i8 {
+    VERBOSITY.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// True unless `-q`: informational lines (choices, summaries) are printed.
+pub fn informs() -> bool {
+    verbosity() >= 0
+}
+
+/// True with `-v`: per-stage timings and counts are printed.
+pub fn is_verbose() -> bool {
+    verbosity() > 0
+}
+
+/// Prints one line on standard error. Every stderr line of the commands goes through
+/// here (by the macros below), so `-q` and `-v` decide in one place.
+pub fn stderr_line(args: std::fmt::Arguments<'_>) {
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr().lock(), "{args}");
+}
+
+/// An informational line (choices, summaries): not printed with `-q`.
+macro_rules! note {
+    ($($t:tt)*) => {{
+        if $crate::cli::output::informs() {
+            $crate::cli::output::stderr_line(format_args!($($t)*))
+        }
+    }};
+}
+
+/// A warning or an error line: always printed, `-q` too.
+macro_rules! warning {
+    ($($t:tt)*) => {
+        $crate::cli::output::stderr_line(format_args!($($t)*))
+    };
+}
+
+/// A per-stage timing or count: printed with `-v` only.
+macro_rules! detail {
+    ($($t:tt)*) => {{
+        if $crate::cli::output::is_verbose() {
+            $crate::cli::output::stderr_line(format_args!($($t)*))
+        }
+    }};
+}
+
+pub(crate) use {detail, note, warning};
+
+/// `trunkline: {msg}`, informational: choices, summaries (not with `-q`).
+pub fn info(msg: &str) {
+    note!("trunkline: {msg}");
+}
+
 /// Some inputs (files, messages, chunks) failed while the others were processed and the
 /// outputs hold them: the command exits with code 1, not 2.
 #[derive(Debug)]

@@ -209,7 +209,7 @@ pub fn run(args: RegisterArgs) -> Result<()> {
     let mut reg = register(&la, &lb, &rp)?;
     reg.a_from_b = origin_shift(&sa) * reg.a_from_b * origin_shift(&sb).inverse();
     if let Some(d) = &reg.degeneracy {
-        eprintln!("trunkline: {d}");
+        super::output::warning!("trunkline: {d}");
     }
     let render = |w: &mut dyn Write| -> std::io::Result<()> {
         if args.format == "json" {

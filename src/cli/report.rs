@@ -36,7 +36,7 @@ pub struct ReportArgs {
 }
 
 fn progress_bar() -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
+    if !std::io::stderr().is_terminal() || !super::output::informs() {
         return ProgressBar::hidden();
     }
     let pb = ProgressBar::new(0);
@@ -98,7 +98,7 @@ pub fn run(args: ReportArgs) -> Result<()> {
         Progress::Failed(f) => {
             failed.fetch_add(1, Ordering::Relaxed);
             let at = f.index.map(|i| format!(" (scan {i})")).unwrap_or_default();
-            pb.suspend(|| eprintln!("trunkline: {}{at}: {}", f.source, f.error));
+            pb.suspend(|| super::output::warning!("trunkline: {}{at}: {}", f.source, f.error));
         }
         Progress::FileDone => pb.inc(1),
     };
@@ -119,7 +119,7 @@ pub fn run(args: ReportArgs) -> Result<()> {
         staged.push(output::stage(p, |w| trunks_csv::write(w, &report))?);
     }
     output::publish(staged)?;
-    eprintln!("{}", summary_line(&report, &args.output));
+    super::output::note!("{}", summary_line(&report, &args.output));
     match report.failures.len() {
         0 => Ok(()),
         n if report.set.scans == 0 => bail!("all {n} input(s) or scan(s) failed"),

@@ -54,7 +54,7 @@ pub fn note_rows(what: &str, rows: &RowProvenance) {
         RowProvenance::Rings {
             col_step_rad,
             col_step_from_cloud: true,
-        } => eprintln!(
+        } => super::output::note!(
             "trunkline: {what}: rows from the ring field, columns by azimuth: column step {:.4}° \
              from the cloud's own spacing (set --col-step-deg to override)",
             col_step_rad.to_degrees()
@@ -82,7 +82,7 @@ fn note_virtual(what: &str, choice: &GridChoice) {
         } else {
             "as given".to_string()
         };
-        eprintln!(
+        super::output::note!(
             "trunkline: {what}: virtual rows ({}, {how}) from origin {:?}: row step {:.4}°, \
              column step {:.4}°{}; {:.1}% of the points kept one per cell, coherence {:.2} \
              (set --projection, --row-step-deg, --col-step-deg to override)",
@@ -100,7 +100,7 @@ fn note_virtual(what: &str, choice: &GridChoice) {
         );
     }
     if c.kept_share < KEPT_SHARE_WARNING {
-        eprintln!(
+        super::output::warning!(
             "trunkline: warning: {what}: only {:.1}% of the points fall in virtual-row cells of \
              their own; the rest are dropped. The cloud may not be one scan seen from origin {:?} \
              (check --origin), or the grid does not fit it (check --projection and the steps)",
@@ -120,6 +120,15 @@ pub fn extract_las(
     if let Some(multiview) = super::stems::extract_multiview(path, input, params)? {
         return Ok(multiview);
     }
+    extract_las_rows(path, input, params)
+}
+
+/// [`extract_las`] through the row pipeline (rows recorded, from rings, or virtual).
+pub fn extract_las_rows(
+    path: &Path,
+    input: &ScanInput,
+    params: &Params,
+) -> Result<(SourceRecord, Scan, Extraction)> {
     let opts = OpenOptions::new(input.read_options()?, &[]);
     let read = match open_scans(path, &opts)?.next() {
         Some(Ok(FileScan::Las(read))) => *read,
@@ -196,7 +205,7 @@ pub fn extract_inputs(
         if single {
             return Err(e);
         }
-        eprintln!("trunkline: error: {}", super::output::message(&e));
+        super::output::warning!("trunkline: error: {}", super::output::message(&e));
         run.problems += 1;
         Ok(())
     };
@@ -236,6 +245,7 @@ pub fn extract_inputs(
                 params,
                 writer.as_mut(),
                 &mut run,
+                None,
             );
             if let Err(e) = done {
                 failed(e, &mut run)?;
@@ -250,35 +260,7 @@ pub fn extract_inputs(
             }
         };
         if let Some(w) = writer.as_mut() {
-            // LAS scans go out in the sensor frame, the cloud as an unorganised PointCloud2
-            // with `ring` = row; scans without a time are spaced 0.1 s apart.
-            let stamp_s = scan.timestamp_s.unwrap_or(k as f64 * 0.1);
-            let cloud = pointcloud2_from_scan(
-                &scan,
-                &CloudEncoding {
-                    organised: false,
-                    stamp_s,
-                    ..CloudEncoding::default()
-                },
-            );
-            let data = encode_pointcloud2(&cloud, false);
-            let source = f.display().to_string();
-            let topic = format!("/trunkline/input/{k}");
-            w.write_scan(&SceneScan {
-                stamp_ns: seconds_to_ns(stamp_s),
-                log_time_ns: seconds_to_ns(stamp_s),
-                frame_id: "lidar",
-                source: &source,
-                scan: 0,
-                origin_m: [0.0; 3],
-                trunks: &ex.trunks,
-                cloud: Some(PassThrough {
-                    topic: &topic,
-                    schema: pointcloud2_schema(),
-                    message_encoding: "cdr",
-                    data: &data,
-                }),
-            })?;
+            write_las_scene(w, f, k, &scan, &ex)?;
         }
         run.records.push(record);
     }
@@ -288,8 +270,51 @@ pub fn extract_inputs(
     Ok(run)
 }
 
-/// Streams one MCAP file.
-fn extract_mcap(
+/// Writes the `--mcap-out` scene of the `k`-th input, a LAS/LAZ file `f`.
+pub fn write_las_scene(
+    w: &mut LandmarkMcapWriter,
+    f: &Path,
+    k: usize,
+    scan: &Scan,
+    ex: &Extraction,
+) -> Result<()> {
+    // LAS scans go out in the sensor frame, the cloud as an unorganised PointCloud2
+    // with `ring` = row; scans without a time are spaced 0.1 s apart.
+    let stamp_s = scan.timestamp_s.unwrap_or(k as f64 * 0.1);
+    let cloud = pointcloud2_from_scan(
+        scan,
+        &CloudEncoding {
+            organised: false,
+            stamp_s,
+            ..CloudEncoding::default()
+        },
+    );
+    let data = encode_pointcloud2(&cloud, false);
+    let source = f.display().to_string();
+    let topic = format!("/trunkline/input/{k}");
+    w.write_scan(&SceneScan {
+        stamp_ns: seconds_to_ns(stamp_s),
+        log_time_ns: seconds_to_ns(stamp_s),
+        frame_id: "lidar",
+        source: &source,
+        scan: 0,
+        origin_m: [0.0; 3],
+        trunks: &ex.trunks,
+        cloud: Some(PassThrough {
+            topic: &topic,
+            schema: pointcloud2_schema(),
+            message_encoding: "cdr",
+            data: &data,
+        }),
+    })?;
+    Ok(())
+}
+
+/// Receives each scan of an MCAP file with its extraction, in file order.
+pub type OnScan<'a> = dyn FnMut(&McapScan, &Extraction) -> Result<()> + 'a;
+
+/// Streams one MCAP file; `on_scan` (`--labelled-out`) sees every scan extracted.
+pub fn extract_mcap(
     path: &Path,
     input: &ScanInput,
     topics: &[String],
@@ -297,6 +322,7 @@ fn extract_mcap(
     params: &Params,
     mut writer: Option<&mut LandmarkMcapWriter>,
     run: &mut ExtractRun,
+    mut on_scan: Option<&mut OnScan<'_>>,
 ) -> Result<()> {
     let opts = OpenOptions {
         max_chunk_bytes,
@@ -319,7 +345,7 @@ fn extract_mcap(
                 Some(Ok(FileScan::Mcap(s))) => batch.push(*s),
                 Some(Ok(FileScan::Las(_))) => anyhow::bail!("{}: not an MCAP file", path.display()),
                 Some(Err(e)) => {
-                    eprintln!("trunkline: error: {e}");
+                    super::output::warning!("trunkline: error: {e}");
                     errors += 1;
                 }
             }
@@ -337,7 +363,7 @@ fn extract_mcap(
             let ex = match ex {
                 Ok(ex) => ex,
                 Err(e) => {
-                    eprintln!(
+                    super::output::warning!(
                         "trunkline: error: {}: topic {}, message {}: {e:#}",
                         path.display(),
                         s.topic,
@@ -356,6 +382,9 @@ fn extract_mcap(
             let mut record =
                 ScanRecord::new(s.index, scan.timestamp_s, scan.origin_m, &ex, elapsed);
             record.virtual_rows = s.cloud.rows.virtual_choice().map(VirtualRowsRecord::new);
+            if let Some(f) = on_scan.as_deref_mut() {
+                f(&s, &ex)?;
+            }
             match by_topic.iter_mut().find(|r| r.source == source) {
                 Some(r) => r.scans.push(record),
                 None => by_topic.push(SourceRecord {
@@ -382,7 +411,7 @@ fn extract_mcap(
     }
     let st = reader.mcap_stats().cloned().unwrap_or_default();
     if errors > 0 {
-        eprintln!(
+        super::output::warning!(
             "trunkline: {}: {} of {} selected messages read; skipped {} messages, {} chunks ({} messages in them){}",
             path.display(),
             st.scans,

@@ -59,7 +59,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         w.write_all(b"\n")
     })?;
     super::output::publish(vec![scan, truth])?;
-    eprintln!(
+    super::output::note!(
         "{}: {} {} scan, seed {}: {} points in {} rows, {} trees ({} hit on >= 12 rows); simulated in {:.0} ms; truth in {}",
         args.output.display(),
         kind,

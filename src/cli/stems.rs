@@ -20,6 +20,17 @@ pub fn extract_multiview(
     input: &ScanInput,
     params: &Params,
 ) -> Result<Option<(SourceRecord, Scan, Extraction)>> {
+    extract_multiview_with(path, input, params, &mut |_, _| {})
+}
+
+/// [`extract_multiview`], handing the stem run (ground model, circles, trunks) to
+/// `on_run` with the points it was made from (`--labelled-out`).
+pub fn extract_multiview_with(
+    path: &Path,
+    input: &ScanInput,
+    params: &Params,
+    on_run: &mut dyn FnMut(&[[f64; 3]], &trunkline::stems::StemRun),
+) -> Result<Option<(SourceRecord, Scan, Extraction)>> {
     let mode = input.view_mode(params.stems.view);
     let header = trunkline::io::read_las_info(path)?;
     if mode == ViewMode::SingleView || (header.has_rows && mode != ViewMode::Multiview) {
@@ -42,26 +53,27 @@ pub fn extract_multiview(
             origin_m
         );
         if !e.multiview {
-            eprintln!(
+            super::output::note!(
                 "trunkline: {name}: single-view cloud ({band}; multi-view from {:.0}%): virtual rows \
                  (--multiview forces the stem pipeline)",
                 100.0 * p.detect_min_hidden_share
             );
             return Ok(None);
         }
-        eprintln!(
+        super::output::note!(
             "trunkline: {name}: multi-view cloud ({band}; multi-view from {:.0}%): stem pipeline \
              (ground, slices, stacking, DBH at {} m; --single-view forces virtual rows)",
             100.0 * p.detect_min_hidden_share,
             p.breast_height_m
         );
     } else {
-        eprintln!(
+        super::output::note!(
             "trunkline: {name}: multi-view forced: stem pipeline (ground, slices, stacking, DBH at {} m)",
             p.breast_height_m
         );
     }
     let run = extract_stems(&points, p).with_context(|| name.clone())?;
+    on_run(&points, &run);
     let elapsed = t0.elapsed().as_secs_f64();
     let record = SourceRecord {
         source: name,

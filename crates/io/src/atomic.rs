@@ -30,6 +30,16 @@ pub fn remove_pending() {
     }
 }
 
+/// Lists a temporary file (not an output) for [`remove_pending`] to delete.
+pub(crate) fn track_pending(path: &Path) {
+    pending().insert(path.to_path_buf());
+}
+
+/// Takes a file listed by [`track_pending`] off the list (it is deleted by its owner).
+pub(crate) fn untrack_pending(path: &Path) {
+    pending().remove(path);
+}
+
 /// Where the finished data goes.
 #[derive(Debug, Clone, PartialEq, Eq)]
 enum Destination {

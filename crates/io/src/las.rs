@@ -42,6 +42,9 @@ pub struct LasInfo {
     pub extra_dimensions: Vec<String>,
     /// Whether the file has a row dimension (`row` or `ring`) and a `column` one.
     pub has_rows: bool,
+    /// The coordinate reference system the header declares, in words (WKT name and
+    /// EPSG code, or GeoTIFF keys); `None` when it declares none.
+    pub crs: Option<String>,
 }
 
 /// A scan read from a LAS/LAZ file.
@@ -85,7 +88,7 @@ fn las_err(path: &Path, e: las::Error) -> Error {
     }
 }
 
-fn open(path: &Path) -> Result<las::Reader> {
+pub(crate) fn open(path: &Path) -> Result<las::Reader> {
     super::regular::require_regular_file(path)?;
     // Open the file ourselves first so that a missing file is an I/O error, not a format one.
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -169,6 +172,7 @@ fn info_of(path: &Path, header: &las::Header, extra: &ExtraBytes) -> Result<LasI
         bounds_m: [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z],
         extra_dimensions: extra.fields.iter().map(|f| f.name.clone()).collect(),
         has_rows: extra.find_row().is_some() && extra.find("column").is_some(),
+        crs: super::crs::describe_crs(header),
     })
 }
 
@@ -313,7 +317,10 @@ pub fn on_decoder_thread() -> bool {
 }
 
 /// Runs `f` (the decoding of `path`) on a thread with [`DECODER_STACK_BYTES`] of stack.
-fn on_decoder_stack<T: Send>(path: &Path, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
+pub(crate) fn on_decoder_stack<T: Send>(
+    path: &Path,
+    f: impl FnOnce() -> Result<T> + Send,
+) -> Result<T> {
     on_decoder_stack_beside(path, f, || ())?.0
 }
 
@@ -585,7 +592,7 @@ pub fn stage_las(path: &Path, scan: &Scan) -> Result<super::atomic::Staged> {
 /// LAS 1.4 (R15, header): for point formats 6–10 the legacy point count (u32 at byte 107)
 /// and legacy counts by return (5 × u32 at 111) must be 0; the 64-bit counts hold them.
 /// The `las` crate fills them whenever the numbers fit.
-fn zero_legacy_counts(file: &mut std::fs::File) -> std::io::Result<()> {
+pub(crate) fn zero_legacy_counts(file: &mut std::fs::File) -> std::io::Result<()> {
     use std::io::{SeekFrom, Write};
     file.seek(SeekFrom::Start(107))?;
     file.write_all(&[0u8; 24])?;

@@ -12,7 +12,9 @@ pub mod pfm;
 pub mod regular;
 
 pub use atomic::write_atomic;
+pub mod crs;
 pub mod extra_bytes;
+pub mod labelled;
 pub mod landmarks;
 pub mod las;
 mod las_guard;
@@ -27,6 +29,7 @@ pub mod pointcloud2;
 pub mod rows;
 pub use rows::{ReadOptions, RowProvenance};
 pub mod scans;
+pub mod stdin;
 pub mod tree_list;
 pub use scans::{open_scans, read_scan_at, FileScan, OpenOptions, ScanFile, ScanFormat};
 pub mod tree_map;

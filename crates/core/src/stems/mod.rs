@@ -68,6 +68,8 @@ pub struct StemRun {
     pub extraction: Extraction,
     /// The ground model.
     pub dtm: Dtm,
+    /// The slice circles; each trunk's `section_ids` index its circles here.
+    pub circles: Vec<SliceCircle>,
     /// Counts and timings.
     pub stats: StemStats,
 }
@@ -149,6 +151,7 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
             stats: ex_stats,
         },
         dtm,
+        circles,
         stats,
     })
 }
@@ -184,7 +187,7 @@ fn stem_trunk(s: &Stem, circles: &[SliceCircle], dbh: Dbh) -> Option<Trunk> {
         sections: s.chains,
         circles: s.circles.len() as u32,
         points: pts.len() as u32,
-        section_ids: Vec::new(),
+        section_ids: s.circles.iter().map(|&k| k as u32).collect(),
         dbh: Some(dbh),
     })
 }

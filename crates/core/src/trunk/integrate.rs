@@ -34,7 +34,8 @@ pub struct Trunk {
     pub circles: u32,
     /// Points of the merged sections.
     pub points: u32,
-    /// Identifiers of the merged sections (see [`super::Extraction::sections`]).
+    /// Identifiers of the merged sections (see [`super::Extraction::sections`]); from
+    /// the stem pipeline, indices of the stem's circles in [`crate::stems::StemRun::circles`].
     pub section_ids: Vec<u32>,
     /// Diameter at breast height and its quality flags, where the ground is known (the
     /// multi-view stem pipeline, [`crate::stems`]); `None` from the row pipeline.
