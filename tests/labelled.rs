@@ -1,14 +1,18 @@
 //! `extract --labelled-out`: the scan's points with the trunk each was made of, read
 //! back with the `las` crate; `info` showing the CRS; `-` for standard input; `-q`/`-v`.
 
+mod support;
+
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use trunkline::io::extra_bytes::ExtraBytes;
-use trunkline::scan::{NoddingSensor, Sensor};
+use trunkline::io::pointcloud2::{pointcloud2_from_scan, CloudEncoding};
+use trunkline::scan::{NoddingSensor, Sensor, SpinningSensor};
 use trunkline::sim::{
-    generate_scene_with, pose_on_ground, simulate, SceneKind, SceneParams, SimOptions,
+    generate_scene, generate_scene_with, pose_on_ground, simulate, SceneKind, SceneParams,
+    SimOptions,
 };
 
 const WKT: &str = r#"PROJCS["WGS 84 / UTM zone 33N",GEOGCS["WGS 84",DATUM["WGS_1984",SPHEROID["WGS 84",6378137,298.257223563,AUTHORITY["EPSG","7030"]],AUTHORITY["EPSG","6326"]],PRIMEM["Greenwich",0],UNIT["degree",0.0174532925199433],AUTHORITY["EPSG","4326"]],PROJECTION["Transverse_Mercator"],PARAMETER["central_meridian",15],PARAMETER["scale_factor",0.9996],PARAMETER["false_easting",500000],UNIT["metre",1,AUTHORITY["EPSG","9001"]],AUTHORITY["EPSG","32633"]]"#;
@@ -137,7 +141,7 @@ fn an_organised_scan_labels_exactly_each_trunks_points_and_keeps_scale_offset_cr
     assert_eq!(names, ["row", "column", "trunk_id"]);
     let ids = trunk_ids(&hout, &pout);
     let want = json_counts(&doc["scans"][0]);
-    assert!(want.len() >= 5, "{want:?}");
+    assert!(want.len() >= 8, "{want:?}"); // 9 measured
     assert_eq!(counts(&ids), want);
     assert_eq!(
         ids.iter().filter(|&&i| i >= 0).count() as u64,
@@ -290,7 +294,7 @@ fn a_multiview_plot_labels_stem_inliers_and_ground_of_its_ground_model() {
     assert_eq!(crs(&hout).len(), 2);
     let ids = trunk_ids(&hout, &pout);
     let want = json_counts(&doc["scans"][0]);
-    assert!(want.len() >= 10, "{want:?}");
+    assert!(want.len() >= 12, "{want:?}"); // 14 measured
     assert_eq!(counts(&ids), want);
     // Brute force against the library on the same points: members are the inliers of
     // each stem's circles; ground is what its ground model marks (0.1 m band, measured
@@ -316,8 +320,8 @@ fn a_multiview_plot_labels_stem_inliers_and_ground_of_its_ground_model() {
         assert_eq!(class, expect);
         ground += usize::from(class == 2);
     }
-    // The plot is mostly ground seen from four stations.
-    assert!(ground * 10 > xyz.len() * 3, "{ground} of {}", xyz.len());
+    // The plot is mostly ground seen from four stations: 72% measured.
+    assert!(ground * 100 > xyz.len() * 65, "{ground} of {}", xyz.len());
     let o = trunkline(&["info", s(&out)]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -439,4 +443,99 @@ fn verbose_prints_the_stages_and_quiet_keeps_errors() {
     assert!(stderr(&o).contains("trunkline: error: "), "{}", stderr(&o));
     let o = trunkline(&["extract", "-q", "-v", "scans/normal.laz"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// One simulated scan of a normal scene.
+fn one_scan(sensor: Sensor, seed: u64) -> trunkline::scan::Scan {
+    let scene = generate_scene(SceneKind::Normal, seed);
+    let pose = pose_on_ground(&scene, 0.0, 0.0, 0.0, 0.0, 0.0);
+    simulate(&scene, &sensor, &pose, &SimOptions::default(), seed)
+        .unwrap()
+        .scan
+}
+
+#[test]
+fn an_unorganised_scan_labels_the_points_its_virtual_rows_gave_the_trunks() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("cloud.las");
+    let scan = one_scan(Sensor::Nodding(NoddingSensor::hokuyo_utm30lx()), 4);
+    let xyz: Vec<[f64; 3]> = scan
+        .points()
+        .map(|p| [p.x as f64, p.y as f64, p.z as f64])
+        .collect();
+    support::write_plain_las(&input, &xyz);
+    let out = dir.path().join("cloud_labelled.laz");
+    let o = trunkline(&[
+        "extract",
+        s(&input),
+        "--format",
+        "json",
+        "--labelled-out",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("virtual rows"), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (hout, pout) = read_points(&out);
+    assert_eq!(pout.len(), xyz.len());
+    let ids = trunk_ids(&hout, &pout);
+    let want = json_counts(&doc["scans"][0]);
+    assert!(want.len() >= 13, "{want:?}"); // 15 measured
+    assert_eq!(counts(&ids), want);
+    assert!(hout.all_vlrs().all(|v| v.user_id != "LASF_Projection"));
+}
+
+#[test]
+fn mcap_scans_are_labelled_scan_by_scan_without_a_crs() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("drive.mcap");
+    let mut w = trunkline::io::mcap::PointCloudMcapWriter::create(&input, None, None).unwrap();
+    let mut total = 0;
+    for seed in [6, 7] {
+        let scan = one_scan(Sensor::Spinning(SpinningSensor::os1_64()), seed);
+        total += scan.point_count();
+        let enc = CloudEncoding {
+            stamp_s: 100.0 + seed as f64,
+            ..CloudEncoding::default()
+        };
+        w.write_cloud("/points", &pointcloud2_from_scan(&scan, &enc), false)
+            .unwrap();
+    }
+    w.finish().unwrap();
+    let out = dir.path().join("drive.las");
+    let o = trunkline(&[
+        "extract",
+        s(&input),
+        "--format",
+        "json",
+        "--labelled-out",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no CRS"), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (hout, pout) = read_points(&out);
+    assert_eq!(pout.len(), total);
+    assert!(hout.all_vlrs().all(|v| v.user_id != "LASF_Projection"));
+    let ids = trunk_ids(&hout, &pout);
+    let eb = ExtraBytes::from_header(&hout).unwrap();
+    let scan_of = eb.find("scan").unwrap().offset;
+    let scans = doc["scans"].as_array().unwrap();
+    assert_eq!(scans.len(), 2);
+    let mut trunks = 0;
+    for sc in scans {
+        let k = sc["index"].as_u64().unwrap() as u32;
+        let mine: Vec<i32> = pout
+            .iter()
+            .zip(&ids)
+            .filter(|(p, _)| {
+                u32::from_le_bytes(p.extra_bytes[scan_of..scan_of + 4].try_into().unwrap()) == k
+            })
+            .map(|(_, &i)| i)
+            .collect();
+        assert_eq!(mine.len() as u64, sc["points"].as_u64().unwrap());
+        assert_eq!(counts(&mine), json_counts(sc));
+        trunks += json_counts(sc).len();
+    }
+    assert!(trunks >= 22, "{trunks} trunks"); // 26 measured
 }
