@@ -85,9 +85,11 @@ pub fn extract_labelled(
             topics,
             max_chunk_bytes,
             params,
-            writer.as_mut(),
+            super::robot::McapSinks {
+                writer: writer.as_mut(),
+                on_scan: Some(&mut on_scan),
+            },
             &mut run,
-            Some(&mut on_scan),
         )?;
         let (staged, counts) = points.finish()?;
         note(out, &counts, "no CRS: MCAP clouds carry none");

@@ -243,9 +243,11 @@ pub fn extract_inputs(
                 topics,
                 max_chunk_bytes,
                 params,
-                writer.as_mut(),
+                McapSinks {
+                    writer: writer.as_mut(),
+                    on_scan: None,
+                },
                 &mut run,
-                None,
             );
             if let Err(e) = done {
                 failed(e, &mut run)?;
@@ -313,17 +315,29 @@ pub fn write_las_scene(
 /// Receives each scan of an MCAP file with its extraction, in file order.
 pub type OnScan<'a> = dyn FnMut(&McapScan, &Extraction) -> Result<()> + 'a;
 
-/// Streams one MCAP file; `on_scan` (`--labelled-out`) sees every scan extracted.
+/// Where the scans of an MCAP file go besides the records.
+#[derive(Default)]
+pub struct McapSinks<'a> {
+    /// `--mcap-out`.
+    pub writer: Option<&'a mut LandmarkMcapWriter>,
+    /// `--labelled-out`: sees every scan extracted.
+    pub on_scan: Option<&'a mut OnScan<'a>>,
+}
+
+/// Streams one MCAP file.
 pub fn extract_mcap(
     path: &Path,
     input: &ScanInput,
     topics: &[String],
     max_chunk_bytes: u64,
     params: &Params,
-    mut writer: Option<&mut LandmarkMcapWriter>,
+    sinks: McapSinks<'_>,
     run: &mut ExtractRun,
-    mut on_scan: Option<&mut OnScan<'_>>,
 ) -> Result<()> {
+    let McapSinks {
+        mut writer,
+        mut on_scan,
+    } = sinks;
     let opts = OpenOptions {
         max_chunk_bytes,
         ..OpenOptions::new(input.read_options()?, topics)

@@ -66,9 +66,7 @@ fn top_level_epsg(wkt: &str) -> Option<String> {
                 depth += 1;
                 if depth == 2 {
                     // The keyword before this bracket.
-                    let start = wkt[..i]
-                        .rfind(|c: char| c == ',' || c == '[' || c == '(')
-                        .map_or(0, |k| k + 1);
+                    let start = wkt[..i].rfind([',', '[', '(']).map_or(0, |k| k + 1);
                     let keyword = wkt[start..i].trim();
                     if keyword.eq_ignore_ascii_case("AUTHORITY")
                         || keyword.eq_ignore_ascii_case("ID")
