@@ -424,6 +424,21 @@ fn standard_input_gives_the_json_of_the_file() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.starts_with("-\n"), "{text}");
     assert!(text.contains("crs         none declared"), "{text}");
+    // `register A -` reads it as well (as does `locate -`).
+    let file = trunkline(&[
+        "register",
+        "scans/normal.laz",
+        "scans/sloped.laz",
+        "--format",
+        "json",
+    ]);
+    let o = Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .args(["register", "scans/normal.laz", "-", "--format", "json"])
+        .stdin(std::fs::File::open("scans/sloped.laz").unwrap())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(o.stdout, file.stdout);
 }
 
 #[test]

@@ -18,7 +18,7 @@ use trunkline::localize::relocate::{RelocateParams, Relocation, Relocator, Runne
     after_help = "The map is a CSV with a header naming `x` and `y` (optional `z` = ground elevation, `dbh_m`\nor `dbh_cm`; other columns ignored), or the JSON map `trunkline odometry --map` writes.\nRows without finite x and y are skipped (counted on standard error). The result maps the\nscan's points (file coordinates) into map coordinates; `x`, `y`, `heading_deg` are the\nsensor's. When two different poses fit about equally (a regular plantation) the result says\n\"ambiguous\": true; with too few trunks, \"degenerate\": true. Neither is a pose to act on.\n\nExamples:\n  trunkline locate scan.laz --map inventory.csv\n  trunkline locate drive.mcap --index 40 --map map.json --format json -o pose.json"
 )]
 pub struct LocateArgs {
-    /// The scan (LAS/LAZ, or MCAP: message `--index`).
+    /// The scan (LAS/LAZ, or MCAP: message `--index`); `-` is standard input.
     pub scan: PathBuf,
     /// The tree map (CSV inventory or odometry JSON map).
     #[arg(long, value_name = "MAP")]
@@ -147,8 +147,11 @@ pub fn run(args: LocateArgs) -> Result<()> {
     if !matches!(args.format.as_str(), "json" | "table") {
         bail!("--format: expected json or table, got `{}`", args.format);
     }
+    // `-`: standard input, copied to a temporary file kept until the end.
+    let (scans, _stdin) = super::extract::stdin_inputs(std::slice::from_ref(&args.scan))?;
+    let scan_path = &scans[0];
     // The output must not be an input (the scan, the map, a parameter file).
-    let mut inputs = vec![args.scan.as_path(), map_path.as_path()];
+    let mut inputs = vec![scan_path.as_path(), map_path.as_path()];
     inputs.extend(args.relocate_params.as_deref());
     inputs.extend(args.pipeline.params.as_deref());
     output::check(&[("-o", args.output.as_deref())], &inputs)?;
@@ -157,7 +160,7 @@ pub fn run(args: LocateArgs) -> Result<()> {
     let map = load_map(map_path)?;
     let reloc =
         Relocator::new(&map.trees, rp).with_context(|| format!("{}", map_path.display()))?;
-    let scan = read_one(&args.scan, args.index, &args.input, &args.topics)?;
+    let scan = read_one(scan_path, args.index, &args.input, &args.topics)?;
     let landmarks =
         scan_landmarks(&scan, &params).with_context(|| format!("{}", args.scan.display()))?;
     let mut r = reloc.locate(&landmarks)?;

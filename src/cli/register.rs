@@ -21,7 +21,7 @@ use trunkline::scan::Scan;
     after_help = "The result maps points of B into A's frame (file coordinates). Without enough common\ntrunks the result says \"degenerate\": true and gives no confident transform.\n\nExamples:\n  trunkline register a.laz b.laz\n  trunkline register a.laz b.laz --format json -o a_from_b.json\n  trunkline register drive.mcap drive.mcap --b-index 5"
 )]
 pub struct RegisterArgs {
-    /// Scan A (LAS/LAZ, or MCAP: message `--a-index`).
+    /// Scan A (LAS/LAZ, or MCAP: message `--a-index`); `-` is standard input (A or B).
     pub a: PathBuf,
     /// Scan B (LAS/LAZ, or MCAP: message `--b-index`).
     pub b: PathBuf,
@@ -197,13 +197,16 @@ pub fn run(args: RegisterArgs) -> Result<()> {
         bail!("--format: expected json or table, got `{}`", args.format);
     }
     let params = args.pipeline.load()?;
+    // `-`: standard input, copied to a temporary file kept until the end.
+    let (scans, _stdin) = super::extract::stdin_inputs(&[args.a.clone(), args.b.clone()])?;
+    let (path_a, path_b) = (&scans[0], &scans[1]);
     super::output::check(
         &[("-o", args.output.as_deref())],
-        &[args.a.as_path(), args.b.as_path()],
+        &[path_a.as_path(), path_b.as_path()],
     )?;
     let rp = load_register_params(args.register_params.as_deref())?;
-    let sa = read_one(&args.a, args.a_index, &args.input, &args.topics)?;
-    let sb = read_one(&args.b, args.b_index, &args.input, &args.topics)?;
+    let sa = read_one(path_a, args.a_index, &args.input, &args.topics)?;
+    let sb = read_one(path_b, args.b_index, &args.input, &args.topics)?;
     let la = scan_landmarks(&sa, &params).with_context(|| format!("{}", args.a.display()))?;
     let lb = scan_landmarks(&sb, &params).with_context(|| format!("{}", args.b.display()))?;
     let mut reg = register(&la, &lb, &rp)?;
