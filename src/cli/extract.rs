@@ -11,7 +11,7 @@ use trunkline::params::Params;
 /// Extract tree-trunk landmarks (axis + radius + fitting error) from scans.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Examples:\n  trunkline extract scans/normal.laz\n  trunkline extract drive.mcap --topic /ouster/points --mcap-out trunks.mcap\n  trunkline extract scans/normal.laz --format ply -o trunks.ply\n  trunkline extract scans/*.laz --format csv -o trunks.csv\n  trunkline extract plot.laz --origin 5,5,1.3 --params my.toml --format json\n  trunkline extract scans/normal.laz --cross-lines"
+    after_help = "Examples:\n  trunkline extract scans/normal.laz\n  trunkline extract drive.mcap --topic /ouster/points --mcap-out trunks.mcap\n  trunkline extract scans/normal.laz --format ply -o trunks.ply\n  trunkline extract scans/*.laz --format csv -o trunks.csv\n  trunkline extract plot.laz --origin 5,5,1.3 --params my.toml --format json\n  trunkline extract scans/normal.laz --cross-lines\n  trunkline extract plot.laz --labelled-out plot_trunks.laz\n  cat scans/normal.laz | trunkline extract - --format json"
 )]
 pub struct ExtractArgs {
     /// LAS/LAZ scans (several run in parallel) or MCAP files of ROS 2 PointCloud2
@@ -244,6 +244,22 @@ fn rename_source(records: &mut [SourceRecord], tmp: &std::path::Path, name: &str
 fn detail_scan(source: &str, s: &trunkline::io::landmarks::ScanRecord) {
     let st = &s.stats;
     let t = &st.timings;
+    if st.rows == 0 && st.points > 0 {
+        // The stem pipeline (no rows): its three stages are timed in the first, second
+        // and last of the row pipeline's slots.
+        output::detail!(
+            "trunkline: {source}: stem pipeline on {} points: {} slice clusters, {} circles, {} stems; ground model {:.1} ms, slices and circles {:.1} ms, stacking and DBH {:.1} ms, total {:.1} ms",
+            s.points,
+            st.clusters,
+            st.circles_valid,
+            s.trunks.len(),
+            t.segment_assemble_s * 1e3,
+            t.circle_axis_s * 1e3,
+            t.cluster_integrate_s * 1e3,
+            s.elapsed_s * 1e3
+        );
+        return;
+    }
     output::detail!(
         "trunkline: {source} (scan {}): {} points, {} rows; {} segments ({} kept), {} sections ({} kept), circles {} valid / {} invalid, {} clusters, {} trunks; segment+assemble {:.1} ms, circle+axis {:.1} ms, cross lines {:.1} ms, cluster+integrate {:.1} ms, total {:.1} ms",
         s.index,

@@ -134,6 +134,7 @@ fn las_labelled(
             (done, members, None)
         }
     };
+    let t0 = std::time::Instant::now();
     let (staged, counts) = stage_labelled_las(file, out, &mut |_, p| {
         let q = relative(p, origin_m);
         let ground = dtm.as_ref().is_some_and(|d| {
@@ -147,6 +148,12 @@ fn las_labelled(
             ground,
         }
     })?;
+    super::output::detail!(
+        "trunkline: {}: {} trunk points looked up, file copied and labelled in {:.1} ms",
+        out.display(),
+        members.len(),
+        t0.elapsed().as_secs_f64() * 1e3
+    );
     let crs = trunkline::io::read_las_info(file)?.crs;
     let crs = match crs {
         Some(c) => format!("CRS copied: {c}"),
