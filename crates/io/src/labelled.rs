@@ -217,9 +217,15 @@ fn copy_labelled(
     builder.point_format.is_compressed = is_compressed_path(output);
     builder.generating_software = format!("trunkline {}", env!("CARGO_PKG_VERSION"));
     let mut out = LabelledWriter::create(output, builder)?;
+    let out_format = *out.writer.header().point_format();
+    let transforms = *header.transforms();
+    let extended = header.point_format().is_extended;
+    let record_len = header.point_format().len() as usize;
     let mut pd = las::PointDataBuilder::new().for_header(&header).build();
-    let batch = super::las::batch_points(header.point_format().len() as usize);
+    let batch = super::las::batch_points(record_len);
     let mut index = 0u64;
+    let mut bytes: Vec<u8> = Vec::new();
+    let out_len = out_format.len() as usize;
     loop {
         let n = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             reader.fill_points(batch, &mut pd)
@@ -232,13 +238,34 @@ fn copy_labelled(
         if n == 0 {
             break;
         }
-        for p in pd.points() {
-            let mut p = p.map_err(|e| Error::format(input, format!("point {index}: {e}")))?;
-            p.extra_bytes.resize(own_len, 0);
-            let l = label(index, [p.x, p.y, p.z]);
-            out.write(output, p, l)?;
+        // The records as read, each with its class set and its trunk id appended: no
+        // attribute is decoded and re-encoded.
+        bytes.reserve(n as usize * out_len);
+        let raw = pd.raw_bytes();
+        for (k, ((x, y), z)) in pd.x().zip(pd.y()).zip(pd.z()).enumerate() {
+            let rec = &raw[k * record_len..(k + 1) * record_len];
+            let start = bytes.len();
+            bytes.extend_from_slice(rec);
+            let l = label(index, [x, y, z]);
+            let class = set_class(&mut bytes[start..], extended, l);
+            let id = l
+                .trunk_id
+                .and_then(|t| i32::try_from(t).ok())
+                .unwrap_or(TRUNK_ID_NO_DATA);
+            bytes.extend_from_slice(&id.to_le_bytes());
+            out.counts.points += 1;
+            out.counts.trunk += u64::from(l.trunk_id.is_some());
+            out.counts.ground += u64::from(class == CLASS_GROUND);
             index += 1;
         }
+        let slab = las::PointDataBuilder::new()
+            .with_format(out_format)
+            .with_transforms(transforms)
+            .build_from_bytes(std::mem::take(&mut bytes))
+            .map_err(|e| Error::format(output, format!("cannot write LAS: {e}")))?;
+        out.writer
+            .write_points(&slab)
+            .map_err(|e| Error::format(output, format!("cannot write LAS: {e}")))?;
     }
     if index < header.number_of_points() {
         return Err(Error::format(
@@ -250,6 +277,21 @@ fn copy_labelled(
         ));
     }
     out.finish(output)
+}
+
+/// Sets the classification of one raw point record (LAS 1.4 R15: point formats 0–5 keep
+/// it in the low 5 bits of byte 15, the flags above them; formats 6–10 in byte 16) and
+/// returns it.
+fn set_class(rec: &mut [u8], extended: bool, label: PointLabel) -> u8 {
+    if extended {
+        let class = classify(label, rec[16]);
+        rec[16] = class;
+        class
+    } else {
+        let class = classify(label, rec[15] & 0x1f);
+        rec[15] = (rec[15] & 0xe0) | class;
+        class
+    }
 }
 
 /// One point of a source that is not a LAS file.
@@ -350,6 +392,52 @@ mod tests {
         assert_eq!(classify(other, 0), CLASS_UNCLASSIFIED);
         assert_eq!(classify(other, 1), CLASS_UNCLASSIFIED);
         assert_eq!(classify(other, 6), 6);
+    }
+
+    #[test]
+    fn the_class_lands_where_las_reads_it_and_the_flags_stay() {
+        for (code, flags) in [(1u8, true), (6, true), (0, false), (7, false)] {
+            let format = las::point::Format::new(code).unwrap();
+            let transforms = las::Vector {
+                x: las::Transform::default(),
+                y: las::Transform::default(),
+                z: las::Transform::default(),
+            };
+            let point = las::Point {
+                x: 1.0,
+                y: 2.0,
+                z: 3.0,
+                classification: las::point::Classification::new(6).unwrap(),
+                is_synthetic: flags,
+                is_withheld: flags,
+                gps_time: format.has_gps_time.then_some(1.5),
+                color: format.has_color.then(las::Color::default),
+                ..Default::default()
+            };
+            let build = || {
+                las::PointDataBuilder::new()
+                    .with_format(format)
+                    .with_transforms(transforms)
+            };
+            let pd = build().build_from_points([point.clone()]).unwrap();
+            let mut raw = pd.raw_bytes().to_vec();
+            let label = PointLabel {
+                trunk_id: Some(0),
+                ground: false,
+            };
+            assert_eq!(set_class(&mut raw, format.is_extended, label), CLASS_TRUNK);
+            let back = build().build_from_bytes(raw).unwrap();
+            let p = back.points().next().unwrap().unwrap();
+            assert_eq!(u8::from(p.classification), CLASS_TRUNK, "format {code}");
+            assert_eq!((p.is_synthetic, p.is_withheld), (flags, flags));
+            assert_eq!((p.x, p.y, p.z, p.gps_time), (1.0, 2.0, 3.0, point.gps_time));
+            // A point of no trunk keeps the input's class 6.
+            let mut raw = pd.raw_bytes().to_vec();
+            assert_eq!(
+                set_class(&mut raw, format.is_extended, PointLabel::default()),
+                6
+            );
+        }
     }
 
     #[test]
