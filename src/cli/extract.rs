@@ -217,6 +217,7 @@ pub fn stdin_inputs(
         copy.bytes(),
         copy.path().display()
     );
+    super::output::name_stdin_copy(copy.path());
     let files = files
         .iter()
         .map(|f| {

@@ -64,11 +64,27 @@ pub fn is_verbose() -> bool {
     verbosity() > 0
 }
 
+/// The temporary copy of standard input (`-`), named "standard input" on stderr.
+static STDIN_COPY: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// Says that `path` is the copy of standard input: stderr lines name it so.
+pub fn name_stdin_copy(path: &Path) {
+    *STDIN_COPY.lock().unwrap_or_else(|e| e.into_inner()) = Some(path.display().to_string());
+}
+
 /// Prints one line on standard error. Every stderr line of the commands goes through
 /// here (by the macros below), so `-q` and `-v` decide in one place.
 pub fn stderr_line(args: std::fmt::Arguments<'_>) {
     use std::io::Write as _;
-    let _ = writeln!(std::io::stderr().lock(), "{args}");
+    let mut text = args.to_string();
+    if let Some(copy) = STDIN_COPY
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .as_deref()
+    {
+        text = text.replace(copy, "standard input");
+    }
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
 }
 
 /// An informational line (choices, summaries): not printed with `-q`.
