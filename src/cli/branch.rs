@@ -203,7 +203,7 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
     let mut camera = StereoCamera::centered(focal, baseline, left.width(), left.height());
     if let Some(c) = &calib {
         if let Some((w, h)) = c.size_px.filter(|&s| s != left.dimensions()) {
-            eprintln!(
+            output::warning!(
                 "trunkline: warning: branch: {} is for {w}×{h} images, {} is {}×{}",
                 a.calib.as_deref().unwrap_or(Path::new("")).display(),
                 left_path.display(),
@@ -250,7 +250,7 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
     }
     output::publish(staged)?;
     for w in &rec.warnings {
-        eprintln!("trunkline: warning: branch: {w}");
+        output::warning!("trunkline: warning: branch: {w}");
     }
     let mask_from = match rec.otsu {
         None => "given".to_string(),

@@ -283,7 +283,7 @@ pub fn run(args: CrownArgs) -> anyhow::Result<()> {
     }
     output::publish(staged)?;
     for w in &r.warnings {
-        eprintln!("trunkline: warning: crown: {w}");
+        super::output::warning!("trunkline: warning: crown: {w}");
     }
     outln!(
         "crown: {} regions, {} candidates, {} accepted (K ≤ {}), En = {}, {} limbs (depth ≤ {}), {} vertices, {} warning(s) → {}",
