@@ -120,6 +120,15 @@ pub fn extract_las(
     if let Some(multiview) = super::stems::extract_multiview(path, input, params)? {
         return Ok(multiview);
     }
+    extract_las_rows(path, input, params)
+}
+
+/// [`extract_las`] through the row pipeline (the multi-view check done).
+fn extract_las_rows(
+    path: &Path,
+    input: &ScanInput,
+    params: &Params,
+) -> Result<(SourceRecord, Scan, Extraction)> {
     let opts = OpenOptions::new(input.read_options()?, &[]);
     let read = match open_scans(path, &opts)?.next() {
         Some(Ok(FileScan::Las(read))) => *read,
@@ -144,14 +153,19 @@ pub fn extract_las(
 }
 
 /// Extracts one LAS/LAZ file whose points come row by row straight from the decoder,
-/// without holding the scan ([`trunkline::io::stream_las_rows`]); files that cannot be
-/// streamed (virtual rows, rings, rows out of order) are read whole by [`extract_las`].
+/// without holding the scan ([`trunkline::io::stream_las_rows`]); multi-view clouds go
+/// through the stem pipeline, streamed ([`super::stems::extract_multiview_record`]);
+/// files that cannot be streamed (virtual rows, rings, rows out of order) are read whole
+/// by [`extract_las`].
 /// Both give the same record.
 pub fn extract_las_streamed(
     path: &Path,
     input: &ScanInput,
     params: &Params,
 ) -> Result<SourceRecord> {
+    if let Some(record) = super::stems::extract_multiview_record(path, input, params)? {
+        return Ok(record);
+    }
     let opts = input.read_options()?;
     let mut ex = trunkline::trunk::Extractor::new(params.clone())?;
     // Reader errors name the file; so do the extractor's.
@@ -160,7 +174,7 @@ pub fn extract_las_streamed(
             .map_err(|e| trunkline::Error::format(path, e.to_string()))
     })?;
     if streamed.is_none() {
-        return extract_las(path, input, params).map(|r| r.0);
+        return extract_las_rows(path, input, params).map(|r| r.0);
     }
     let ex = ex.finish();
     let elapsed = ex.stats.timings.total_s();

@@ -4,21 +4,59 @@
 
 use super::common::ScanInput;
 use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 use trunkline::io::landmarks::{ScanRecord, SourceRecord};
 use trunkline::params::Params;
 use trunkline::scan::{Point, Row, RowSource, Scan};
-use trunkline::stems::{build_dtm, detect_multiview, extract_stems, heights_above, ViewMode};
+use trunkline::stems::{extract_stems_tiled, BandCollector, Quantum, ViewMode};
 use trunkline::trunk::Extraction;
 
 /// Runs the stem pipeline on `path` when it is a multi-view cloud; `Ok(None)` when the
 /// file has rows (unless `--multiview`) or is (or is forced) single-view, for the row
-/// pipeline to read it.
+/// pipeline to read it. The scan holds the points the pipeline kept (those up to the
+/// height band), as one row.
 pub fn extract_multiview(
     path: &Path,
     input: &ScanInput,
     params: &Params,
+) -> Result<Option<(SourceRecord, Scan, Extraction)>> {
+    run_multiview(path, input, params, true)
+}
+
+/// [`extract_multiview`] for its record alone (the scan is not built).
+pub fn extract_multiview_record(
+    path: &Path,
+    input: &ScanInput,
+    params: &Params,
+) -> Result<Option<SourceRecord>> {
+    Ok(run_multiview(path, input, params, false)?.map(|r| r.0))
+}
+
+/// A progress bar on stderr when it is a terminal (hidden otherwise).
+fn bar(len: u64, what: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template(&format!(
+        "{{bar:40.cyan/blue}} {{human_pos}}/{{human_len}} {what}  [{{elapsed_precise}} < {{eta}}]"
+    )) {
+        pb.set_style(style);
+    }
+    pb
+}
+
+/// The file streamed once (chunks decoded in parallel) into the points the stem
+/// pipeline can use ([`BandCollector`]); ground model, occlusion test and stems tile by
+/// tile on them ([`extract_stems_tiled`]).
+fn run_multiview(
+    path: &Path,
+    input: &ScanInput,
+    params: &Params,
+    keep_scan: bool,
 ) -> Result<Option<(SourceRecord, Scan, Extraction)>> {
     let mode = input.view_mode(params.stems.view);
     let header = trunkline::io::read_las_info(path)?;
@@ -28,11 +66,31 @@ pub fn extract_multiview(
     let name = path.display().to_string();
     let origin_m = super::common::parse_xyz(&input.origin).context("--origin")?;
     let t0 = Instant::now();
-    let (points, _info) = trunkline::io::las_points::read_las_xyz(path, origin_m)?;
     let p = &params.stems;
+    let b = header.bounds_m;
+    let anchor = [b[0] - origin_m[0], b[1] - origin_m[1], b[2] - origin_m[2]];
+    // Points kept as the file's integers: the stages see the coordinates read.
+    let (scale_m, offset_m) = trunkline::io::las_points::read_las_scale_offset(path)?;
+    let quantum = Quantum {
+        scale_m,
+        offset_m,
+        shift_m: origin_m,
+    };
+    let mut collector =
+        BandCollector::new(p, anchor, Some(quantum)).with_context(|| name.clone())?;
+    let reading = bar(header.points, "points read");
+    trunkline::io::las_points::stream_las_xyz(path, origin_m, &mut |batch| {
+        collector.extend(batch);
+        reading.inc(batch.len() as u64);
+        Ok(())
+    })?;
+    reading.finish_and_clear();
+    let cloud = collector.finish();
+    let t_ground = Instant::now();
+    let dtm = cloud.dtm(p).with_context(|| name.clone())?;
+    let ground_s = t_ground.elapsed().as_secs_f64();
     if mode == ViewMode::Auto {
-        let dtm = build_dtm(&points, p).with_context(|| name.clone())?;
-        let e = detect_multiview(&points, &heights_above(&points, &dtm), p);
+        let e = cloud.detect_multiview(&dtm, p);
         let band = format!(
             "{:.0}% of the {} points {}–{} m above the ground lie behind a nearer point seen from the origin {:?}",
             100.0 * e.hidden_share,
@@ -61,23 +119,33 @@ pub fn extract_multiview(
             p.breast_height_m
         );
     }
-    let run = extract_stems(&points, p).with_context(|| name.clone())?;
+    let tiling = bar(0, "tiles");
+    let run = extract_stems_tiled(&cloud, dtm, ground_s, p, &|done, total| {
+        tiling.set_length(total as u64);
+        tiling.set_position(done as u64);
+    })
+    .with_context(|| name.clone())?;
+    tiling.finish_and_clear();
     let elapsed = t0.elapsed().as_secs_f64();
     let record = SourceRecord {
         source: name,
         scans: vec![ScanRecord::new(0, None, origin_m, &run.extraction, elapsed)],
     };
-    // The cloud as one row (for `--mcap-out`), in the frame of the origin.
-    let row = Row {
-        index: 0,
-        points: points
-            .iter()
-            .enumerate()
-            .map(|(i, q)| Point::new(q[0] as f32, q[1] as f32, q[2] as f32, 0, i as u32))
-            .collect(),
+    // The kept points as one row (for `--mcap-out`), in the frame of the origin.
+    let rows = if keep_scan {
+        vec![Row {
+            index: 0,
+            points: cloud
+                .points()
+                .enumerate()
+                .map(|(i, q)| Point::new(q[0] as f32, q[1] as f32, q[2] as f32, 0, i as u32))
+                .collect(),
+        }]
+    } else {
+        Vec::new()
     };
     let scan = Scan {
-        rows: vec![row],
+        rows,
         timestamp_s: None,
         row_source: RowSource::Virtual,
         origin_m,

@@ -27,7 +27,30 @@ pub fn read_las_xyz(path: &Path, origin_m: [f64; 3]) -> Result<(Vec<[f64; 3]>, L
     Ok((decoded, info))
 }
 
-fn decode(path: &Path, [ox, oy, oz]: [f64; 3], announced: u64) -> Result<Vec<[f64; 3]>> {
+fn decode(path: &Path, origin_m: [f64; 3], announced: u64) -> Result<Vec<[f64; 3]>> {
+    let mut out = Vec::new();
+    decode_with(path, origin_m, announced, &mut |batch, reserve| {
+        if out.is_empty() {
+            out.reserve_exact(reserve);
+        }
+        out.extend_from_slice(batch);
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// Receives the decoded points batch by batch, with a capacity hint (the points the
+/// file can hold) on each call.
+type Sink<'a> = dyn FnMut(&[[f64; 3]], usize) -> Result<()> + Send + 'a;
+
+/// The sequential decoder: every point through `las`'s reader, in batches to `sink`;
+/// returns the points decoded.
+fn decode_with(
+    path: &Path,
+    [ox, oy, oz]: [f64; 3],
+    announced: u64,
+    sink: &mut Sink<'_>,
+) -> Result<u64> {
     let corrupt = || Error::format(path, "corrupt compressed LAZ data (the decoder failed)");
     super::regular::require_regular_file(path)?;
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -43,7 +66,9 @@ fn decode(path: &Path, [ox, oy, oz]: [f64; 3], announced: u64) -> Result<Vec<[f6
     // What the file can back: one record per `record_len` bytes (a LAZ file: 8 times).
     let compressed = header.point_format().is_compressed;
     let plausible = (file_len / record_len).saturating_mul(if compressed { 8 } else { 1 });
-    let mut out = Vec::with_capacity(announced.min(plausible).min(50_000_000) as usize);
+    let reserve = announced.min(plausible).min(50_000_000) as usize;
+    let mut out: Vec<[f64; 3]> = Vec::new();
+    let mut decoded = 0u64;
     let mut pd = las::PointDataBuilder::new().for_header(&header).build();
     let batch = super::las::batch_points(record_len as usize);
     loop {
@@ -59,27 +84,204 @@ fn decode(path: &Path, [ox, oy, oz]: [f64; 3], announced: u64) -> Result<Vec<[f6
         if n == 0 {
             break;
         }
+        out.clear();
         for ((x, y), z) in pd.x().zip(pd.y()).zip(pd.z()) {
-            let q = [x - ox, y - oy, z - oz];
-            let checked = super::rows::check_point(Some(path), out.len() as u64, q, [ox, oy, oz]);
-            if matches!(checked, Err(Error::FarFromOrigin { .. })) && compressed {
-                let info = read_las_info(path)?;
-                if !super::las::within_bounds(&info, [x, y, z]) {
-                    return Err(super::las::corrupt_point(path, out.len() as u64));
-                }
-            }
-            checked?;
-            out.push(q);
+            let index = decoded + out.len() as u64;
+            out.push(checked_point(
+                path,
+                index,
+                [x, y, z],
+                [ox, oy, oz],
+                compressed,
+            )?);
         }
+        decoded += out.len() as u64;
+        sink(&out, reserve)?;
     }
-    if (out.len() as u64) < announced {
+    if decoded < announced {
         return Err(Error::format(
             path,
-            format!(
-                "header promises {announced} points, file holds {}",
-                out.len()
-            ),
+            format!("header promises {announced} points, file holds {decoded}"),
         ));
     }
-    Ok(out)
+    Ok(decoded)
+}
+
+/// Point `index` of `path` (file coordinates `p`) relative to the origin, checked: finite
+/// and near the origin; a compressed point far from it and outside the header's bounds
+/// is corrupt data.
+fn checked_point(
+    path: &Path,
+    index: u64,
+    p: [f64; 3],
+    origin_m: [f64; 3],
+    compressed: bool,
+) -> Result<[f64; 3]> {
+    let q = [p[0] - origin_m[0], p[1] - origin_m[1], p[2] - origin_m[2]];
+    let checked = super::rows::check_point(Some(path), index, q, origin_m);
+    if matches!(checked, Err(Error::FarFromOrigin { .. })) && compressed {
+        let info = read_las_info(path)?;
+        if !super::las::within_bounds(&info, p) {
+            return Err(super::las::corrupt_point(path, index));
+        }
+    }
+    checked.map(|()| q)
+}
+
+/// The scale and offset of `path`'s coordinates per axis (x, y, z), metres: a point's
+/// coordinate is `scale · n + offset` for its stored integer `n`.
+///
+/// Errors: not LAS, or an unreadable header.
+pub fn read_las_scale_offset(path: &Path) -> Result<([f64; 3], [f64; 3])> {
+    read_las_info(path)?;
+    let header = std::thread::scope(|s| {
+        std::thread::Builder::new()
+            .name(super::las::DECODER_THREAD.into())
+            .stack_size(DECODER_STACK_BYTES)
+            .spawn_scoped(s, || {
+                super::regular::require_regular_file(path)?;
+                let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+                open_header(path, &mut file)
+            })
+            .map_err(|e| Error::io(path, e))?
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })?;
+    let t = header.transforms();
+    Ok((
+        [t.x.scale, t.y.scale, t.z.scale],
+        [t.x.offset, t.y.offset, t.z.offset],
+    ))
+}
+
+/// The header of `path` as `las` reads it, after the size checks; `file` is left at its
+/// start.
+fn open_header(path: &Path, file: &mut std::fs::File) -> Result<las::Header> {
+    use std::io::Seek;
+    let corrupt = || Error::format(path, "corrupt compressed LAZ data (the decoder failed)");
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        super::las_guard::check_raw_header(path, file)?;
+        let header = las::Reader::new(std::io::BufReader::new(
+            file.try_clone().map_err(|e| Error::io(path, e))?,
+        ))
+        .map_err(|e| Error::format(path, format!("not a readable LAS/LAZ file: {e}")))?
+        .header()
+        .clone();
+        file.rewind().map_err(|e| Error::io(path, e))?;
+        Ok(header)
+    }))
+    .map_err(|_| corrupt())?
+}
+
+/// Points per chunk of a LAZ file decoded per batch, per decoding thread.
+const CHUNKS_PER_THREAD: u64 = 2;
+
+/// Streams every point of `path` to `sink` as `[x, y, z]` relative to `origin_m`, metres,
+/// in batches, holding one batch at a time; returns the header summary. LAZ files with a
+/// chunk table decode their chunks in parallel (on as many threads as rayon's global
+/// pool has: `RAYON_NUM_THREADS`), others through the sequential reader of
+/// [`read_las_xyz`]. The points, their order and the checks are those of
+/// [`read_las_xyz`]; `sink` runs on the decoding thread, and its error ends the read.
+///
+/// Errors: as [`read_las_xyz`], or the sink's.
+pub fn stream_las_xyz(
+    path: &Path,
+    origin_m: [f64; 3],
+    sink: &mut (dyn FnMut(&[[f64; 3]]) -> Result<()> + Send),
+) -> Result<LasInfo> {
+    let info = read_las_info(path)?;
+    let announced = info.points;
+    std::thread::scope(|s| {
+        std::thread::Builder::new()
+            .name(super::las::DECODER_THREAD.into())
+            .stack_size(DECODER_STACK_BYTES)
+            .spawn_scoped(s, || {
+                if info.compressed {
+                    if let Some(done) = decode_parallel(path, origin_m, announced, sink)? {
+                        return Ok(done);
+                    }
+                }
+                decode_with(path, origin_m, announced, &mut |b, _| sink(b))
+            })
+            .map_err(|e| Error::io(path, e))?
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })?;
+    Ok(info)
+}
+
+/// Decodes a LAZ file chunk-parallel with `laz`'s `ParLasZipDecompressor`, on a pool of
+/// decoder threads with the decoder's stack. `Ok(None)` when the file has no chunk
+/// table (or a compressor the parallel decoder does not take): the caller reads it
+/// sequentially.
+fn decode_parallel(
+    path: &Path,
+    origin_m: [f64; 3],
+    announced: u64,
+    sink: &mut (dyn FnMut(&[[f64; 3]]) -> Result<()> + Send),
+) -> Result<Option<u64>> {
+    use std::io::{Seek, SeekFrom};
+    let corrupt = || Error::format(path, "corrupt compressed LAZ data (the decoder failed)");
+    super::regular::require_regular_file(path)?;
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let header = open_header(path, &mut file)?;
+    let opened = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let raw = las::raw::Header::read_from(&mut file)
+            .map_err(|e| Error::format(path, format!("not a readable LAS/LAZ file: {e}")))?;
+        let Ok(vlr) = header.laz_vlr() else {
+            return Ok(None);
+        };
+        file.seek(SeekFrom::Start(raw.offset_to_point_data.into()))
+            .map_err(|e| Error::io(path, e))?;
+        let record_len = vlr.items_size() as usize;
+        let chunk = u64::from(vlr.chunk_size());
+        match laz::ParLasZipDecompressor::new(std::io::BufReader::new(file), vlr) {
+            Ok(d) => Ok(Some((d, record_len, chunk))),
+            Err(_) => Ok(None),
+        }
+    }))
+    .map_err(|_| corrupt())??;
+    let Some((mut decompressor, record_len, chunk)) = opened else {
+        return Ok(None);
+    };
+    if record_len < 12 {
+        return Err(corrupt());
+    }
+    let threads = rayon::current_num_threads().max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .stack_size(DECODER_STACK_BYTES)
+        .thread_name(|_| super::las::DECODER_THREAD.into())
+        .build()
+        .map_err(|e| Error::io(path, std::io::Error::other(e)))?;
+    // Whole chunks per thread per batch (variable-size chunks: 50k-point batches).
+    let per_chunk = if chunk == 0 || chunk == u64::from(u32::MAX) {
+        50_000
+    } else {
+        chunk
+    };
+    let batch = (per_chunk * CHUNKS_PER_THREAD * threads as u64)
+        .clamp(1, (512u64 << 20) / record_len as u64);
+    let t = header.transforms();
+    let mut bytes: Vec<u8> = Vec::new();
+    let mut out: Vec<[f64; 3]> = Vec::new();
+    let mut decoded = 0u64;
+    while decoded < announced {
+        let n = (announced - decoded).min(batch) as usize;
+        bytes.resize(n * record_len, 0);
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pool.install(|| decompressor.decompress_many(&mut bytes))
+        }))
+        .map_err(|_| corrupt())?
+        .map_err(|_| corrupt())?;
+        out.clear();
+        for (k, r) in bytes.chunks_exact(record_len).enumerate() {
+            let int = |o: usize| i32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]]);
+            let p = [t.x.direct(int(0)), t.y.direct(int(4)), t.z.direct(int(8))];
+            out.push(checked_point(path, decoded + k as u64, p, origin_m, true)?);
+        }
+        decoded += n as u64;
+        sink(&out)?;
+    }
+    Ok(Some(decoded))
 }

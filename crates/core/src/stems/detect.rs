@@ -27,6 +27,17 @@ pub struct ViewEvidence {
 /// Runs the occlusion test on `points` (relative to the origin, metres) whose heights
 /// above the ground are `heights`.
 pub fn detect_multiview(points: &[[f64; 3]], heights: &[f64], p: &StemParams) -> ViewEvidence {
+    detect_multiview_from(|| points.iter().copied().zip(heights.iter().copied()), p)
+}
+
+/// [`detect_multiview`] over the points and heights `points()` yields (called twice):
+/// the same test on a cloud held in any form, or on the part of it within the height
+/// band (see [`super::band`]).
+pub fn detect_multiview_from<F, I>(points: F, p: &StemParams) -> ViewEvidence
+where
+    F: Fn() -> I,
+    I: Iterator<Item = ([f64; 3], f64)>,
+{
     let cell = p.detect_cell_rad;
     let key = |q: &[f64; 3]| -> ((i32, i32), f64) {
         let hr = q[0].hypot(q[1]);
@@ -39,24 +50,24 @@ pub fn detect_multiview(points: &[[f64; 3]], heights: &[f64], p: &StemParams) ->
             (hr * hr + q[2] * q[2]).sqrt(),
         )
     };
-    let in_band = |i: usize| heights[i] >= p.min_height_m && heights[i] < p.max_height_m;
+    let in_band = |h: f64| h >= p.min_height_m && h < p.max_height_m;
     let mut nearest: HashMap<(i32, i32), f64> = HashMap::new();
     let mut n = 0u64;
-    for (i, q) in points.iter().enumerate() {
-        if !in_band(i) {
+    for (q, h) in points() {
+        if !in_band(h) {
             continue;
         }
         n += 1;
-        let (k, r) = key(q);
+        let (k, r) = key(&q);
         let e = nearest.entry(k).or_insert(f64::INFINITY);
         if r < *e {
             *e = r;
         }
     }
     let mut hidden = 0u64;
-    for (i, q) in points.iter().enumerate() {
-        if in_band(i) {
-            let (k, r) = key(q);
+    for (q, h) in points() {
+        if in_band(h) {
+            let (k, r) = key(&q);
             if r > nearest[&k] + p.detect_margin_m {
                 hidden += 1;
             }

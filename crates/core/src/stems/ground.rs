@@ -173,12 +173,32 @@ fn window_extreme(z: &[f64], nx: usize, ny: usize, k: usize, max: bool) -> Vec<f
 ///
 /// Errors: no finite point, or a grid larger than 40 M cells (tile the cloud).
 pub fn build_dtm(points: &[[f64; 3]], p: &StemParams) -> Result<Dtm> {
+    build_dtm_from(|| points.iter().copied(), None, p)
+}
+
+/// [`build_dtm`] over the points `points()` yields (it is called four times, or three
+/// with `extent`), on the grid of the horizontal extent `[x_min, y_min, x_max, y_max]`
+/// when given (else the points' own): the same model from a cloud held in any form,
+/// and, with the extent of the whole cloud, from the part of it that holds each cell's
+/// lowest points (see [`super::band`]).
+///
+/// Errors: as [`build_dtm`].
+pub fn build_dtm_from<F, I>(points: F, extent: Option<[f64; 4]>, p: &StemParams) -> Result<Dtm>
+where
+    F: Fn() -> I,
+    I: Iterator<Item = [f64; 3]>,
+{
+    let finite = || points().filter(|q| q.iter().all(|v| v.is_finite()));
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
-    for q in points.iter().filter(|q| q.iter().all(|v| v.is_finite())) {
-        for a in 0..2 {
-            lo[a] = lo[a].min(q[a]);
-            hi[a] = hi[a].max(q[a]);
+    if let Some([x0, y0, x1, y1]) = extent {
+        (lo, hi) = ([x0, y0], [x1, y1]);
+    } else {
+        for q in finite() {
+            for a in 0..2 {
+                lo[a] = lo[a].min(q[a]);
+                hi[a] = hi[a].max(q[a]);
+            }
         }
     }
     if lo[0] > hi[0] || lo[0].is_nan() {
@@ -207,8 +227,8 @@ pub fn build_dtm(points: &[[f64; 3]], p: &StemParams) -> Result<Dtm> {
         iy * nx + ix
     };
     let mut min_z = vec![f64::NAN; nx * ny];
-    for q in points.iter().filter(|q| q.iter().all(|v| v.is_finite())) {
-        let i = cell_index(q);
+    for q in finite() {
+        let i = cell_index(&q);
         if min_z[i].is_nan() || min_z[i] > q[2] {
             min_z[i] = q[2];
         }
@@ -273,16 +293,15 @@ pub fn build_dtm(points: &[[f64; 3]], p: &StemParams) -> Result<Dtm> {
             q[1] - (dtm.y0_m + iy as f64 * cell),
         )
     };
-    let finite = || points.iter().filter(|q| q.iter().all(|v| v.is_finite()));
     let mut lowest = vec![f64::INFINITY; nx * ny];
     for q in finite() {
-        let (i, x, y) = local(q);
+        let (i, x, y) = local(&q);
         let g = gradient[i];
         lowest[i] = lowest[i].min(q[2] - g[0] * x - g[1] * y);
     }
     let mut sums = vec![[0.0f64; 9]; nx * ny]; // n, x, y, z, xx, xy, yy, xz, yz
     for q in finite() {
-        let (i, x, y) = local(q);
+        let (i, x, y) = local(&q);
         let g = gradient[i];
         if flagged[i] || q[2] - g[0] * x - g[1] * y > lowest[i] + PLANE_BAND_M {
             continue;

@@ -25,19 +25,23 @@
 //! assert!((dbh.diameter_m - 0.30).abs() < 0.005);
 //! ```
 
+pub mod band;
 pub mod dbh;
 pub mod detect;
 pub mod ground;
 pub mod params;
 pub mod slices;
 pub mod stack;
+pub mod tiles;
 
+pub use band::{BandCloud, BandCollector, Quantum};
 pub use dbh::{measure_dbh, Dbh};
-pub use detect::{detect_multiview, ViewEvidence};
-pub use ground::{build_dtm, heights_above, Dtm};
+pub use detect::{detect_multiview, detect_multiview_from, ViewEvidence};
+pub use ground::{build_dtm, build_dtm_from, heights_above, Dtm};
 pub use params::{StemParams, ViewMode};
 pub use slices::{slice_circles, SliceCircle, SliceCounts};
 pub use stack::{chain_circles, fit_stem, join_chains, Stem};
+pub use tiles::{extract_stems_tiled, TileProgress};
 
 use crate::trunk::integrate::fitting_error_m;
 use crate::trunk::{Extraction, Label, Stats, Trunk};
@@ -81,8 +85,46 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
     let dtm = build_dtm(points, params)?;
     let heights = heights_above(points, &dtm);
     let ground_s = t0.elapsed().as_secs_f64();
+    let mut part = stems_in(points, &heights, &dtm, params);
+    part.stats.ground_s = ground_s;
+    Ok(finish_run(
+        part.trunks,
+        dtm,
+        part.stats,
+        points.len() as u64,
+    ))
+}
+
+/// Trunks found in one piece of a cloud (not yet ordered or numbered), with the
+/// counts and timings of its slice and stacking stages.
+pub(crate) struct StemPart {
+    pub(crate) trunks: Vec<Trunk>,
+    pub(crate) stats: StemStats,
+}
+
+/// Whether a trunk at breast-height position `position_m` with radius `radius_m`
+/// stands where one of `kept` does: one stem per place.
+pub(crate) fn stands_at_kept(
+    kept: &[Trunk],
+    position_m: &crate::geometry::Vec3,
+    radius_m: f64,
+) -> bool {
+    kept.iter().any(|t| {
+        t.dbh.as_ref().is_some_and(|d| {
+            (d.position_m - position_m).xy().norm() < (t.radius_m + radius_m).max(0.1)
+        })
+    })
+}
+
+/// Slices, stacking and DBH on `points` with their `heights` above `dtm`.
+pub(crate) fn stems_in(
+    points: &[[f64; 3]],
+    heights: &[f64],
+    dtm: &Dtm,
+    params: &StemParams,
+) -> StemPart {
     let t1 = Instant::now();
-    let (circles, slice_counts) = slice_circles(points, &heights, params);
+    let (circles, slice_counts) = slice_circles(points, heights, params);
     let slices_s = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
     let chains = chain_circles(&circles, params);
@@ -95,15 +137,10 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
     stems.sort_by_key(|s| std::cmp::Reverse(s.circles.len()));
     let mut trunks: Vec<Trunk> = Vec::new();
     for s in &stems {
-        let dbh = measure_dbh(s, &circles, &dtm, params);
+        let dbh = measure_dbh(s, &circles, dtm, params);
         // One stem per place: a shorter duplicate at the same breast-height position
         // (a branch stub chained beside the stem) is dropped.
-        let dup = trunks.iter().any(|t| {
-            t.dbh.as_ref().is_some_and(|d| {
-                (d.position_m - dbh.position_m).xy().norm() < (t.radius_m + s.radius_m).max(0.1)
-            })
-        });
-        if !dup {
+        if !stands_at_kept(&trunks, &dbh.position_m, s.radius_m) {
             // Trees are tallied once they reach breast height (IUFRO).
             let ground_z_m = dbh.ground_z_m;
             if let Some(t) = stem_trunk(s, &circles, dbh) {
@@ -115,6 +152,24 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
             }
         }
     }
+    let stats = StemStats {
+        slices: slice_counts,
+        chains: n_chains,
+        slices_s,
+        stack_s: t2.elapsed().as_secs_f64(),
+        ..StemStats::default()
+    };
+    StemPart { trunks, stats }
+}
+
+/// Orders the trunks (nearest the origin first), numbers them and gathers the run.
+pub(crate) fn finish_run(
+    mut trunks: Vec<Trunk>,
+    dtm: Dtm,
+    mut stats: StemStats,
+    points: u64,
+) -> StemRun {
+    let t = Instant::now();
     trunks.sort_by(|a, b| {
         let da = a.dbh.as_ref().map_or(0.0, |d| d.position_m.xy().norm());
         let db = b.dbh.as_ref().map_or(0.0, |d| d.position_m.xy().norm());
@@ -123,26 +178,19 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
     for (i, t) in trunks.iter_mut().enumerate() {
         t.id = i as u32;
     }
-    let stack_s = t2.elapsed().as_secs_f64();
-    let stats = StemStats {
-        slices: slice_counts,
-        chains: n_chains,
-        stems: trunks.len() as u64,
-        ground_s,
-        slices_s,
-        stack_s,
-    };
+    stats.stack_s += t.elapsed().as_secs_f64();
+    stats.stems = trunks.len() as u64;
     let mut ex_stats = Stats {
-        points: points.len() as u64,
+        points,
         trunks: trunks.len() as u64,
-        circles_valid: slice_counts.circles,
-        clusters: slice_counts.clusters,
+        circles_valid: stats.slices.circles,
+        clusters: stats.slices.clusters,
         ..Stats::default()
     };
-    ex_stats.timings.segment_assemble_s = ground_s;
-    ex_stats.timings.circle_axis_s = slices_s;
-    ex_stats.timings.cluster_integrate_s = stack_s;
-    Ok(StemRun {
+    ex_stats.timings.segment_assemble_s = stats.ground_s;
+    ex_stats.timings.circle_axis_s = stats.slices_s;
+    ex_stats.timings.cluster_integrate_s = stats.stack_s;
+    StemRun {
         extraction: Extraction {
             trunks,
             sections: Vec::new(),
@@ -150,7 +198,7 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
         },
         dtm,
         stats,
-    })
+    }
 }
 
 /// The [`Trunk`] record of a stem: axis between its lowest and highest inlier, radius

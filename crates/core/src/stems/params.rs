@@ -104,6 +104,12 @@ pub struct StemParams {
     /// Half the height of the band whose circles give the DBH, metres. Default 0.25
     /// (TreeLS `tlsInventory`, `dw = 0.5`).
     pub dbh_band_half_m: f64,
+    /// Side of the square tiles a large cloud's stems are found in, metres
+    /// ([`super::extract_stems_tiled`]); each tile also takes the points of a border
+    /// around it ([`super::tiles::tile_overlap_m`]) and keeps the stems whose breast-height
+    /// position it holds. Default 30.0 (our choice: a border of 2.2 m adds 31% to a tile's
+    /// area, and a tile of a dense 1 ha plot holds a few million points).
+    pub tile_size_m: f64,
     /// Multi-view detection: angular cell of the occlusion test, radians. Default
     /// 0.25° = 0.00436 (our choice: the beam step of common scanners).
     pub detect_cell_rad: f64,
@@ -147,6 +153,7 @@ impl Default for StemParams {
             max_fitting_error_m: 0.025,
             breast_height_m: 1.3,
             dbh_band_half_m: 0.25,
+            tile_size_m: 30.0,
             detect_cell_rad: 0.25f64.to_radians(),
             detect_margin_m: 0.1,
             detect_min_hidden_share: 0.1,
@@ -188,6 +195,7 @@ impl StemParams {
             ("max_fitting_error_m", self.max_fitting_error_m),
             ("breast_height_m", self.breast_height_m),
             ("dbh_band_half_m", self.dbh_band_half_m),
+            ("tile_size_m", self.tile_size_m),
             ("detect_cell_rad", self.detect_cell_rad),
             ("detect_margin_m", self.detect_margin_m),
         ] {
