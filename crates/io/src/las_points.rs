@@ -263,17 +263,25 @@ fn decode_parallel(
     let batch = (per_chunk * CHUNKS_PER_THREAD * threads as u64)
         .clamp(1, (512u64 << 20) / record_len as u64);
     let t = header.transforms();
-    let mut bytes: Vec<u8> = Vec::new();
+    // Batch k + 1 decodes while the sink takes batch k.
+    let mut decode_next = |bytes: &mut Vec<u8>, from: u64| -> Result<()> {
+        let n = (announced - from).min(batch) as usize;
+        bytes.resize(n * record_len, 0);
+        if n > 0 {
+            decompressor.decompress_many(bytes).map_err(|_| corrupt())?;
+        }
+        Ok(())
+    };
+    let (mut bytes, mut next): (Vec<u8>, Vec<u8>) = (Vec::new(), Vec::new());
     let mut out: Vec<[f64; 3]> = Vec::new();
     let mut decoded = 0u64;
+    let guarded = |f: &mut (dyn FnMut() -> Result<()> + Send)| {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| pool.install(&mut *f)))
+            .map_err(|_| corrupt())?
+    };
+    guarded(&mut || decode_next(&mut bytes, 0))?;
     while decoded < announced {
-        let n = (announced - decoded).min(batch) as usize;
-        bytes.resize(n * record_len, 0);
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            pool.install(|| decompressor.decompress_many(&mut bytes))
-        }))
-        .map_err(|_| corrupt())?
-        .map_err(|_| corrupt())?;
+        let n = bytes.len() / record_len;
         out.clear();
         for (k, r) in bytes.chunks_exact(record_len).enumerate() {
             let int = |o: usize| i32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]]);
@@ -281,7 +289,12 @@ fn decode_parallel(
             out.push(checked_point(path, decoded + k as u64, p, origin_m, true)?);
         }
         decoded += n as u64;
-        sink(&out)?;
+        let from = decoded;
+        guarded(&mut || {
+            let (a, b) = rayon::join(|| decode_next(&mut next, from), || sink(&out));
+            a.and(b)
+        })?;
+        std::mem::swap(&mut bytes, &mut next);
     }
     Ok(Some(decoded))
 }

@@ -51,7 +51,7 @@ pub fn keep_above_lowest_m(p: &StemParams) -> f64 {
 /// Multiplicative hash of a cell key (the keys are small integers; SipHash's DoS
 /// resistance buys nothing here and costs a third of the collector's time).
 #[derive(Default)]
-struct KeyHasher(u64);
+pub(crate) struct KeyHasher(u64);
 
 impl Hasher for KeyHasher {
     fn finish(&self) -> u64 {
@@ -70,7 +70,10 @@ impl Hasher for KeyHasher {
     }
 }
 
-type CellIndex = HashMap<(i32, i32), u32, BuildHasherDefault<KeyHasher>>;
+/// A map keyed by small integer pairs, with [`KeyHasher`].
+pub(crate) type IntMap<V> = HashMap<(i32, i32), V, BuildHasherDefault<KeyHasher>>;
+
+type CellIndex = IntMap<u32>;
 
 /// How the collector stores coordinates: coordinate k of a point is `(scale_m[k] · n +
 /// offset_m[k]) − shift_m[k]` for an i32 `n` (LAS: the header's scale and offset, and the
@@ -377,7 +380,7 @@ impl BandCloud {
             );
             k += 1;
         }
-        out.sort_by_key(|&(_, seq)| seq);
+        out.sort_unstable_by_key(|&(_, seq)| seq);
         out.into_iter().map(|(q, _)| q).collect()
     }
 

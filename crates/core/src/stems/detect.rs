@@ -11,7 +11,6 @@
 //! when the hidden share reaches `detect_min_hidden_share`.
 
 use super::params::StemParams;
-use std::collections::HashMap;
 
 /// What the occlusion test measured.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -51,7 +50,7 @@ where
         )
     };
     let in_band = |h: f64| h >= p.min_height_m && h < p.max_height_m;
-    let mut nearest: HashMap<(i32, i32), f64> = HashMap::new();
+    let mut nearest: super::band::IntMap<f64> = Default::default();
     let mut n = 0u64;
     for (q, h) in points() {
         if !in_band(h) {

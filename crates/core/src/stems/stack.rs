@@ -36,16 +36,35 @@ fn centre3(c: &SliceCircle) -> Vec3 {
     Vec3::new(c.center_m.x, c.center_m.y, c.z_m)
 }
 
-/// Horizontal position the chain predicts at height `z_m`.
-fn predict(chain: &[usize], circles: &[SliceCircle], z_m: f64) -> Vec2 {
-    let tail = &chain[chain.len().saturating_sub(PREDICT_CIRCLES)..];
-    if tail.len() >= 2 {
-        let pts: Vec<Vec3> = tail.iter().map(|&k| centre3(&circles[k])).collect();
-        if let Some(p) = fit_line3(&pts).and_then(|f| f.line.at_height(z_m)) {
-            return Vec2::new(p.x, p.y);
+/// What a chain predicts from: the line through its last circles (when it has two or
+/// more and a line fits) and its last centre.
+struct Predictor {
+    line: Option<Line3>,
+    last: Vec2,
+}
+
+impl Predictor {
+    fn of(chain: &[usize], circles: &[SliceCircle]) -> Predictor {
+        let tail = &chain[chain.len().saturating_sub(PREDICT_CIRCLES)..];
+        let line = (tail.len() >= 2)
+            .then(|| {
+                let pts: Vec<Vec3> = tail.iter().map(|&k| centre3(&circles[k])).collect();
+                fit_line3(&pts).map(|f| f.line)
+            })
+            .flatten();
+        Predictor {
+            line,
+            last: circles[*chain.last().unwrap_or(&0)].center_m,
         }
     }
-    circles[*chain.last().unwrap_or(&0)].center_m
+
+    /// Horizontal position the chain predicts at height `z_m`.
+    fn at(&self, z_m: f64) -> Vec2 {
+        match self.line.and_then(|l| l.at_height(z_m)) {
+            Some(p) => Vec2::new(p.x, p.y),
+            None => self.last,
+        }
+    }
 }
 
 fn radius_ok(a: f64, b: f64, share: f64) -> bool {
@@ -71,6 +90,7 @@ pub fn chain_circles(circles: &[SliceCircle], p: &StemParams) -> Vec<Vec<usize>>
             if gap == 0 || gap > p.max_gap_slices + 1 {
                 continue;
             }
+            let predictor = Predictor::of(chain, circles);
             for &k in &order[i..j] {
                 let c = &circles[k];
                 let dz = c.z_m - head.z_m;
@@ -79,7 +99,7 @@ pub fn chain_circles(circles: &[SliceCircle], p: &StemParams) -> Vec<Vec<usize>>
                 } else {
                     p.max_centre_shift_m + dz.abs() * p.max_tilt_rad.tan()
                 };
-                let d = (predict(chain, circles, c.z_m) - c.center_m).norm();
+                let d = (predictor.at(c.z_m) - c.center_m).norm();
                 if d <= tol && radius_ok(c.radius_m, head.radius_m, p.max_radius_change) {
                     pairs.push((d, ci, k));
                 }
@@ -115,11 +135,27 @@ pub fn join_chains(
 ) -> Vec<(Vec<usize>, u32)> {
     chains.retain(|c| c.len() >= 2);
     let mut items: Vec<(Vec<usize>, u32)> = chains.into_iter().map(|c| (c, 1)).collect();
-    let median_r = |c: &[usize]| {
+    // Per chain, what the pair test needs (computed once, and again for a joined chain).
+    struct Summary {
+        median_r: f64,
+        line: Option<Line3>,
+        first: Vec3,
+        last: Vec3,
+        top_z: f64,
+    }
+    let summary = |c: &[usize]| {
         let mut r: Vec<f64> = c.iter().map(|&k| circles[k].radius_m).collect();
         r.sort_by(f64::total_cmp);
-        r[r.len() / 2]
+        let pa: Vec<Vec3> = c.iter().map(|&k| centre3(&circles[k])).collect();
+        Summary {
+            median_r: r[r.len() / 2],
+            line: fit_line3(&pa).map(|f| f.line),
+            first: pa[0],
+            last: pa[pa.len() - 1],
+            top_z: circles[*c.last().unwrap_or(&0)].z_m,
+        }
     };
+    let mut summaries: Vec<Summary> = items.iter().map(|(c, _)| summary(c)).collect();
     loop {
         let mut joined = false;
         'outer: for a in 0..items.len() {
@@ -127,17 +163,17 @@ pub fn join_chains(
                 if a == b {
                     continue;
                 }
-                let (ca, cb) = (&items[a].0, &items[b].0);
-                let (ra, rb) = (median_r(ca), median_r(cb));
+                let (sa, sb) = (&summaries[a], &summaries[b]);
+                let (ra, rb) = (sa.median_r, sb.median_r);
                 if !radius_ok(ra, rb, 2.0 * p.max_radius_change) {
                     continue;
                 }
-                let a_top = circles[*ca.last().unwrap_or(&0)].z_m;
+                let cb = &items[b].0;
+                let a_top = sa.top_z;
                 let b_bottom = circles[cb[0]].z_m;
-                let pa: Vec<Vec3> = ca.iter().map(|&k| centre3(&circles[k])).collect();
-                let Some(la) = fit_line3(&pa) else { continue };
+                let Some(la) = sa.line else { continue };
                 let continues = b_bottom >= a_top - 0.15 && b_bottom - a_top <= 1.5 && {
-                    let q = la.line.at_height(b_bottom).unwrap_or(pa[pa.len() - 1]);
+                    let q = la.at_height(b_bottom).unwrap_or(sa.last);
                     (Vec2::new(q.x, q.y) - circles[cb[0]].center_m).norm()
                         <= 2.0 * p.max_centre_shift_m
                 };
@@ -146,7 +182,7 @@ pub fn join_chains(
                         .iter()
                         .map(|&k| {
                             let c = &circles[k];
-                            let q = la.line.at_height(c.z_m).unwrap_or(pa[0]);
+                            let q = la.at_height(c.z_m).unwrap_or(sa.first);
                             (Vec2::new(q.x, q.y) - c.center_m).norm()
                         })
                         .sum::<f64>()
@@ -155,11 +191,13 @@ pub fn join_chains(
                 };
                 if continues || beside {
                     let (b_items, b_n) = items.swap_remove(b);
+                    summaries.swap_remove(b);
                     let a = if a == items.len() { b } else { a };
                     let merged = &mut items[a];
                     merged.0.extend(b_items);
                     merged.1 += b_n;
                     dedupe_slices(&mut merged.0, circles);
+                    summaries[a] = summary(&merged.0);
                     joined = true;
                     break 'outer;
                 }

@@ -1,0 +1,65 @@
+//! Times the stages of the streamed stem pipeline on a LAS/LAZ file: decoding alone
+//! (streamed, chunk-parallel), decoding into the band collector, ground model, stems
+//! in tiles. Threads: `RAYON_NUM_THREADS`.
+//!
+//! `cargo run --release -p trunkline-dev --example time_band -- PLOT.laz`
+
+use std::time::Instant;
+use trunkline::stems::{extract_stems_tiled, BandCollector, Quantum, StemParams};
+
+fn main() -> anyhow::Result<()> {
+    let path = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_default());
+    let p = StemParams::default();
+    let t = Instant::now();
+    let mut n = 0u64;
+    trunkline::io::las_points::stream_las_xyz(&path, [0.0; 3], &mut |b| {
+        n += b.len() as u64;
+        Ok(())
+    })?;
+    println!(
+        "decode only      {:.2} s ({n} points)",
+        t.elapsed().as_secs_f64()
+    );
+    let t = Instant::now();
+    let info = trunkline::io::read_las_info(&path)?;
+    let (scale_m, offset_m) = trunkline::io::las_points::read_las_scale_offset(&path)?;
+    let b = info.bounds_m;
+    let quantum = Quantum {
+        scale_m,
+        offset_m,
+        shift_m: [0.0; 3],
+    };
+    let mut c = BandCollector::new(&p, [b[0], b[1], b[2]], Some(quantum))?;
+    trunkline::io::las_points::stream_las_xyz(&path, [0.0; 3], &mut |b| {
+        c.extend(b);
+        Ok(())
+    })?;
+    let cloud = c.finish();
+    println!(
+        "decode + band    {:.2} s ({} kept, {:.0} MB)",
+        t.elapsed().as_secs_f64(),
+        cloud.kept(),
+        cloud.bytes() as f64 / 1e6
+    );
+    let t = Instant::now();
+    let dtm = cloud.dtm(&p)?;
+    let ground_s = t.elapsed().as_secs_f64();
+    println!("ground model     {ground_s:.2} s");
+    let t = Instant::now();
+    let e = cloud.detect_multiview(&dtm, &p);
+    println!(
+        "occlusion test   {:.2} s (hidden {:.2})",
+        t.elapsed().as_secs_f64(),
+        e.hidden_share
+    );
+    let t = Instant::now();
+    let run = extract_stems_tiled(&cloud, dtm, ground_s, &p, &|_, _| {})?;
+    println!(
+        "stems in tiles   {:.2} s ({} trunks; slices {:.2} s, stacking {:.2} s summed)",
+        t.elapsed().as_secs_f64(),
+        run.extraction.trunks.len(),
+        run.stats.slices_s,
+        run.stats.stack_s
+    );
+    Ok(())
+}
