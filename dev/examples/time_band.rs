@@ -2,7 +2,8 @@
 //! (streamed, chunk-parallel), decoding into the band collector, ground model, stems
 //! in tiles. Threads: `RAYON_NUM_THREADS`.
 //!
-//! `cargo run --release -p trunkline-dev --example time_band -- PLOT.laz`
+//! `cargo run --release -p trunkline-dev --example time_band -- PLOT.laz [--decode-only]`
+//! (`--decode-only`: stop after decoding, for timing the decoder alone as a process).
 
 use std::time::Instant;
 use trunkline::stems::{extract_stems_tiled, BandCollector, Quantum, StemParams};

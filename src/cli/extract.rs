@@ -40,7 +40,9 @@ pub struct ExtractArgs {
     #[arg(long = "topic", value_name = "TOPIC")]
     pub topics: Vec<String>,
     /// Also write an MCAP file for Foxglove: per scan a foxglove.SceneUpdate (a cylinder
-    /// per trunk), a trunkline.TrunkArray (JSON landmarks) and the input cloud.
+    /// per trunk), a trunkline.TrunkArray (JSON landmarks) and the input cloud (of a
+    /// multi-view cloud, the points the stem pipeline kept: those up to about 6 m above
+    /// the ground).
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap_out: Option<PathBuf>,
     /// Memory budget of one decompressed MCAP chunk, MiB: a chunk announcing more is

@@ -206,10 +206,8 @@ impl BandCollector {
         if !q.iter().all(|v| v.is_finite()) {
             return;
         }
-        for a in 0..2 {
-            self.lo[a] = self.lo[a].min(q[a]);
-            self.hi[a] = self.hi[a].max(q[a]);
-        }
+        self.lo = [self.lo[0].min(q[0]), self.lo[1].min(q[1])];
+        self.hi = [self.hi[0].max(q[0]), self.hi[1].max(q[1])];
         let fx = ((q[0] - self.anchor_m[0]) / self.cell_m).floor();
         let fy = ((q[1] - self.anchor_m[1]) / self.cell_m).floor();
         // Cells beyond ±2³¹ (clouds over 10⁹ cells across) share the edge cells.
@@ -554,11 +552,11 @@ mod tests {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
         for _ in 0..10_000 {
             let n: [i32; 3] = [0, 1, 2].map(|_| rng.random_range(-2_000_000..2_000_000));
-            for k in 0..3 {
+            for (k, &nk) in n.iter().enumerate() {
                 // What a LAS reader gives relative to the origin.
-                let v = (u.scale_m[k] * f64::from(n[k]) + u.offset_m[k]) - u.shift_m[k];
-                assert_eq!(u.encode(k, v), n[k]);
-                assert_eq!(u.decode(k, n[k]).to_bits(), v.to_bits());
+                let v = (u.scale_m[k] * f64::from(nk) + u.offset_m[k]) - u.shift_m[k];
+                assert_eq!(u.encode(k, v), nk);
+                assert_eq!(u.decode(k, nk).to_bits(), v.to_bits());
             }
         }
         let a = Quantum::around([5.0, -3.0, 1.0]);
