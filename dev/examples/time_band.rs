@@ -3,10 +3,11 @@
 //! in tiles. Threads: `RAYON_NUM_THREADS`.
 //!
 //! `cargo run --release -p trunkline-dev --example time_band -- PLOT.laz [--decode-only]`
-//! (`--decode-only`: stop after decoding, for timing the decoder alone as a process).
+//! (`--decode-only`: stop after decoding, for timing the decoder alone as a process;
+//! `--untiled`: also run the in-memory pipeline on the whole cloud and compare).
 
 use std::time::Instant;
-use trunkline::stems::{extract_stems_tiled, BandCollector, Quantum, StemParams};
+use trunkline::stems::{extract_stems, extract_stems_tiled, BandCollector, Quantum, StemParams};
 
 fn main() -> anyhow::Result<()> {
     let path = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_default());
@@ -21,6 +22,9 @@ fn main() -> anyhow::Result<()> {
         "decode only      {:.2} s ({n} points)",
         t.elapsed().as_secs_f64()
     );
+    if std::env::args().any(|a| a == "--decode-only") {
+        return Ok(());
+    }
     let t = Instant::now();
     let info = trunkline::io::read_las_info(&path)?;
     let (scale_m, offset_m) = trunkline::io::las_points::read_las_scale_offset(&path)?;
@@ -62,5 +66,36 @@ fn main() -> anyhow::Result<()> {
         run.stats.slices_s,
         run.stats.stack_s
     );
+    if std::env::args().any(|a| a == "--untiled") {
+        let t = Instant::now();
+        let (points, _) = trunkline::io::las_points::read_las_xyz(&path, [0.0; 3])?;
+        let whole = extract_stems(&points, &p)?;
+        println!(
+            "untiled          {:.2} s ({} trunks)",
+            t.elapsed().as_secs_f64(),
+            whole.extraction.trunks.len()
+        );
+        let pos =
+            |t: &trunkline::trunk::Trunk| t.dbh.as_ref().map(|d| (d.position_m, d.diameter_m));
+        let (mut same, mut moved) = (0, Vec::new());
+        for a in &whole.extraction.trunks {
+            let Some((pa, da)) = pos(a) else { continue };
+            let near: Vec<_> = run
+                .extraction
+                .trunks
+                .iter()
+                .filter_map(pos)
+                .filter(|(pb, _)| (pb - pa).xy().norm() < 0.3)
+                .collect();
+            match near.as_slice() {
+                [(pb, db)] if (pb - pa).norm() < 1e-6 && (db - da).abs() < 1e-6 => same += 1,
+                _ => moved.push((pa, da, near)),
+            }
+        }
+        println!("same in both     {same}; differing {}", moved.len());
+        for m in moved {
+            println!("  untiled {:?} dbh {:.4}: tiled {:?}", m.0, m.1, m.2);
+        }
+    }
     Ok(())
 }
