@@ -123,7 +123,7 @@ fn las_labelled(
 )> {
     let origin_m = super::common::parse_xyz(&input.origin).context("--origin")?;
     let mut stems: Option<(TrunkMembership, Dtm)> = None;
-    let multiview = super::stems::extract_multiview_with(file, input, params, &mut |_, run| {
+    let multiview = super::stems::extract_multiview_with(file, input, params, &mut |run| {
         stems = Some((TrunkMembership::from_stems(run), run.dtm.clone()));
     })?;
     let (done, members, dtm) = match (multiview, stems) {

@@ -25,19 +25,23 @@
 //! assert!((dbh.diameter_m - 0.30).abs() < 0.005);
 //! ```
 
+pub mod band;
 pub mod dbh;
 pub mod detect;
 pub mod ground;
 pub mod params;
 pub mod slices;
 pub mod stack;
+pub mod tiles;
 
+pub use band::{BandCloud, BandCollector, Quantum};
 pub use dbh::{measure_dbh, Dbh};
-pub use detect::{detect_multiview, ViewEvidence};
-pub use ground::{build_dtm, heights_above, Dtm};
+pub use detect::{detect_multiview, detect_multiview_from, ViewEvidence};
+pub use ground::{build_dtm, build_dtm_from, heights_above, Dtm};
 pub use params::{StemParams, ViewMode};
 pub use slices::{slice_circles, SliceCircle, SliceCounts};
 pub use stack::{chain_circles, fit_stem, join_chains, Stem};
+pub use tiles::{extract_stems_tiled, TileProgress};
 
 use crate::trunk::integrate::fitting_error_m;
 use crate::trunk::{Extraction, Label, Stats, Trunk};
@@ -83,8 +87,50 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
     let dtm = build_dtm(points, params)?;
     let heights = heights_above(points, &dtm);
     let ground_s = t0.elapsed().as_secs_f64();
+    let mut part = stems_in(points, &heights, &dtm, params);
+    part.stats.ground_s = ground_s;
+    Ok(finish_run(
+        part.trunks,
+        dtm,
+        part.stats,
+        points.len() as u64,
+    ))
+}
+
+/// A trunk found in a piece of a cloud and the slice circles it was stacked from (its
+/// `section_ids` index them).
+pub(crate) type TrunkCircles = (Trunk, Vec<SliceCircle>);
+
+/// Trunks found in one piece of a cloud (not yet ordered or numbered), with the
+/// counts and timings of its slice and stacking stages.
+pub(crate) struct StemPart {
+    pub(crate) trunks: Vec<TrunkCircles>,
+    pub(crate) stats: StemStats,
+}
+
+/// Whether a trunk at breast-height position `position_m` with radius `radius_m`
+/// stands where one of `kept` does: one stem per place.
+pub(crate) fn stands_at_kept(
+    kept: &[TrunkCircles],
+    position_m: &crate::geometry::Vec3,
+    radius_m: f64,
+) -> bool {
+    kept.iter().any(|(t, _)| {
+        t.dbh.as_ref().is_some_and(|d| {
+            (d.position_m - position_m).xy().norm() < (t.radius_m + radius_m).max(0.1)
+        })
+    })
+}
+
+/// Slices, stacking and DBH on `points` with their `heights` above `dtm`.
+pub(crate) fn stems_in(
+    points: &[[f64; 3]],
+    heights: &[f64],
+    dtm: &Dtm,
+    params: &StemParams,
+) -> StemPart {
     let t1 = Instant::now();
-    let (circles, slice_counts) = slice_circles(points, &heights, params);
+    let (circles, slice_counts) = slice_circles(points, heights, params);
     let slices_s = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
     let chains = chain_circles(&circles, params);
@@ -95,56 +141,72 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
         .filter_map(|(c, n)| fit_stem(c, n, &circles, params))
         .collect();
     stems.sort_by_key(|s| std::cmp::Reverse(s.circles.len()));
-    let mut trunks: Vec<Trunk> = Vec::new();
+    let mut trunks: Vec<TrunkCircles> = Vec::new();
     for s in &stems {
-        let dbh = measure_dbh(s, &circles, &dtm, params);
+        let dbh = measure_dbh(s, &circles, dtm, params);
         // One stem per place: a shorter duplicate at the same breast-height position
         // (a branch stub chained beside the stem) is dropped.
-        let dup = trunks.iter().any(|t| {
-            t.dbh.as_ref().is_some_and(|d| {
-                (d.position_m - dbh.position_m).xy().norm() < (t.radius_m + s.radius_m).max(0.1)
-            })
-        });
-        if !dup {
+        if !stands_at_kept(&trunks, &dbh.position_m, s.radius_m) {
             // Trees are tallied once they reach breast height (IUFRO).
             let ground_z_m = dbh.ground_z_m;
-            if let Some(t) = stem_trunk(s, &circles, dbh) {
+            if let Some(mut t) = stem_trunk(s, &circles, dbh) {
                 if t.fitting_error_m.abs() <= params.max_fitting_error_m
                     && t.top_m.z >= ground_z_m + params.breast_height_m
                 {
-                    trunks.push(t);
+                    // The trunk takes its own circles along: tiles are merged later.
+                    let own: Vec<SliceCircle> =
+                        s.circles.iter().map(|&k| circles[k].clone()).collect();
+                    t.section_ids = (0..own.len() as u32).collect();
+                    trunks.push((t, own));
                 }
             }
         }
     }
-    trunks.sort_by(|a, b| {
+    let stats = StemStats {
+        slices: slice_counts,
+        chains: n_chains,
+        slices_s,
+        stack_s: t2.elapsed().as_secs_f64(),
+        ..StemStats::default()
+    };
+    StemPart { trunks, stats }
+}
+
+/// Orders the trunks (nearest the origin first), numbers them, gathers their circles
+/// (each trunk's `section_ids` then index [`StemRun::circles`]) and the run.
+pub(crate) fn finish_run(
+    mut found: Vec<TrunkCircles>,
+    dtm: Dtm,
+    mut stats: StemStats,
+    points: u64,
+) -> StemRun {
+    let t = Instant::now();
+    found.sort_by(|(a, _), (b, _)| {
         let da = a.dbh.as_ref().map_or(0.0, |d| d.position_m.xy().norm());
         let db = b.dbh.as_ref().map_or(0.0, |d| d.position_m.xy().norm());
         da.total_cmp(&db)
     });
-    for (i, t) in trunks.iter_mut().enumerate() {
+    let mut circles = Vec::new();
+    let mut trunks = Vec::with_capacity(found.len());
+    for (i, (mut t, own)) in found.into_iter().enumerate() {
         t.id = i as u32;
+        t.section_ids = (circles.len() as u32..(circles.len() + own.len()) as u32).collect();
+        circles.extend(own);
+        trunks.push(t);
     }
-    let stack_s = t2.elapsed().as_secs_f64();
-    let stats = StemStats {
-        slices: slice_counts,
-        chains: n_chains,
-        stems: trunks.len() as u64,
-        ground_s,
-        slices_s,
-        stack_s,
-    };
+    stats.stack_s += t.elapsed().as_secs_f64();
+    stats.stems = trunks.len() as u64;
     let mut ex_stats = Stats {
-        points: points.len() as u64,
+        points,
         trunks: trunks.len() as u64,
-        circles_valid: slice_counts.circles,
-        clusters: slice_counts.clusters,
+        circles_valid: stats.slices.circles,
+        clusters: stats.slices.clusters,
         ..Stats::default()
     };
-    ex_stats.timings.segment_assemble_s = ground_s;
-    ex_stats.timings.circle_axis_s = slices_s;
-    ex_stats.timings.cluster_integrate_s = stack_s;
-    Ok(StemRun {
+    ex_stats.timings.segment_assemble_s = stats.ground_s;
+    ex_stats.timings.circle_axis_s = stats.slices_s;
+    ex_stats.timings.cluster_integrate_s = stats.stack_s;
+    StemRun {
         extraction: Extraction {
             trunks,
             sections: Vec::new(),
@@ -153,7 +215,7 @@ pub fn extract_stems(points: &[[f64; 3]], params: &StemParams) -> Result<StemRun
         dtm,
         circles,
         stats,
-    })
+    }
 }
 
 /// The [`Trunk`] record of a stem: axis between its lowest and highest inlier, radius
