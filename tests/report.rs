@@ -1,6 +1,8 @@
 //! `trunkline report` end to end: numbers against independent computations,
 //! HTML well-formedness and figure count, bad input, atomic outputs.
 
+mod support;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -358,4 +360,39 @@ fn cross_lines_flag_runs_the_pass_in_the_report() {
     assert_eq!(rows["set"]["timings"]["cross_s"].as_f64(), Some(0.0));
     assert!(cross["set"]["timings"]["cross_s"].as_f64().unwrap() > 0.0);
     assert!(!rows_html.contains("cross lines") && cross_html.contains("cross lines"));
+}
+
+#[test]
+fn maps_print_trunk_ids_and_say_when_there_is_nothing_to_draw() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let good = simulate_set(&d.join("good"));
+    // A cloud high above the sensor: no trunk, no point in the map slice.
+    let sky = d.join("sky.las");
+    let pts: Vec<[f64; 3]> = (0..400)
+        .map(|k| {
+            let a = k as f64 * 0.05;
+            [6.0 * a.cos(), 6.0 * a.sin(), 5.0 + 0.001 * k as f64]
+        })
+        .collect();
+    support::write_plain_las(&sky, &pts);
+    let html = d.join("r.html");
+    let o = trunkline(&["report", s(&good[0]), s(&sky), "-o", s(&html)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = std::fs::read_to_string(&html).unwrap();
+    check_html(&page);
+    assert!(
+        page.contains("Nothing to draw: no trunk"),
+        "no words for the empty map"
+    );
+    let r = read_json_of(&good[0]);
+    let ids = page.matches(r#"class="trunk-id""#).count();
+    assert_eq!(ids, r, "one printed id per trunk of the good scan");
+}
+
+/// Trunks `extract` finds in `scan`.
+fn read_json_of(scan: &Path) -> usize {
+    let o = trunkline(&["extract", s(scan), "--format", "json"]);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["scans"][0]["trunks"].as_array().unwrap().len()
 }

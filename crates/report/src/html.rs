@@ -47,7 +47,7 @@ th{background:#eee;white-space:normal;vertical-align:bottom;text-align:center}td
 tr.paper td{font-style:italic;color:#333}tr.fail td{background:#fde8e8}
 .figs{display:flex;flex-wrap:wrap;gap:12px}
 figure{margin:0 0 10px 0;break-inside:avoid;page-break-inside:avoid}
-figcaption{font-size:.8em;color:#333;max-width:520px}
+figcaption{font-size:.8em;color:#333;max-width:520px;overflow-wrap:anywhere}
 svg.figure{max-width:100%;height:auto;display:block}
 .maps figure{width:356px}.maps svg.figure{width:356px}
 .legend{font-size:.85em;margin:.3em 0}.sw{display:inline-block;width:1.4em;height:.9em;border:1px solid #444;vertical-align:middle;margin:0 .25em 0 .6em;print-color-adjust:exact;-webkit-print-color-adjust:exact}
@@ -249,7 +249,7 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
     if !report.scans.is_empty() {
         let _ = write!(
             o,
-            r#"<h2>Maps</h2><p>Top-down view of each scan: points between {} m and {} m in height in the sensor frame (a trunk slice; at most {} per scan), trunks as circles at their radius (at least 3 px), coloured by |e<sub>k</sub>|; the triangle is the sensor.</p>"#,
+            r#"<h2>Maps</h2><p>Top-down view of each scan: points between {} m and {} m in height in the sensor frame (a trunk slice; at most {} per scan), trunks as circles at their radius (at least 3 px), coloured by |e<sub>k</sub>| and labelled with their id in the trunk table; the triangle is the sensor.</p>"#,
             super::MAP_SLICE_MIN_Z_M,
             super::MAP_SLICE_MAX_Z_M,
             super::MAP_POINTS

@@ -206,6 +206,22 @@ pub fn radius_error_vs_range(report: &Report) -> String {
 /// circles (radius to scale, at least 3 px) coloured by |e_k|.
 pub fn scan_map(scan: &ScanSummary) -> String {
     let o = scan.origin_m;
+    if scan.trunks.is_empty() && scan.map.points_m().next().is_none() {
+        // Nothing to draw: say so instead of axes around the sensor alone.
+        let mut s = String::new();
+        let title = format!(
+            "Top-down map of {} scan {}",
+            scan.meta.source, scan.meta.index
+        );
+        open(&mut s, "scan-map", 356.0, 120.0, &title);
+        let _ = write!(
+            s,
+            r##"<text x="10" y="40">Nothing to draw: no trunk, and no point between</text><text x="10" y="58">{} m and {} m in height in the sensor frame.</text></svg>"##,
+            super::MAP_SLICE_MIN_Z_M,
+            super::MAP_SLICE_MAX_Z_M
+        );
+        return s;
+    }
     let (tx, ty): (Vec<f64>, Vec<f64>) = scan
         .trunks
         .iter()
@@ -267,6 +283,18 @@ pub fn scan_map(scan: &ScanSummary) -> String {
             t.id,
             t.radius_m * 1e3,
             t.fitting_error_m * 1e3
+        );
+    }
+    // Ids printed beside the circles, so a printout matches the trunk table.
+    for t in &scan.trunks {
+        let (x, y) = (ax.px(t.bottom_m[0] - o[0]), ax.py(t.bottom_m[1] - o[1]));
+        let r = (t.radius_m * scale).max(3.0);
+        let _ = write!(
+            s,
+            r##"<text class="trunk-id" x="{:.1}" y="{:.1}" font-size="9">{}</text>"##,
+            x + r + 1.5,
+            y - r - 1.0,
+            t.id
         );
     }
     let (sx, sy) = (ax.px(0.0), ax.py(0.0));
