@@ -25,7 +25,38 @@ if [[ -z "$browser" ]]; then
 fi
 
 TRUNKLINE="$TRUNKLINE" "$root/scripts/make_dataset.sh" "$out/scans" 3 >/dev/null 2>&1
-"$TRUNKLINE" report "$out/scans" -o "$out/report.html" --json "$out/report.json"
+# A scan with no trunk (points only 5-6 m above the sensor): its map must say so in words.
+python3 - "$out/scans/no_trunks.las" <<'PY'
+import math, struct, sys
+n = 400
+pts = [(6 * math.cos(0.05 * k), 6 * math.sin(0.05 * k), 5 + 0.001 * k) for k in range(n)]
+scale = 0.001
+lo = [min(p[i] for p in pts) for i in range(3)]
+hi = [max(p[i] for p in pts) for i in range(3)]
+hdr = bytearray(227)
+hdr[0:4] = b"LASF"
+hdr[24:26] = bytes([1, 2])  # LAS 1.2
+hdr[26:58] = b"trunkline browser check".ljust(32, b"\0")
+struct.pack_into("<HIIBH", hdr, 94, 227, 227, 0, 0, 20)
+struct.pack_into("<I", hdr, 107, n)
+struct.pack_into("<3d3d", hdr, 131, scale, scale, scale, 0.0, 0.0, 0.0)
+struct.pack_into("<6d", hdr, 179, hi[0], lo[0], hi[1], lo[1], hi[2], lo[2])
+with open(sys.argv[1], "wb") as f:
+    f.write(hdr)
+    for x, y, z in pts:
+        f.write(struct.pack("<3iHBBbBH", round(x / scale), round(y / scale), round(z / scale), 0, 0, 1, 0, 0, 0))
+PY
+inputs=("$out/scans")
+# A real ROS 2 recording, when the shared data sits beside the checkout.
+mcap="$root/../shared/data/lidar/sloam_ouster_tree_scans.mcap"
+[[ -f "$mcap" ]] && inputs+=("$mcap")
+"$TRUNKLINE" report "${inputs[@]}" -o "$out/report.html" --json "$out/report.json"
+grep -q "Nothing to draw: no trunk" "$out/report.html" \
+    || { echo "check_report_in_browser: the no-trunk scan's map does not say so" >&2; exit 1; }
+if [[ -f "$mcap" ]]; then
+    grep -q "sloam_ouster_tree_scans.mcap" "$out/report.html" \
+        || { echo "check_report_in_browser: the MCAP recording is not in the report" >&2; exit 1; }
+fi
 
 profile=$(mktemp -d)
 trap 'rm -rf "$profile"' EXIT
