@@ -57,16 +57,19 @@ def main():
         summary = reader.get_summary()
         if summary is None:
             fail("no summary section")
-        for schema, channel, message, decoded in reader.iter_decoded_messages(
-            topics=["/trunkline/scene"]
-        ):
+        scene_topics = [
+            ch.topic
+            for ch in summary.channels.values()
+            if ch.topic.startswith("/trunkline") and ch.topic.endswith("/scene")
+        ]
+        for schema, channel, message, decoded in reader.iter_decoded_messages(topics=scene_topics):
             if schema.name != "foxglove.SceneUpdate" or schema.encoding != "protobuf":
                 fail(f"scene schema {schema.name}/{schema.encoding}")
-            scenes.append((message.log_time, decoded))
+            scenes.append((message.log_time, decoded, channel.topic[: -len("/scene")]))
     with open(path, "rb") as f:
         reader = make_reader(f)
         for schema, channel, message in reader.iter_messages():
-            if channel.topic == "/trunkline/trunks":
+            if channel.topic.startswith("/trunkline") and channel.topic.endswith("/trunks"):
                 if schema.name != "trunkline.TrunkArray" or channel.message_encoding != "json":
                     fail(f"trunk array schema {schema.name}/{channel.message_encoding}")
                 json.loads(schema.data)  # the JSON schema parses
@@ -80,12 +83,15 @@ def main():
     if expected is not None and len(scenes) != expected:
         fail(f"{len(scenes)} scans, expected {expected}")
     cylinders = 0
-    for (t_s, scene), (t_a, arr), (t_c, cloud) in zip(scenes, arrays, clouds):
+    for (t_s, scene, prefix), (t_a, arr), (t_c, cloud) in zip(scenes, arrays, clouds):
         if not (t_s == t_a == t_c):
             fail(f"log times differ: {t_s} {t_a} {t_c}")
         if len(scene.entities) != 1:
             fail(f"{len(scene.entities)} entities")
         ent = scene.entities[0]
+        # One landmark topic per input topic; the entity id names it, never a file path.
+        if ent.id != f"trunks:{prefix}":
+            fail(f"entity id {ent.id!r} on {prefix}/scene")
         if ent.frame_id != arr["frame_id"] or ent.frame_id != cloud[2]:
             fail(f"frames differ: {ent.frame_id} {arr['frame_id']} {cloud[2]}")
         trunks = arr["trunks"]

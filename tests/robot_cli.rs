@@ -252,3 +252,82 @@ fn unorganised_cloud_prints_the_derived_grid() {
         "{e}"
     );
 }
+
+#[test]
+fn mcap_out_has_one_landmark_topic_per_input_topic() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Two lidars: /front/points and /rear/points, two scans each, interleaved in time.
+    let mut w = PointCloudMcapWriter::create(&d.join("two.mcap"), None, Some(1)).unwrap();
+    for (k, seed) in (1..=4u64).enumerate() {
+        let s = sim_scan(seed);
+        let topic = if k % 2 == 0 {
+            "/front/points"
+        } else {
+            "/rear/points"
+        };
+        let c = pointcloud2_from_scan(
+            &s,
+            &CloudEncoding {
+                frame_id: "velodyne".into(),
+                stamp_s: 100.0 + k as f64 * 0.1,
+                ..Default::default()
+            },
+        );
+        w.write_cloud(topic, &c, false).unwrap();
+    }
+    w.finish().unwrap();
+    let o = trunkline(
+        &[
+            "extract",
+            "two.mcap",
+            "-o",
+            "t.json",
+            "--mcap-out",
+            "out.mcap",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(d.join("out.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut topics: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    topics.sort_unstable();
+    assert_eq!(
+        topics,
+        [
+            "/front/points",
+            "/rear/points",
+            "/trunkline/front/points/scene",
+            "/trunkline/front/points/trunks",
+            "/trunkline/rear/points/scene",
+            "/trunkline/rear/points/trunks",
+        ]
+    );
+    // Each scene goes to its input's landmark topic; the entity ids hold no path.
+    let dir_name = d.display().to_string();
+    let mut per_topic = std::collections::BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic.ends_with("/trunks") {
+            let arr: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            assert!(!arr.to_string().contains("trunks:/tmp"));
+            *per_topic.entry(m.channel.topic.clone()).or_insert(0) += 1;
+        }
+        if m.channel.topic.ends_with("/scene") {
+            let text = String::from_utf8_lossy(&m.data);
+            let prefix = m.channel.topic.trim_end_matches("/scene");
+            assert!(
+                text.contains(&format!("trunks:{prefix}")),
+                "entity id on {prefix}"
+            );
+            assert!(!text.contains(&dir_name), "a file path in an entity id");
+        }
+    }
+    assert_eq!(per_topic.values().copied().collect::<Vec<_>>(), [2, 2]);
+    python_check(&d.join("out.mcap"), 4);
+}

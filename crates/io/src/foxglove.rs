@@ -22,10 +22,24 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-/// Topic of the scene updates.
+/// Topic of the scene updates of scans without an input cloud topic.
 pub const SCENE_TOPIC: &str = "/trunkline/scene";
-/// Topic of the landmark arrays.
+/// Topic of the landmark arrays of scans without an input cloud topic.
 pub const TRUNKS_TOPIC: &str = "/trunkline/trunks";
+
+/// The landmark topics' prefix for scans of the input cloud topic `topic`: the topic
+/// under `/trunkline` (`/os_cloud_node/points` → `/trunkline/os_cloud_node/points`; a
+/// topic already under `/trunkline` stays), or `/trunkline` without one. The scene updates
+/// go to `PREFIX/scene`, the landmark arrays to `PREFIX/trunks`, and the scene entity is
+/// `trunks:PREFIX`: one landmark topic per input topic, ids free of file paths.
+pub fn landmark_prefix(topic: Option<&str>) -> String {
+    match topic {
+        None => "/trunkline".to_string(),
+        Some(t) if t == "/trunkline" || t.starts_with("/trunkline/") => t.to_string(),
+        Some(t) if t.starts_with('/') => format!("/trunkline{t}"),
+        Some(t) => format!("/trunkline/{t}"),
+    }
+}
 /// Schema name of the landmark arrays.
 pub const TRUNK_ARRAY_SCHEMA: &str = "trunkline.TrunkArray";
 
@@ -190,8 +204,8 @@ pub fn trunk_cylinder(t: &Trunk, origin_m: [f64; 3]) -> CylinderPrimitive {
     }
 }
 
-/// The scene update of one scan: one entity (id `trunks:<source>`, replaced by the next
-/// scan of the same source) holding a cylinder per trunk.
+/// The scene update of one scan: one entity (id `trunks:PREFIX`, [`landmark_prefix`] of
+/// its cloud topic; replaced by the next scan of that topic) holding a cylinder per trunk.
 pub fn scene_update(s: &SceneScan<'_>) -> SceneUpdate {
     let st = StampRecord::from_ns(s.stamp_ns);
     let metadata = s
@@ -212,7 +226,7 @@ pub fn scene_update(s: &SceneScan<'_>) -> SceneUpdate {
         entities: vec![SceneEntity {
             timestamp: Some(Timestamp::new(st.sec, st.nsec)),
             frame_id: s.frame_id.to_string(),
-            id: format!("trunks:{}", s.source),
+            id: format!("trunks:{}", landmark_prefix(s.cloud.map(|c| c.topic))),
             lifetime: None,
             frame_locked: false,
             metadata,
@@ -231,8 +245,10 @@ pub struct LandmarkMcapWriter {
     path: PathBuf,
     tmp: super::atomic::PendingFile,
     writer: mcap::Writer<BufWriter<File>>,
-    scene_channel: u16,
-    trunk_channel: u16,
+    scene_schema: u16,
+    trunk_schema: u16,
+    /// Scene and trunk-array channels per landmark prefix.
+    landmarks: HashMap<String, (u16, u16)>,
     clouds: HashMap<String, u16>,
     sequence: u32,
 }
@@ -258,15 +274,6 @@ impl LandmarkMcapWriter {
                 &scene_schema.data,
             )
             .map_err(err)?;
-        let none = BTreeMap::new();
-        let scene_channel = writer
-            .add_channel(
-                sid,
-                SCENE_TOPIC,
-                &SceneUpdate::get_message_encoding(),
-                &none,
-            )
-            .map_err(err)?;
         let tid = writer
             .add_schema(
                 TRUNK_ARRAY_SCHEMA,
@@ -274,15 +281,13 @@ impl LandmarkMcapWriter {
                 TRUNK_ARRAY_JSON_SCHEMA.as_bytes(),
             )
             .map_err(err)?;
-        let trunk_channel = writer
-            .add_channel(tid, TRUNKS_TOPIC, "json", &none)
-            .map_err(err)?;
         Ok(LandmarkMcapWriter {
             path: path.to_path_buf(),
             tmp,
             writer,
-            scene_channel,
-            trunk_channel,
+            scene_schema: sid,
+            trunk_schema: tid,
+            landmarks: HashMap::new(),
             clouds: HashMap::new(),
             sequence: 0,
         })
@@ -333,10 +338,37 @@ impl LandmarkMcapWriter {
             };
             self.put(id, s.log_time_ns, s.stamp_ns, c.data)?;
         }
+        let prefix = landmark_prefix(s.cloud.map(|c| c.topic));
+        let (scene_channel, trunk_channel) = match self.landmarks.get(&prefix) {
+            Some(&ids) => ids,
+            None => {
+                let none = BTreeMap::new();
+                let scene = self
+                    .writer
+                    .add_channel(
+                        self.scene_schema,
+                        &format!("{prefix}/scene"),
+                        &SceneUpdate::get_message_encoding(),
+                        &none,
+                    )
+                    .map_err(|e| self.err(e))?;
+                let trunks = self
+                    .writer
+                    .add_channel(
+                        self.trunk_schema,
+                        &format!("{prefix}/trunks"),
+                        "json",
+                        &none,
+                    )
+                    .map_err(|e| self.err(e))?;
+                self.landmarks.insert(prefix, (scene, trunks));
+                (scene, trunks)
+            }
+        };
         let update = scene_update(s);
         let mut buf = Vec::with_capacity(update.encoded_len().unwrap_or(256));
         update.encode(&mut buf).map_err(|e| self.err(e))?;
-        self.put(self.scene_channel, s.log_time_ns, s.stamp_ns, &buf)?;
+        self.put(scene_channel, s.log_time_ns, s.stamp_ns, &buf)?;
         let array = TrunkArray {
             timestamp: StampRecord::from_ns(s.stamp_ns),
             frame_id: s.frame_id.to_string(),
@@ -349,7 +381,7 @@ impl LandmarkMcapWriter {
                 .collect(),
         };
         let json = serde_json::to_vec(&array).map_err(|e| self.err(e))?;
-        self.put(self.trunk_channel, s.log_time_ns, s.stamp_ns, &json)
+        self.put(trunk_channel, s.log_time_ns, s.stamp_ns, &json)
     }
 
     /// Finishes the file (summary, indexes) and renames it onto the target.
