@@ -54,8 +54,8 @@ mcap="$root/../shared/data/lidar/sloam_ouster_tree_scans.mcap"
 grep -q "Nothing to draw: no trunk" "$out/report.html" \
     || { echo "check_report_in_browser: the no-trunk scan's map does not say so" >&2; exit 1; }
 if [[ -f "$mcap" ]]; then
-    grep -q "sloam_ouster_tree_scans.mcap" "$out/report.html" \
-        || { echo "check_report_in_browser: the MCAP recording is not in the report" >&2; exit 1; }
+    grep -q "sloam_ouster_tree_scans.mcap:/" "$out/report.html" \
+        || { echo "check_report_in_browser: the MCAP recording or its topic is not in the report" >&2; exit 1; }
 fi
 
 profile=$(mktemp -d)

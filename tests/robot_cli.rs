@@ -331,3 +331,36 @@ fn mcap_out_has_one_landmark_topic_per_input_topic() {
     assert_eq!(per_topic.values().copied().collect::<Vec<_>>(), [2, 2]);
     python_check(&d.join("out.mcap"), 4);
 }
+
+#[test]
+fn report_rows_of_an_mcap_name_their_topic() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_mcap(&d.join("in.mcap"), 2, None);
+    let o = trunkline(
+        &[
+            "report", "in.mcap", "-o", "r.html", "--json", "r.json", "--csv", "r.csv",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("r.json")).unwrap()).unwrap();
+    let sources: Vec<&str> = r["scans"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["source"].as_str().unwrap())
+        .collect();
+    assert_eq!(sources, ["in.mcap:/points", "in.mcap:/points"]);
+    let page = std::fs::read_to_string(d.join("r.html")).unwrap();
+    assert!(
+        page.contains("in.mcap:/points scan 1"),
+        "map caption without the topic"
+    );
+    let csv = std::fs::read_to_string(d.join("r.csv")).unwrap();
+    assert!(csv
+        .lines()
+        .skip(1)
+        .all(|l| l.starts_with("in.mcap:/points,")));
+}

@@ -79,7 +79,7 @@ pub const GOOD_FIT_M: f64 = 0.005;
 /// Where a scan came from and how long it took.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ScanMeta {
-    /// Input path as given (or as found in a folder).
+    /// Input path as given (or as found in a folder); `FILE:TOPIC` for MCAP scans.
     pub source: String,
     /// Scan index within the source (0 for LAS/LAZ; message index for MCAP).
     pub index: usize,

@@ -88,8 +88,13 @@ pub fn run(
                             let t = Instant::now();
                             let ex = crate::trunk::extract(&item.scan, params)
                                 .map_err(|e| fail(Some(item.index), e))?;
+                            // MCAP scans are named `FILE:TOPIC`, as extract names them.
+                            let name = match &item.topic {
+                                Some(t) => format!("{}:{t}", source.name()),
+                                None => source.name().to_string(),
+                            };
                             let meta = ScanMeta {
-                                source: source.name().to_string(),
+                                source: name,
                                 index: item.index,
                                 read_s: item.read_s,
                                 extract_s: t.elapsed().as_secs_f64(),

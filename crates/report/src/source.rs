@@ -113,6 +113,8 @@ pub fn collect_inputs(inputs: &[PathBuf]) -> (Vec<PathBuf>, Vec<InputProblem>) {
 pub struct ScanItem {
     /// Index within the source.
     pub index: usize,
+    /// The MCAP topic it came from (`None` for LAS/LAZ).
+    pub topic: Option<String>,
     /// The scan, points relative to its origin.
     pub scan: Scan,
     /// The simulated truth, when a sidecar is beside the file.
@@ -153,6 +155,7 @@ impl ScanSource for FileSource {
             };
             Ok(ScanItem {
                 index: scan.index(),
+                topic: scan.topic().map(str::to_string),
                 scan: scan.into_scan(),
                 truth,
                 read_s: t0.elapsed().as_secs_f64(),
