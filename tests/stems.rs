@@ -189,3 +189,48 @@ fn the_tree_list_of_a_merged_submap_holds_its_stems_at_breast_height() {
         assert!((0.0..=360.0).contains(&num("arc_coverage_deg")));
     }
 }
+
+/// A single 10 cm slice of a plot (as lidR's DBH example is): no trunk, and the output
+/// says why instead of exiting quietly with nothing.
+#[test]
+fn a_thin_slice_says_why_it_has_no_trunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("slice.las");
+    let mut pts = Vec::new();
+    for (cx, cy) in [(6.0, 1.0), (4.0, -3.0), (-5.0, 2.0)] {
+        for k in 0..3000 {
+            let a = k as f64 * 0.37;
+            let z = 4.13 + 0.1 * (k as f64 / 3000.0);
+            pts.push([cx + 0.15 * a.cos(), cy + 0.15 * a.sin(), z]);
+        }
+    }
+    write_plain_las(&path, &pts);
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .args(["extract", "--format", "json"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("warning") && err.contains("spans 0.10 m in height"),
+        "{err}"
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let scan = &doc["scans"][0];
+    assert_eq!(scan["trunks"].as_array().unwrap().len(), 0);
+    let w = scan["warnings"][0].as_str().unwrap();
+    assert!(
+        w.starts_with("no trunk: all") && w.contains("thin slice"),
+        "{w}"
+    );
+    assert!(err.contains("(scan 0): no trunk"), "{err}");
+    // A scan with trunks carries no warning (the field is absent).
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .args(["extract", "scans/normal.laz", "--format", "json"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(doc["scans"][0].get("warnings").is_none());
+}

@@ -166,6 +166,9 @@ pub fn run(args: ExtractArgs) -> Result<()> {
     for r in &records {
         for s in &r.scans {
             detail_scan(&r.source, s);
+            for w in &s.warnings {
+                output::warning!("trunkline: warning: {} (scan {}): {w}", r.source, s.index);
+            }
         }
     }
     // Nothing read at all (an unknown topic, a file cut before its first message): the

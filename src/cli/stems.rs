@@ -112,6 +112,17 @@ fn run_multiview(
             p.max_height_m,
             origin_m
         );
+        if e.points == 0 {
+            super::output::warning!(
+                "trunkline: warning: {name}: no point lies {}–{} m above the ground model (the \
+                 cloud spans {:.2} m in height): no evidence for the occlusion test; read as a \
+                 single view (--multiview forces the stem pipeline)",
+                p.min_height_m,
+                p.max_height_m,
+                header.bounds_m[5] - header.bounds_m[2]
+            );
+            return Ok(None);
+        }
         if !e.multiview {
             super::output::note!(
                 "trunkline: {name}: single-view cloud ({band}; multi-view from {:.0}%): virtual rows \

@@ -136,6 +136,29 @@ pub struct ScanRecord {
     /// The virtual-row grid, for clouds without rows (absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub virtual_rows: Option<VirtualRowsRecord>,
+    /// Why the result is doubtful, in words ([`scan_doubts`]; absent when none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
+}
+
+/// Reasons to doubt an extraction, from its counts: a scan with no point, every point
+/// not finite, or no trunk because every tree section was shorter than the height
+/// filter (a thin slice of a plot, say, rather than a scan).
+pub fn scan_doubts(st: &Stats) -> Vec<String> {
+    let mut out = Vec::new();
+    if st.points == 0 {
+        out.push("the scan holds no point".to_string());
+    } else if st.points_nonfinite == st.points {
+        out.push(format!("all {} points are not finite", st.points));
+    }
+    if st.trunks == 0 && st.sections > 0 && st.sections_dropped_height == st.sections {
+        out.push(format!(
+            "no trunk: all {} tree sections were shorter than the section height filter \
+             (section.min_height_m); is the cloud a thin slice rather than a scan?",
+            st.sections
+        ));
+    }
+    out
 }
 
 /// The virtual-row grid of an unorganised cloud as written.
@@ -203,6 +226,7 @@ impl ScanRecord {
                 .collect(),
             stats: ex.stats,
             virtual_rows: None,
+            warnings: scan_doubts(&ex.stats),
         }
     }
 }

@@ -111,6 +111,7 @@ mod tests {
             trunks: Vec::new(),
             stats: Default::default(),
             virtual_rows: None,
+            warnings: Vec::new(),
         };
         let with = tree_row("a.laz", &scan, &record(true));
         assert_eq!(with.len(), TREE_LIST_HEADER.len());
