@@ -263,13 +263,7 @@ pub fn run(a: BranchArgs) -> anyhow::Result<()> {
             }
         ),
     };
-    let mut lengths: Vec<usize> = rec.model.branches.iter().map(|b| b.skeleton_px).collect();
-    let median_px = if lengths.is_empty() {
-        0
-    } else {
-        let mid = lengths.len() / 2;
-        *lengths.select_nth_unstable(mid).1
-    };
+    let median_px = rec.model.median_branch_px().unwrap_or(0);
     let px = (rec.mask.width * rec.mask.height).max(1) as f64;
     outln!(
         "branch: mask {:.1}% of the image ({mask_from}), disparity {:.1}% dense, {} skeleton \

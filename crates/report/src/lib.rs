@@ -48,7 +48,7 @@ pub mod stats;
 pub mod svg;
 pub mod trunks_csv;
 
-pub(crate) use trunkline_core::{params, scan, trunk, Error, Result};
+pub(crate) use trunkline_core::{geometry, params, scan, trunk, Error, Result};
 pub(crate) use trunkline_io as io;
 pub(crate) use trunkline_sim as sim;
 pub(crate) use trunkline_sim::eval;

@@ -109,17 +109,7 @@ pub fn mean(v: &[f64]) -> Option<f64> {
 
 /// Median of `v` (`None` when empty; mean of the middle two for an even count).
 pub fn median(v: &[f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    Some(if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        (s[n / 2 - 1] + s[n / 2]) / 2.0
-    })
+    crate::geometry::median(v.to_vec())
 }
 
 fn ratio(a: usize, b: usize) -> Option<f64> {

@@ -65,6 +65,19 @@ pub struct BranchModel {
     pub mesh: TriMesh,
 }
 
+impl BranchModel {
+    /// Median skeleton pixels per branch (the upper middle for an even count); `None`
+    /// without branches.
+    pub fn median_branch_px(&self) -> Option<usize> {
+        let mut lengths: Vec<usize> = self.branches.iter().map(|b| b.skeleton_px).collect();
+        if lengths.is_empty() {
+            return None;
+        }
+        let mid = lengths.len() / 2;
+        Some(*lengths.select_nth_unstable(mid).1)
+    }
+}
+
 /// Median of the valid disparities at branch pixels within `r` (Chebyshev) of `(u, v)`.
 fn local_disparity(
     map: &DisparityMap,

@@ -85,13 +85,10 @@ pub fn assess(
     (d_min, d_max): (u32, u32),
 ) -> Vec<BranchWarning> {
     let mut out = Vec::new();
-    let mut lengths: Vec<usize> = model.branches.iter().map(|b| b.skeleton_px).collect();
-    if !lengths.is_empty() {
-        let mid = lengths.len() / 2;
-        let median_px = *lengths.select_nth_unstable(mid).1;
+    if let Some(median_px) = model.median_branch_px() {
         if median_px < min_branch_px {
             out.push(BranchWarning::Fragmented {
-                branches: lengths.len(),
+                branches: model.branches.len(),
                 median_px,
                 min_branch_px,
             });

@@ -14,6 +14,7 @@
 
 use super::matching::RegionMatch;
 use super::params::{MatchParams, QualityParams};
+use crate::geometry::median;
 use std::fmt;
 
 /// A reason to doubt a crown reconstruction.
@@ -93,9 +94,7 @@ pub fn assess(
     if accepted.is_empty() {
         return out;
     }
-    let mut scores: Vec<f64> = accepted.iter().map(|m| m.score).collect();
-    scores.sort_by(f64::total_cmp);
-    let median_score = median_sorted(&scores);
+    let median_score = median(accepted.iter().map(|m| m.score).collect()).unwrap_or(0.0);
     if median_score < q.min_median_score {
         out.push(CrownWarning::WeakCorrelation {
             median_score,
@@ -119,15 +118,6 @@ pub fn assess(
         });
     }
     out
-}
-
-fn median_sorted(v: &[f64]) -> f64 {
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
 }
 
 #[cfg(test)]

@@ -1,4 +1,5 @@
-//! Shared geometry: line and circle fits, rotations, the frustum mesh.
+//! Shared geometry: line and circle fits, rotations, the frustum mesh, and the median
+//! the stages take of their residuals and heights.
 //!
 //! Used by the LiDAR pipeline (`trunk`), the camera modules (`crown`, `branch`) and the
 //! writers. No I/O here.
@@ -23,3 +24,21 @@ pub use mesh::{frustum, TriMesh};
 pub type Vec3 = nalgebra::Vector3<f64>;
 /// 2D vector in metres (f64).
 pub type Vec2 = nalgebra::Vector2<f64>;
+
+/// Median of `v`: the middle value, the mean of the two middle ones for an even count;
+/// `None` when empty. Sorts `v` (NaN last, by `total_cmp`).
+///
+/// ```
+/// use trunkline_core::geometry::median;
+/// assert_eq!(median(vec![5.0, 1.0, 3.0]), Some(3.0));
+/// assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), Some(2.5));
+/// assert_eq!(median(Vec::new()), None);
+/// ```
+pub fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(0.5 * (v[n / 2] + v[(n - 1) / 2]))
+}

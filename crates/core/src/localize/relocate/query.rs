@@ -4,7 +4,7 @@
 
 use super::super::landmark::{Landmark, ScanLandmarks};
 use super::descriptor::{triangles, Triangle};
-use crate::geometry::Vec3;
+use crate::geometry::{median, Vec3};
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector2};
 
 /// Levelled axes steeper than this (vertical component) give a breast-height point; flatter
@@ -29,14 +29,6 @@ pub struct Query {
     pub positions_m: Vec<Vector2<f64>>,
     /// Triangles of `positions_m`.
     pub triangles: Vec<Triangle>,
-}
-
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    Some(0.5 * (v[v.len() / 2] + v[(v.len() - 1) / 2]))
 }
 
 /// The axis point of levelled landmark `l` at levelled height `z`.

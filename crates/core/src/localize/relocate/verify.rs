@@ -15,7 +15,7 @@ use super::params::RelocateParams;
 use super::query::Query;
 use super::tree_map::TreeMap;
 use super::vote::Pose2;
-use crate::geometry::Vec3;
+use crate::geometry::{median, Vec3};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 
 /// Gate on the direction angle when the map's axes are assumed vertical: trunks lean.
@@ -75,15 +75,6 @@ pub fn register_params(map: &TreeMap, p: &RelocateParams) -> RegisterParams {
     rp
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        0.0
-    } else {
-        0.5 * (v[v.len() / 2] + v[(v.len() - 1) / 2])
-    }
-}
-
 /// Whether radii `a` and `b` (either unknown passes) may be the same trunk.
 pub fn radius_ok(a: Option<f64>, b: f64, p: &RelocateParams) -> bool {
     a.is_none_or(|a| (a - b).abs() <= p.radius_abs_tol_m + p.radius_rel_tol * a.max(b))
@@ -118,7 +109,8 @@ pub fn verify(
         return None;
     }
     // The candidate frame C: local, shifted so the predicted sensor is at the origin.
-    let map_ground = median(subset.iter().map(|&m| map.trees[m].ground_z_m).collect());
+    let map_ground =
+        median(subset.iter().map(|&m| map.trees[m].ground_z_m).collect()).unwrap_or(0.0);
     let origin = Vec3::new(cand.t_m.x, cand.t_m.y, map_ground - q.ground_z_m);
     let to_c = Isometry3::from_parts(Translation3::from(-origin), UnitQuaternion::identity());
     let map_c: Vec<Landmark> = subset
@@ -153,7 +145,8 @@ pub fn verify(
                 (map.trees[subset[c.a]].ground_z_m - origin.z) - g.z
             })
             .collect(),
-    );
+    )
+    .unwrap_or(0.0);
     c_from_scan.translation.vector.z += dz;
     let samples = rp.refine.samples_per_segment;
     let mut inliers: Vec<(usize, usize, f64)> = hyp
