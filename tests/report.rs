@@ -396,3 +396,66 @@ fn read_json_of(scan: &Path) -> usize {
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     v["scans"][0]["trunks"].as_array().unwrap().len()
 }
+
+/// A merged submap in a report goes through the stem pipeline, as `extract` sends it:
+/// the same stems with their DBH, a stem map of the points around breast height above
+/// the ground (not a sensor-frame slice, and no sensor), and a DBH histogram.
+#[test]
+fn a_multiview_plot_is_reported_with_its_stems_dbh_and_a_stem_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let plot = d.join("plot.las");
+    support::write_merged_plot(&plot);
+    let single = simulate_set(&d.join("single"));
+    let (html, json) = (d.join("r.html"), d.join("r.json"));
+    let o = trunkline(&[
+        "report",
+        s(&plot),
+        s(&single[0]),
+        "-o",
+        s(&html),
+        "--json",
+        s(&json),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = read_json(&json);
+    let scans = r["scans"].as_array().unwrap();
+    let by_source = |p: &Path| {
+        scans
+            .iter()
+            .find(|x| x["source"] == s(p))
+            .unwrap_or_else(|| panic!("no scan of {}", p.display()))
+    };
+    let (p, one) = (by_source(&plot), by_source(&single[0]));
+    assert_eq!(p["view"], "multi-view");
+    assert_eq!(one["view"], "single-view");
+    // The same stems as extract finds, each with a DBH.
+    let e = trunkline(&["extract", s(&plot), "--format", "json"]);
+    assert!(e.status.success());
+    let ex: Value = serde_json::from_slice(&e.stdout).unwrap();
+    let want = ex["scans"][0]["trunks"].as_array().unwrap();
+    let got = p["trunks"].as_array().unwrap();
+    assert!(got.len() >= 10, "{} stems", got.len());
+    assert_eq!(got.len(), want.len());
+    for (g, w) in got.iter().zip(want) {
+        assert_eq!(g["dbh_m"], w["dbh_m"]);
+        assert!(g["dbh_m"].as_f64().unwrap() > 0.0);
+        assert_eq!(g["dbh_position_m"], w["dbh_position_m"]);
+    }
+    let page = std::fs::read_to_string(&html).unwrap();
+    check_html(&page);
+    assert!(page.contains(r#"data-figure="dbh-histogram""#));
+    assert!(page.contains("between 0.8 m and 1.8 m above the ground"));
+    assert!(page.contains("in height in the sensor frame"));
+    assert_eq!(
+        page.matches(r#"class="trunk-id""#).count(),
+        got.len() + one["trunks"].as_array().unwrap().len()
+    );
+    // Sensor triangles: one on the single scan's map, none on the plot's, and one in
+    // the side view when it shows the single scan.
+    let side_is_plot = page.contains("a multi-view cloud, kept up to the stem band");
+    assert_eq!(
+        page.matches(r##"l5 9h-10z" fill="#000""##).count(),
+        if side_is_plot { 1 } else { 2 }
+    );
+}

@@ -73,7 +73,8 @@ fn summary_line(report: &Report, out: &Path) -> String {
 }
 
 pub fn run(args: ReportArgs) -> Result<()> {
-    let params = args.pipeline.load()?;
+    let mut params = args.pipeline.load()?;
+    params.stems.view = args.input.view_mode(params.stems.view);
     let read = args.input.read_options()?;
     let inputs: Vec<&Path> = args.inputs.iter().map(PathBuf::as_path).collect();
     output::check(

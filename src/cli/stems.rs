@@ -9,9 +9,9 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 use trunkline::io::landmarks::{ScanRecord, SourceRecord};
+use trunkline::io::multiview::{self, ViewDecision};
 use trunkline::params::Params;
 use trunkline::scan::{Point, Row, RowSource, Scan};
-use trunkline::stems::{extract_stems_tiled, BandCollector, Quantum, ViewMode};
 use trunkline::trunk::Extraction;
 
 /// Runs the stem pipeline on `path` when it is a multi-view cloud; `Ok(None)` when the
@@ -72,84 +72,70 @@ fn run_multiview(
     on_run: &mut dyn FnMut(&trunkline::stems::StemRun),
 ) -> Result<Option<(SourceRecord, Scan, Extraction)>> {
     let mode = input.view_mode(params.stems.view);
-    let header = trunkline::io::read_las_info(path)?;
-    if mode == ViewMode::SingleView || (header.has_rows && mode != ViewMode::Multiview) {
+    if !multiview::wants_band(path, mode)? {
         return Ok(None);
     }
     let name = path.display().to_string();
     let origin_m = super::common::parse_xyz(&input.origin).context("--origin")?;
     let t0 = Instant::now();
     let p = &params.stems;
-    let b = header.bounds_m;
-    let anchor = [b[0] - origin_m[0], b[1] - origin_m[1], b[2] - origin_m[2]];
-    // Points kept as the file's integers: the stages see the coordinates read.
-    let (scale_m, offset_m) = trunkline::io::las_points::read_las_scale_offset(path)?;
-    let quantum = Quantum {
-        scale_m,
-        offset_m,
-        shift_m: origin_m,
-    };
-    let mut collector =
-        BandCollector::new(p, anchor, Some(quantum)).with_context(|| name.clone())?;
+    let header = trunkline::io::read_las_info(path)?;
     let reading = bar(header.points, "points read");
-    trunkline::io::las_points::stream_las_xyz(path, origin_m, &mut |batch| {
-        collector.extend(batch);
-        reading.inc(batch.len() as u64);
-        Ok(())
-    })?;
+    let band = multiview::read_band(path, origin_m, p, &mut |n| reading.inc(n))
+        .with_context(|| name.clone())?;
     reading.finish_and_clear();
-    let cloud = collector.finish();
-    let t_ground = Instant::now();
-    let dtm = cloud.dtm(p).with_context(|| name.clone())?;
-    let ground_s = t_ground.elapsed().as_secs_f64();
-    if mode == ViewMode::Auto {
-        let e = cloud.detect_multiview(&dtm, p);
-        let band = format!(
+    let band_words = |e: &trunkline::stems::ViewEvidence| {
+        format!(
             "{:.0}% of the {} points {}–{} m above the ground lie behind a nearer point seen from the origin {:?}",
             100.0 * e.hidden_share,
             e.points,
             p.min_height_m,
             p.max_height_m,
             origin_m
-        );
-        if e.points == 0 {
+        )
+    };
+    match band.decide(mode, p) {
+        ViewDecision::NoEvidence => {
             super::output::warning!(
                 "trunkline: warning: {name}: no point lies {}–{} m above the ground model (the \
                  cloud spans {:.2} m in height): no evidence for the occlusion test; read as a \
                  single view (--multiview forces the stem pipeline)",
                 p.min_height_m,
                 p.max_height_m,
-                header.bounds_m[5] - header.bounds_m[2]
+                band.height_span_m
             );
             return Ok(None);
         }
-        if !e.multiview {
+        ViewDecision::SingleView(e) => {
             super::output::note!(
-                "trunkline: {name}: single-view cloud ({band}; multi-view from {:.0}%): virtual rows \
+                "trunkline: {name}: single-view cloud ({}; multi-view from {:.0}%): virtual rows \
                  (--multiview forces the stem pipeline)",
+                band_words(&e),
                 100.0 * p.detect_min_hidden_share
             );
             return Ok(None);
         }
-        super::output::note!(
-            "trunkline: {name}: multi-view cloud ({band}; multi-view from {:.0}%): stem pipeline \
+        ViewDecision::Multiview(Some(e)) => super::output::note!(
+            "trunkline: {name}: multi-view cloud ({}; multi-view from {:.0}%): stem pipeline \
              (ground, slices, stacking, DBH at {} m; --single-view forces virtual rows)",
+            band_words(&e),
             100.0 * p.detect_min_hidden_share,
             p.breast_height_m
-        );
-    } else {
-        super::output::note!(
+        ),
+        ViewDecision::Multiview(None) => super::output::note!(
             "trunkline: {name}: multi-view forced: stem pipeline (ground, slices, stacking, DBH at {} m)",
             p.breast_height_m
-        );
+        ),
     }
     let tiling = bar(0, "tiles");
-    let run = extract_stems_tiled(&cloud, dtm, ground_s, p, &|done, total| {
-        tiling.set_length(total as u64);
-        tiling.set_position(done as u64);
-    })
-    .with_context(|| name.clone())?;
+    let run = band
+        .stems(p, &|done, total| {
+            tiling.set_length(total as u64);
+            tiling.set_position(done as u64);
+        })
+        .with_context(|| name.clone())?;
     tiling.finish_and_clear();
+    let cloud = &band.cloud;
     on_run(&run);
     let elapsed = t0.elapsed().as_secs_f64();
     let record = SourceRecord {

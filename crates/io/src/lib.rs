@@ -9,6 +9,7 @@ pub mod atomic;
 pub mod image;
 pub mod mesh;
 pub mod middlebury;
+pub mod multiview;
 pub mod pfm;
 pub mod regular;
 

@@ -3,7 +3,7 @@
 
 use super::stats::SetSummary;
 use super::svg::{self, esc};
-use super::{Report, GOOD_FIT_M};
+use super::{Report, ScanView, GOOD_FIT_M};
 use std::fmt::Write;
 
 /// Buffers the page and hands it to an `io::Write` in 64 KiB pieces, so the page is
@@ -203,6 +203,9 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
     }
     o.push_str(r#"<h2>Figures</h2><div class="figs">"#);
     figure(&mut o, &svg::ek_histogram(report), &format!("Histogram of e<sub>k</sub> over all trunks, 1 mm bins; the shaded band is |e<sub>k</sub>| &lt; {:.0} mm, bars coloured by |e<sub>k</sub>|.", GOOD_FIT_M * 1e3));
+    if let Some(svg) = super::dbh::dbh_histogram(report) {
+        figure(&mut o, &svg, &format!("Diameter at breast height ({} m above the ground at the stem) of the trunks that have one, {:.0} cm classes.", super::dbh::breast_height_m(report).unwrap_or(1.3), super::dbh::DBH_CLASS_CM));
+    }
     figure(
         &mut o,
         &svg::ek_vs_range(report),
@@ -217,16 +220,21 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
     }
     o.push_str("</div>");
     if let Some(s) = report.side_view.and_then(|i| report.scans.get(i)) {
-        figure(&mut o, &svg::side_view(s), &format!("Side view (x–z) of {} scan {} (the scan with the most trunks): {} of its {} points, trunk axes drawn at their diameter (at least 2.5 px) and coloured by |e<sub>k</sub>|; the triangle is the sensor.",
-            esc(&s.meta.source), s.meta.index, s.side.points.len(), s.side.of));
+        figure(&mut o, &svg::side_view(s), &format!("Side view (x–z) of {} scan {} (the scan with the most trunks): {} of its {} points, trunk axes drawn at their diameter (at least 2.5 px) and coloured by |e<sub>k</sub>|{}.",
+            esc(&s.meta.source), s.meta.index, s.side.points.len(), s.side.of,
+            if s.view == ScanView::SingleView { "; the triangle is the sensor" } else { "; a multi-view cloud, kept up to the stem band above the ground" }));
     }
-    o.push_str(r#"<h2>Scans</h2><div class="tw"><table><thead><tr><th>#</th><th class="l">source</th><th>scan</th><th class="l">scene</th><th>points</th><th>rows</th><th>trunks</th><th>mean e<sub>k</sub>, mm</th><th>read, ms</th><th>extract, ms</th></tr></thead><tbody>"#);
+    o.push_str(r#"<h2>Scans</h2><div class="tw"><table><thead><tr><th>#</th><th class="l">source</th><th>scan</th><th class="l">view</th><th class="l">scene</th><th>points</th><th>rows</th><th>trunks</th><th>mean e<sub>k</sub>, mm</th><th>read, ms</th><th>extract, ms</th></tr></thead><tbody>"#);
     for (i, s) in report.scans.iter().enumerate() {
         let _ = write!(
             o,
-            r#"<tr><td>{i}</td><td class="l">{}</td><td>{}</td><td class="l">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1}</td><td>{:.1}</td></tr>"#,
+            r#"<tr><td>{i}</td><td class="l">{}</td><td>{}</td><td class="l">{}</td><td class="l">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1}</td><td>{:.1}</td></tr>"#,
             esc(&s.meta.source),
             s.meta.index,
+            match s.view {
+                ScanView::SingleView => "single",
+                ScanView::MultiView => "multi-view",
+            },
             esc(s.scene.as_deref().unwrap_or("")),
             s.points,
             s.rows,
@@ -239,7 +247,7 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
     for f in &report.failures {
         let _ = write!(
             o,
-            r#"<tr class="fail"><td></td><td class="l">{}</td><td>{}</td><td class="l err" colspan="7">failed: {}</td></tr>"#,
+            r#"<tr class="fail"><td></td><td class="l">{}</td><td>{}</td><td class="l err" colspan="8">failed: {}</td></tr>"#,
             esc(&f.source),
             f.index.map(|i| i.to_string()).unwrap_or_else(|| "–".into()),
             esc(&f.error)
@@ -249,9 +257,7 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
     if !report.scans.is_empty() {
         let _ = write!(
             o,
-            r#"<h2>Maps</h2><p>Top-down view of each scan: points between {} m and {} m in height in the sensor frame (a trunk slice; at most {} per scan), trunks as circles at their radius (at least 3 px), coloured by |e<sub>k</sub>| and labelled with their id in the trunk table; the triangle is the sensor.</p>"#,
-            super::MAP_SLICE_MIN_Z_M,
-            super::MAP_SLICE_MAX_Z_M,
+            r#"<h2>Maps</h2><p>Top-down view of each scan: the points of a trunk slice (at most {} per scan; its heights are under each map), trunks as circles at their radius (at least 3 px) where they were measured at breast height (else at their bottom), coloured by |e<sub>k</sub>| and labelled with their id in the trunk table. A single scan's slice is taken in the sensor frame and the triangle is the sensor; a multi-view cloud's is taken above its ground model, around breast height.</p>"#,
             super::MAP_POINTS
         );
         o.push_str(&svg::legend_html());
@@ -261,23 +267,24 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
                 &mut o,
                 &svg::scan_map(s),
                 &format!(
-                    "#{i} {} scan {}: {} trunks, mean e<sub>k</sub> {} mm",
+                    "#{i} {} scan {}: {} trunks, mean e<sub>k</sub> {} mm; points {}",
                     esc(&s.meta.source),
                     s.meta.index,
                     s.trunks.len(),
-                    mm(s.mean_fitting_error_m())
+                    mm(s.mean_fitting_error_m()),
+                    s.map.slice.describe()
                 ),
             );
         }
         o.push_str("</div>");
     }
-    o.push_str(r#"<h2>Trunks</h2><p>Coordinates in the input files' frame, metres; range is horizontal, from the sensor to the axis midpoint; tilt from vertical.</p><div class="tw"><table><thead><tr><th>scan #</th><th>id</th><th>bottom x</th><th>bottom y</th><th>bottom z</th><th>radius, mm</th><th>length, m</th><th>tilt, °</th><th>range, m</th><th class="l">label</th><th>points</th><th>e<sub>k</sub>, mm</th><th>radius err, mm</th><th>position err, mm</th><th>axis err, °</th></tr></thead><tbody>"#);
+    o.push_str(r#"<h2>Trunks</h2><p>Coordinates in the input files' frame, metres; range is horizontal, from the sensor (the origin, for a multi-view cloud) to the axis midpoint; tilt from vertical; DBH and its arc coverage where the ground was found under the trunk and the trunk reaches breast height.</p><div class="tw"><table><thead><tr><th>scan #</th><th>id</th><th>bottom x</th><th>bottom y</th><th>bottom z</th><th>radius, mm</th><th>length, m</th><th>tilt, °</th><th>range, m</th><th class="l">label</th><th>points</th><th>e<sub>k</sub>, mm</th><th>DBH, cm</th><th>DBH arc, °</th><th>radius err, mm</th><th>position err, mm</th><th>axis err, °</th></tr></thead><tbody>"#);
     for (i, s) in report.scans.iter().enumerate() {
         for t in &s.trunks {
             let e = t.truth;
             let _ = write!(
                 o,
-                r#"<tr><td>{i}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.1}</td><td>{:.2}</td><td>{:.1}</td><td>{:.2}</td><td class="l">{}</td><td>{}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{}</td></tr>"#,
+                r#"<tr><td>{i}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{:.1}</td><td>{:.2}</td><td>{:.1}</td><td>{:.2}</td><td class="l">{}</td><td>{}</td><td>{:.2}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>"#,
                 t.id,
                 t.bottom_m[0],
                 t.bottom_m[1],
@@ -289,6 +296,8 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
                 t.label,
                 t.points,
                 t.fitting_error_m * 1e3,
+                num(t.dbh_m.map(|d| d * 100.0), 1),
+                num(t.dbh_arc_coverage_deg, 0),
                 mm(e.map(|e| e.radius_error_m)),
                 mm(e.map(|e| e.position_error_m)),
                 num(e.map(|e| e.axis_error_deg), 2)

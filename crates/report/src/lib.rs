@@ -40,7 +40,9 @@
 
 #![deny(missing_docs, unreachable_pub)]
 
+pub mod dbh;
 pub mod html;
+mod multiview;
 mod plot;
 pub mod run;
 pub mod source;
@@ -53,6 +55,7 @@ pub(crate) use trunkline_io as io;
 pub(crate) use trunkline_sim as sim;
 pub(crate) use trunkline_sim::eval;
 
+pub use multiview::{summarize_plot, PLOT_MAP_HALF_M};
 pub use run::{run, Progress};
 pub use source::{collect_inputs, open_source, InputProblem, ScanItem, ScanSource};
 pub use stats::{SetSummary, TruthTotals};
@@ -149,23 +152,77 @@ pub struct PointSample {
     pub of: u64,
 }
 
-/// Decimated map points of a scan: x, y in the sensor frame, centimetres (i16: ±327 m),
-/// so that a summary costs little memory (4 bytes a point).
+/// Decimated map points of a scan: x, y relative to `center_m` (itself in the scan's
+/// frame), centimetres (i16: ±327 m), so that a summary costs little memory (4 bytes a
+/// point).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MapSample {
-    /// The kept points, cm.
+    /// The kept points, cm from `center_m`.
     pub xy_cm: Vec<[i16; 2]>,
     /// Points the sample was drawn from.
     pub of: u64,
+    /// Where the sample is centred, in the scan's frame, metres.
+    pub center_m: [f64; 2],
+    /// The height slice the points were taken from.
+    pub slice: MapSlice,
 }
 
 impl MapSample {
-    /// The points in metres.
+    /// The points in metres, in the scan's frame.
     pub fn points_m(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        let [cx, cy] = self.center_m;
         self.xy_cm
             .iter()
-            .map(|p| (p[0] as f64 / 100.0, p[1] as f64 / 100.0))
+            .map(move |p| (cx + p[0] as f64 / 100.0, cy + p[1] as f64 / 100.0))
     }
+}
+
+/// The height slice of a map: in the sensor frame for a single scan, above the ground
+/// model for a multi-view cloud.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapSlice {
+    /// Lowest height kept, metres.
+    pub min_m: f64,
+    /// Highest height kept, metres.
+    pub max_m: f64,
+    /// Heights are above the ground model (else z in the sensor frame).
+    pub above_ground: bool,
+}
+
+impl Default for MapSlice {
+    fn default() -> Self {
+        MapSlice {
+            min_m: MAP_SLICE_MIN_Z_M as f64,
+            max_m: MAP_SLICE_MAX_Z_M as f64,
+            above_ground: false,
+        }
+    }
+}
+
+impl MapSlice {
+    /// The slice in words (`between 0.8 m and 1.8 m above the ground`).
+    pub fn describe(&self) -> String {
+        format!(
+            "between {} m and {} m {}",
+            self.min_m,
+            self.max_m,
+            if self.above_ground {
+                "above the ground"
+            } else {
+                "in height in the sensor frame"
+            }
+        )
+    }
+}
+
+/// How a scan's trunks were found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScanView {
+    /// One viewpoint: the rows of the scan (recorded or virtual), the paper's pipeline.
+    SingleView,
+    /// A registered plot or a merged submap: the stem pipeline on the ground model.
+    MultiView,
 }
 
 /// One scan reduced to what the report needs.
@@ -176,8 +233,11 @@ pub struct ScanSummary {
     pub meta: ScanMeta,
     /// Scan time, seconds, if known.
     pub timestamp_s: Option<f64>,
-    /// Scan origin in file coordinates, metres.
+    /// Scan origin in file coordinates, metres (for a multi-view cloud, the origin its
+    /// points were taken relative to, not a sensor).
     pub origin_m: [f64; 3],
+    /// Single scan or multi-view cloud.
+    pub view: ScanView,
     /// Points in the scan.
     pub points: u64,
     /// Rows in the scan.
@@ -280,12 +340,15 @@ pub fn summarize_scan(
             .map(|p| [cm(p.x), cm(p.y)])
             .collect(),
         of: in_slice as u64,
+        center_m: [0.0; 2],
+        slice: MapSlice::default(),
     };
     let side = sample(scan.points(), scan.point_count(), SIDE_POINTS);
     ScanSummary {
         meta,
         timestamp_s: scan.timestamp_s,
         origin_m: scan.origin_m,
+        view: ScanView::SingleView,
         points: ex.stats.points,
         rows: ex.stats.rows,
         scene: truth.and_then(|t| t.scene_kind).map(str::to_string),

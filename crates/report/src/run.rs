@@ -5,9 +5,10 @@
 //! only summaries are collected. Failures (an input that gave nothing, a scan that could
 //! not be read or extracted) become [`ScanFailure`]s and do not stop the others.
 
-use super::source::{collect_inputs, open_source};
+use super::source::{collect_inputs, open_plot, open_source};
 use super::{
-    side_view_key, summarize_scan, PointSample, Report, ScanFailure, ScanMeta, ScanSummary,
+    side_view_key, summarize_plot, summarize_scan, PointSample, Report, ScanFailure, ScanMeta,
+    ScanSummary,
 };
 use crate::io::ReadOptions;
 use crate::params::Params;
@@ -74,6 +75,32 @@ pub fn run(
                 index,
                 error: e.to_string(),
             };
+            // A multi-view cloud (a registered plot, a submap) is one stem run.
+            match open_plot(path, read, params) {
+                Err(e) => {
+                    let f = fail(None, e);
+                    progress(Progress::Failed(&f));
+                    out.push(Err(f));
+                    progress(Progress::FileDone);
+                    return out;
+                }
+                Ok(Some(plot)) => {
+                    let meta = ScanMeta {
+                        source: name.clone(),
+                        index: 0,
+                        read_s: plot.read_s,
+                        extract_s: plot.extract_s,
+                    };
+                    let breast_height_m = params.stems.breast_height_m;
+                    let mut s = summarize_plot(meta, &plot.band, &plot.run, breast_height_m);
+                    keep_side(&mut s);
+                    progress(Progress::Scan(&s));
+                    out.push(Ok(s));
+                    progress(Progress::FileDone);
+                    return out;
+                }
+                Ok(None) => {}
+            }
             match open_source(path, read) {
                 Err(e) => {
                     let f = fail(None, e);

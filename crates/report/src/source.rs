@@ -9,12 +9,15 @@
 //! A [`ScanSource`] yields the scans of one input, opened by its first bytes whatever its
 //! name: one for LAS/LAZ, one per message for MCAP (streamed one message at a time).
 
-use crate::io::{open_scans, FileScan, OpenOptions, ReadOptions, ScanFile};
+use crate::io::multiview::{read_band, wants_band, BandRead};
+use crate::io::{open_scans, FileScan, OpenOptions, ReadOptions, ScanFile, ScanFormat};
+use crate::params::Params;
 use crate::scan::Scan;
 use crate::sim::Truth;
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use trunkline_core::stems::StemRun;
 
 /// Extensions of scan files found in folders (lower case).
 pub const SCAN_EXTENSIONS: [&str; 3] = ["las", "laz", "mcap"];
@@ -163,6 +166,46 @@ impl ScanSource for FileSource {
         })();
         Some(read)
     }
+}
+
+/// A multi-view cloud read and run through the stem pipeline ([`open_plot`]).
+#[derive(Debug)]
+pub struct PlotRun {
+    /// The kept points and the ground model.
+    pub band: BandRead,
+    /// The stems.
+    pub run: StemRun,
+    /// Time to read the file and build the ground model, seconds.
+    pub read_s: f64,
+    /// Time of the occlusion test and the stem pipeline, seconds.
+    pub extract_s: f64,
+}
+
+/// Runs a LAS/LAZ cloud without row/column through the stem pipeline when it is
+/// multi-view (the occlusion test, or `params.stems.view` forcing it), as `extract`
+/// does; `None` for every other input (MCAP, recorded rows, a single view), which the
+/// row pipeline reads ([`open_source`]).
+///
+/// Errors: the file cannot be read, or the stem pipeline fails on it.
+pub fn open_plot(path: &Path, read: &ReadOptions, params: &Params) -> Result<Option<PlotRun>> {
+    let p = &params.stems;
+    if ScanFormat::sniff(path)? != ScanFormat::Las || !wants_band(path, p.view)? {
+        return Ok(None);
+    }
+    let t0 = Instant::now();
+    let band = read_band(path, read.origin_m, p, &mut |_| {})?;
+    let read_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    if !band.decide(p.view, p).is_multiview() {
+        return Ok(None);
+    }
+    let run = band.stems(p, &|_, _| {})?;
+    Ok(Some(PlotRun {
+        band,
+        run,
+        read_s,
+        extract_s: t1.elapsed().as_secs_f64(),
+    }))
 }
 
 /// Opens the scans of one file, by its first bytes ([`open_scans`]). LAS/LAZ is read on

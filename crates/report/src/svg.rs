@@ -7,7 +7,7 @@
 
 use super::plot::{dots, extent, open, Axes};
 pub use super::plot::{ek_color, esc, COLOR_MAX_M};
-use super::{Report, ScanSummary, TrunkSummary, GOOD_FIT_M};
+use super::{Report, ScanSummary, ScanView, TrunkSummary, GOOD_FIT_M};
 use std::fmt::Write;
 
 /// Histogram of e_k in 1 mm bins over [−10, 20] mm (outliers in the end bins), with the
@@ -216,23 +216,25 @@ pub fn scan_map(scan: &ScanSummary) -> String {
         open(&mut s, "scan-map", 356.0, 120.0, &title);
         let _ = write!(
             s,
-            r##"<text x="10" y="40">Nothing to draw: no trunk, and no point between</text><text x="10" y="58">{} m and {} m in height in the sensor frame.</text></svg>"##,
-            super::MAP_SLICE_MIN_Z_M,
-            super::MAP_SLICE_MAX_Z_M
+            r##"<text x="10" y="40">Nothing to draw: no trunk, and no point</text><text x="10" y="58">{}.</text></svg>"##,
+            scan.map.slice.describe()
         );
         return s;
     }
-    let (tx, ty): (Vec<f64>, Vec<f64>) = scan
-        .trunks
-        .iter()
-        .map(|t| (t.bottom_m[0] - o[0], t.bottom_m[1] - o[1]))
-        .unzip();
+    // A trunk is drawn where it was measured at breast height, else at its bottom.
+    let at = |t: &TrunkSummary| {
+        let p = t.dbh_position_m.unwrap_or(t.bottom_m);
+        (p[0] - o[0], p[1] - o[1])
+    };
+    let (tx, ty): (Vec<f64>, Vec<f64>) = scan.trunks.iter().map(at).unzip();
+    // The sensor is part of a single scan's map; a multi-view cloud has none.
+    let sensor = (scan.view == ScanView::SingleView).then_some(0.0);
     let xs = extent(
         scan.map
             .points_m()
             .map(|p| p.0)
             .chain(tx.iter().copied())
-            .chain([0.0]),
+            .chain(sensor),
         (-10.0, 10.0),
     );
     let ys = extent(
@@ -240,7 +242,7 @@ pub fn scan_map(scan: &ScanSummary) -> String {
             .points_m()
             .map(|p| p.1)
             .chain(ty.iter().copied())
-            .chain([0.0]),
+            .chain(sensor),
         (-10.0, 10.0),
     );
     let span = (xs.1 - xs.0).max(ys.1 - ys.0);
@@ -274,7 +276,8 @@ pub fn scan_map(scan: &ScanSummary) -> String {
     );
     let scale = ax.w / span;
     for t in &scan.trunks {
-        let (x, y) = (ax.px(t.bottom_m[0] - o[0]), ax.py(t.bottom_m[1] - o[1]));
+        let (x, y) = at(t);
+        let (x, y) = (ax.px(x), ax.py(y));
         let r = (t.radius_m * scale).max(3.0);
         let c = ek_color(t.fitting_error_m);
         let _ = write!(
@@ -287,7 +290,8 @@ pub fn scan_map(scan: &ScanSummary) -> String {
     }
     // Ids printed beside the circles, so a printout matches the trunk table.
     for t in &scan.trunks {
-        let (x, y) = (ax.px(t.bottom_m[0] - o[0]), ax.py(t.bottom_m[1] - o[1]));
+        let (x, y) = at(t);
+        let (x, y) = (ax.px(x), ax.py(y));
         let r = (t.radius_m * scale).max(3.0);
         let _ = write!(
             s,
@@ -297,13 +301,16 @@ pub fn scan_map(scan: &ScanSummary) -> String {
             t.id
         );
     }
-    let (sx, sy) = (ax.px(0.0), ax.py(0.0));
-    let _ = write!(
-        s,
-        r##"<path d="M{:.1} {:.1}l5 9h-10z" fill="#000"/></svg>"##,
-        sx,
-        sy - 6.0
-    );
+    if sensor.is_some() {
+        let (sx, sy) = (ax.px(0.0), ax.py(0.0));
+        let _ = write!(
+            s,
+            r##"<path d="M{:.1} {:.1}l5 9h-10z" fill="#000"/>"##,
+            sx,
+            sy - 6.0
+        );
+    }
+    s.push_str("</svg>");
     s
 }
 
@@ -311,8 +318,9 @@ pub fn scan_map(scan: &ScanSummary) -> String {
 pub fn side_view(scan: &ScanSummary) -> String {
     let o = scan.origin_m;
     let pts = &scan.side.points;
-    let xs = extent(pts.iter().map(|p| p[0] as f64).chain([0.0]), (-10.0, 10.0));
-    let zs = extent(pts.iter().map(|p| p[2] as f64).chain([0.0]), (-2.0, 10.0));
+    let sensor = (scan.view == ScanView::SingleView).then_some(0.0);
+    let xs = extent(pts.iter().map(|p| p[0] as f64).chain(sensor), (-10.0, 10.0));
+    let zs = extent(pts.iter().map(|p| p[2] as f64).chain(sensor), (-2.0, 10.0));
     let (w, h) = (
         900.0,
         (900.0 * (zs.1 - zs.0) / (xs.1 - xs.0)).clamp(160.0, 420.0),
@@ -354,12 +362,15 @@ pub fn side_view(scan: &ScanSummary) -> String {
             t.fitting_error_m * 1e3
         );
     }
-    let _ = write!(
-        s,
-        r##"<path d="M{:.1} {:.1}l5 9h-10z" fill="#000"/></svg>"##,
-        ax.px(0.0),
-        ax.py(0.0) - 6.0
-    );
+    if sensor.is_some() {
+        let _ = write!(
+            s,
+            r##"<path d="M{:.1} {:.1}l5 9h-10z" fill="#000"/>"##,
+            ax.px(0.0),
+            ax.py(0.0) - 6.0
+        );
+    }
+    s.push_str("</svg>");
     s
 }
 

@@ -1,0 +1,127 @@
+//! The multi-view front for LAS/LAZ clouds without row/column: the file streamed once
+//! into the points the stem pipeline can use, its ground model, and the view decision
+//! (the occlusion test, or the mode forced). `extract` and `report` share it, so both
+//! treat a registered plot or a SLAM submap the same way.
+
+use crate::las::read_las_info;
+use crate::las_points::{read_las_scale_offset, stream_las_xyz};
+use crate::Result;
+use std::path::Path;
+use std::time::Instant;
+use trunkline_core::stems::{
+    extract_stems_tiled, BandCloud, BandCollector, Dtm, Quantum, StemParams, StemRun, TileProgress,
+    ViewEvidence, ViewMode,
+};
+
+/// A cloud read for the stem pipeline: the kept points and their ground model.
+#[derive(Debug)]
+pub struct BandRead {
+    /// The points up to the stem band above the ground, relative to `origin_m`.
+    pub cloud: BandCloud,
+    /// The ground model of the whole cloud.
+    pub dtm: Dtm,
+    /// Time to build the ground model, seconds.
+    pub ground_s: f64,
+    /// Height span of the file (header bounds), metres.
+    pub height_span_m: f64,
+    /// Origin the points are relative to, file coordinates, metres.
+    pub origin_m: [f64; 3],
+}
+
+/// What a cloud without rows goes through.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ViewDecision {
+    /// The stem pipeline: the occlusion test found it multi-view (`Some`), or the mode
+    /// forces it (`None`).
+    Multiview(Option<ViewEvidence>),
+    /// Virtual rows: the occlusion test found one viewpoint.
+    SingleView(ViewEvidence),
+    /// Virtual rows: no point lies in the test's height band, so there is no evidence
+    /// (a thin slice of a cloud).
+    NoEvidence,
+}
+
+impl ViewDecision {
+    /// Whether the stem pipeline runs.
+    pub fn is_multiview(&self) -> bool {
+        matches!(self, ViewDecision::Multiview(_))
+    }
+}
+
+/// Whether `path` is a candidate for the stem pipeline under `mode`: a LAS/LAZ file
+/// without row/column dimensions (or any LAS/LAZ file when multi-view is forced).
+///
+/// Errors: the header cannot be read.
+pub fn wants_band(path: &Path, mode: ViewMode) -> Result<bool> {
+    if mode == ViewMode::SingleView {
+        return Ok(false);
+    }
+    let header = read_las_info(path)?;
+    Ok(!header.has_rows || mode == ViewMode::Multiview)
+}
+
+/// Streams `path` once (LAZ chunks decoded in parallel) into the points the stem
+/// pipeline can use, kept as the file's integers relative to `origin_m`, and builds the
+/// ground model. `on_points` hears of each decoded batch (its size).
+///
+/// Errors: the file cannot be read, its points are not finite, the parameters are
+/// invalid or the ground grid would be too large.
+pub fn read_band(
+    path: &Path,
+    origin_m: [f64; 3],
+    p: &StemParams,
+    on_points: &mut (dyn FnMut(u64) + Send),
+) -> Result<BandRead> {
+    let header = read_las_info(path)?;
+    let b = header.bounds_m;
+    let anchor = [b[0] - origin_m[0], b[1] - origin_m[1], b[2] - origin_m[2]];
+    let (scale_m, offset_m) = read_las_scale_offset(path)?;
+    let quantum = Quantum {
+        scale_m,
+        offset_m,
+        shift_m: origin_m,
+    };
+    let mut collector = BandCollector::new(p, anchor, Some(quantum))?;
+    stream_las_xyz(path, origin_m, &mut |batch| {
+        collector.extend(batch);
+        on_points(batch.len() as u64);
+        Ok(())
+    })?;
+    let cloud = collector.finish();
+    let t = Instant::now();
+    let dtm = cloud.dtm(p)?;
+    Ok(BandRead {
+        cloud,
+        dtm,
+        ground_s: t.elapsed().as_secs_f64(),
+        height_span_m: b[5] - b[2],
+        origin_m,
+    })
+}
+
+impl BandRead {
+    /// The view decision under `mode` ([`ViewMode::Auto`] runs the occlusion test).
+    pub fn decide(&self, mode: ViewMode, p: &StemParams) -> ViewDecision {
+        match mode {
+            ViewMode::Multiview => ViewDecision::Multiview(None),
+            _ => {
+                let e = self.cloud.detect_multiview(&self.dtm, p);
+                if e.points == 0 {
+                    ViewDecision::NoEvidence
+                } else if e.multiview {
+                    ViewDecision::Multiview(Some(e))
+                } else {
+                    ViewDecision::SingleView(e)
+                }
+            }
+        }
+    }
+
+    /// The stem pipeline on the kept points, tile by tile (in parallel); `progress`
+    /// hears of each finished tile.
+    ///
+    /// Errors: invalid parameters, too many tiles.
+    pub fn stems(&self, p: &StemParams, progress: TileProgress<'_>) -> Result<StemRun> {
+        extract_stems_tiled(&self.cloud, self.dtm.clone(), self.ground_s, p, progress)
+    }
+}
