@@ -50,12 +50,20 @@ inputs=("$out/scans")
 # A real ROS 2 recording, when the shared data sits beside the checkout.
 mcap="$root/../shared/data/lidar/sloam_ouster_tree_scans.mcap"
 [[ -f "$mcap" ]] && inputs+=("$mcap")
+# A real registered TLS plot (multi-view: stem map at breast height, DBH histogram).
+plot="$root/../shared/data/lidar/TreeLS_pine_plot.laz"
+[[ -f "$plot" ]] && inputs+=("$plot")
 "$TRUNKLINE" report "${inputs[@]}" -o "$out/report.html" --json "$out/report.json"
 grep -q "Nothing to draw: no trunk" "$out/report.html" \
     || { echo "check_report_in_browser: the no-trunk scan's map does not say so" >&2; exit 1; }
 if [[ -f "$mcap" ]]; then
     grep -q "sloam_ouster_tree_scans.mcap:/" "$out/report.html" \
         || { echo "check_report_in_browser: the MCAP recording or its topic is not in the report" >&2; exit 1; }
+fi
+if [[ -f "$plot" ]]; then
+    grep -q 'data-figure="dbh-histogram"' "$out/report.html" \
+        && grep -q "above the ground" "$out/report.html" \
+        || { echo "check_report_in_browser: the registered plot has no DBH histogram or ground-based map" >&2; exit 1; }
 fi
 
 profile=$(mktemp -d)

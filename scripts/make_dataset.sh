@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Makes a simulated data set like Song et al. §VI: N nodding scans (default 100), scene
-# kinds normal, cluttered and sloped in turn, seeds 1..N, each NAME.laz with its
-# NAME.truth.json sidecar. Then reproduce the §VI table with
+# Makes a simulated data set like the evaluation of Song, Sun & Iagnemma, "Natural
+# Landmark Extraction in Cluttered Forested Environments": N nodding scans (default
+# 100), scene kinds normal, cluttered and sloped in turn, seeds 1..N, each NAME.laz with
+# its NAME.truth.json sidecar. Then reproduce the paper's table with
 #   trunkline report DIR -o report.html --json report.json --csv trunks.csv
 #
 # Usage: scripts/make_dataset.sh DIR [N] [SENSOR]
@@ -11,7 +12,7 @@ set -euo pipefail
 dir=${1:?usage: scripts/make_dataset.sh DIR [N] [SENSOR]}
 n=${2:-100}
 sensor=${3:-nodding}
-root="$(cd "$(dirname "$0")/.." && pwd)"
+root="$(cd "$(dirname "$(readlink -f "$0")")/.." && pwd)"
 if [[ -z "${TRUNKLINE:-}" ]]; then
     (cd "$root" && cargo build --release --quiet --bin trunkline)
     TRUNKLINE="$root/target/release/trunkline"

@@ -6,25 +6,9 @@ mod support;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use trunkline::branch::synthetic::texture;
 use trunkline::branch::{compute_disparity, score_disparity, DisparityParams, MatchMeasure};
 use trunkline::io::{image::load_gray, pfm::load_pfm};
-
-fn texture(seed: u32, x: i64, y: i64) -> f64 {
-    let hash = |i: i64, j: i64| {
-        let mut h = (i as u32).wrapping_mul(73856093)
-            ^ (j as u32).wrapping_mul(19349663)
-            ^ seed.wrapping_mul(83492791);
-        h ^= h >> 13;
-        h = h.wrapping_mul(0x5bd1e995);
-        h ^= h >> 15;
-        (h & 0xff) as f64
-    };
-    let (cx, cy) = (x.div_euclid(3), y.div_euclid(3));
-    let (fx, fy) = (x.rem_euclid(3) as f64 / 3.0, y.rem_euclid(3) as f64 / 3.0);
-    let a = hash(cx, cy) * (1.0 - fx) + hash(cx + 1, cy) * fx;
-    let b = hash(cx, cy + 1) * (1.0 - fx) + hash(cx + 1, cy + 1) * fx;
-    a * (1.0 - fy) + b * fy
-}
 
 /// Left, right and mask of a textured branch (vertical band, radius 8 px, columns
 /// 112–128) at disparity 64 before a wall at 50.

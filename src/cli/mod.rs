@@ -48,7 +48,7 @@ enum Command {
     Info(info::InfoArgs),
     /// Fitting-error report (HTML, JSON, CSV) over many scans, in parallel.
     Report(report::ReportArgs),
-    /// Simulate a forest scan with ground truth (scenes of the paper's Fig. 13).
+    /// Simulate a forest scan with ground truth (the scene kinds of Song, Sun & Iagnemma).
     Simulate(simulate::SimulateArgs),
     /// Branch model (12-sided frustums) from a rectified stereo pair ("Rapid tree model
     /// reconstruction for fruit harvesting robot system based on binocular stereo vision").

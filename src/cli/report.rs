@@ -10,11 +10,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use trunkline::report::{html, trunks_csv, Progress, Report};
 
-/// Fitting-error report (Song et al. §VI) over files and folders of scans: one
-/// self-contained HTML page, optionally JSON and CSV.
+/// Fitting-error report (the evaluation of Song, Sun & Iagnemma) over files and folders
+/// of scans: one self-contained HTML page, optionally JSON and CSV.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Scans run in parallel (RAYON_NUM_THREADS sets the threads); a failing scan is listed in the report and the run exits with 2.\n\nExamples:\n  trunkline report scans/ -o report.html\n  scripts/make_dataset.sh set 100 && trunkline report set -o report.html --json report.json --csv trunks.csv"
+    after_help = "Scans run in parallel (RAYON_NUM_THREADS sets the threads); a failing scan is listed in the report and the run exits with 1 (2 when nothing could be read). LAS/LAZ clouds without rows that the occlusion test finds multi-view (registered plots, merged submaps) go through the stem pipeline, as with extract: their maps are slices around breast height above the ground, and a DBH histogram is added.\n\nExamples:\n  trunkline report scans/ -o report.html\n  scripts/make_dataset.sh set 100 && trunkline report set -o report.html --json report.json --csv trunks.csv"
 )]
 pub struct ReportArgs {
     /// LAS/LAZ/MCAP files, or folders of them (searched one level deep).

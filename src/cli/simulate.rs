@@ -12,7 +12,7 @@ use trunkline::sim::{generate_scene, pose_on_ground, simulate, SceneKind, SimOpt
     after_help = "Examples:\n  trunkline simulate --scene normal --sensor nodding --seed 1 -o normal.laz\n  trunkline simulate --scene cluttered --sensor os64 --seed 7 -o clutter.las --noiseless"
 )]
 pub struct SimulateArgs {
-    /// Scene type (paper Fig. 13): normal, cluttered or sloped.
+    /// Scene type, as in Song, Sun & Iagnemma's evaluation: normal, cluttered or sloped.
     #[arg(long, default_value = "normal")]
     pub scene: String,
     /// Sensor: nodding (Hokuyo UTM-30LX), vlp16 or os64 (Ouster OS1-64).

@@ -56,46 +56,17 @@ pub fn write_plain_las(path: &Path, xyz: &[[f64; 3]]) {
     w.close().unwrap();
 }
 
-use trunkline::scan::{NoddingSensor, Sensor};
-use trunkline::sim::{
-    generate_scene_with, pose_on_ground, simulate, Scene, SceneKind, SceneParams, SimOptions,
-};
+use trunkline::sim::Scene;
 
 /// A plot of radius 9 m on a 25° slope, dense enough for ~15 stems.
 pub fn slope_plot(seed: u64) -> Scene {
-    let p = SceneParams {
-        tree_density_per_100m2: 6.0,
-        max_tree_distance_m: 9.0,
-        clear_radius_m: 0.5,
-        ground_slope_rad: 25f64.to_radians(),
-        ..SceneParams::for_kind(SceneKind::Sloped)
-    };
-    generate_scene_with(&p, seed).unwrap()
+    trunkline::sim::slope_plot(seed, 25.0).unwrap()
 }
 
 /// `n` nodding scans (1 to 5): the plot centre, then four stations 5.5 m around it,
 /// each with its own heading; points merged in world coordinates.
 pub fn submap(scene: &Scene, n: usize) -> Vec<[f64; 3]> {
-    let stations = [
-        (0.0, 0.0, 0.0),
-        (5.5, 0.0, 2.0),
-        (0.0, 5.5, -1.0),
-        (-5.5, 0.0, 0.7),
-        (0.0, -5.5, 2.6),
-    ];
-    let sensor = Sensor::Nodding(NoddingSensor::hokuyo_utm30lx());
-    let mut out = Vec::new();
-    for (k, &(x, y, yaw)) in stations.iter().take(n).enumerate() {
-        let pose = pose_on_ground(scene, x, y, yaw, 0.0, 0.0);
-        let sim = simulate(scene, &sensor, &pose, &SimOptions::default(), 11 + k as u64).unwrap();
-        for row in &sim.scan.rows {
-            for p in &row.points {
-                let w = pose * nalgebra::Point3::new(p.x as f64, p.y as f64, p.z as f64);
-                out.push([w.x, w.y, w.z]);
-            }
-        }
-    }
-    out
+    trunkline::sim::merge_stations(scene, n).unwrap()
 }
 
 /// A merged 4-scan submap of [`slope_plot`]`(2)` written as a plain LAS/LAZ cloud.

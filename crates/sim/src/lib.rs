@@ -32,6 +32,7 @@ pub mod raycast;
 pub mod scene;
 pub mod shapes;
 pub mod stand;
+pub mod stations;
 pub mod truth;
 pub mod truth_file;
 
@@ -43,6 +44,7 @@ pub use params::{SceneKind, SceneParams};
 pub use raycast::{simulate, SimOptions};
 pub use scene::{PieceRole, Primitive, Scene, Shape, Tree, TreeForm, TreePiece};
 pub use shapes::{Cylinder, GroundPlane, Ray, Sphere};
+pub use stations::{merge_stations, slope_plot};
 pub use truth::{HitCounts, PieceTruth, PoseRecord, TreeTruth, Truth};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};

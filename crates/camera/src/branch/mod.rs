@@ -29,6 +29,7 @@ pub mod prefilter;
 pub mod prune;
 pub mod quality;
 pub mod speckle;
+pub mod synthetic;
 pub mod thinning;
 
 pub use disparity::{compute_disparity, DisparityMap, DisparityStats};
@@ -301,8 +302,12 @@ mod tests {
     #[test]
     fn reconstruct_runs_the_pipeline_and_rejects_bad_input() {
         // The whole branch lies right of x = d + n, where disparity 70 can be searched.
-        let (l, r, _, mask) =
-            disparity::tests::cylinder_pair(200, 120, [(100.0, 10.0), (190.0, 110.0)], 9.0, 70, 52);
+        let synthetic::SyntheticPair {
+            left: l,
+            right: r,
+            mask,
+            ..
+        } = synthetic::cylinder_pair(200, 120, [(100.0, 10.0), (190.0, 110.0)], 9.0, 70, 52);
         let rgb = |g: &GrayImage| image::DynamicImage::ImageLuma8(g.clone()).to_rgb8();
         let (lc, rc) = (rgb(&l), rgb(&r));
         let cam = StereoCamera::centered(700.0, 0.1, 200, 120);
