@@ -2,7 +2,7 @@
 //! several scans from different poses (sensor-free world coordinates) over a slope.
 
 mod support;
-use support::{slope_plot as plot, submap, write_plain_las};
+use support::{slope_plot as plot, submap, write_plain_las, write_plain_las_with};
 
 use trunkline::geometry::Vec3;
 use trunkline::sim::{pose_on_ground, PieceRole, Scene};
@@ -233,4 +233,85 @@ fn a_thin_slice_says_why_it_has_no_trunk() {
         .unwrap();
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(doc["scans"][0].get("warnings").is_none());
+}
+
+fn extract_json(path: &std::path::Path) -> (serde_json::Value, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .args(["extract", "--format", "json"])
+        .arg(path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    (serde_json::from_slice(&o.stdout).unwrap(), err)
+}
+
+fn xyz(v: &serde_json::Value) -> Vec3 {
+    Vec3::new(
+        v[0].as_f64().unwrap(),
+        v[1].as_f64().unwrap(),
+        v[2].as_f64().unwrap(),
+    )
+}
+
+/// A plot in UTM coordinates (5,234 km north, millimetre scale, offsets in the header),
+/// read with no flags: the same stems as the plot at the origin, shifted, with the same
+/// DBH.
+#[test]
+fn a_plot_in_utm_coordinates_gives_the_same_stems() {
+    let cloud = submap(&plot(2), 4);
+    let shift = [512_345.0, 5_234_567.0, 310.0];
+    let utm: Vec<[f64; 3]> = cloud
+        .iter()
+        .map(|p| [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]])
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let (local, geo) = (dir.path().join("local.las"), dir.path().join("utm.las"));
+    write_plain_las_with(&local, &cloud, 1e-3, [0.0; 3]);
+    write_plain_las_with(&geo, &utm, 1e-3, [512_000.0, 5_234_000.0, 300.0]);
+    let (a, _) = extract_json(&local);
+    let (b, err) = extract_json(&geo);
+    assert!(err.contains("multi-view cloud"), "{err}");
+    let (ta, tb) = (
+        a["scans"][0]["trunks"].as_array().unwrap(),
+        b["scans"][0]["trunks"].as_array().unwrap(),
+    );
+    assert!(ta.len() >= 10, "{} stems", ta.len());
+    assert_eq!(ta.len(), tb.len());
+    let s = Vec3::new(shift[0], shift[1], shift[2]);
+    for t in tb {
+        let p = xyz(&t["dbh_position_m"]) - s;
+        let near = ta
+            .iter()
+            .min_by(|x, y| {
+                (xyz(&x["dbh_position_m"]) - p)
+                    .norm()
+                    .total_cmp(&(xyz(&y["dbh_position_m"]) - p).norm())
+            })
+            .unwrap();
+        assert!((xyz(&near["dbh_position_m"]) - p).norm() < 0.002, "{t}");
+        let dd = near["dbh_m"].as_f64().unwrap() - t["dbh_m"].as_f64().unwrap();
+        assert!(dd.abs() < 0.002, "DBH differs by {dd} m");
+    }
+    // The labelled copy finds the stems' points in the same frame.
+    let labelled = dir.path().join("utm_trunks.las");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_trunkline"))
+        .args(["extract", "--format", "json", "--labelled-out"])
+        .arg(&labelled)
+        .arg(&geo)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let on_trunks: u64 = err
+        .split(" of them on trunks")
+        .next()
+        .and_then(|s| s.rsplit(", ").next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no labelled count in {err}"));
+    let points: u64 = tb.iter().map(|t| t["points"].as_u64().unwrap()).sum();
+    assert!(
+        on_trunks >= points / 2 && on_trunks > 0,
+        "{on_trunks} labelled, {points} fitted"
+    );
 }

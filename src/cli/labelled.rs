@@ -4,7 +4,7 @@
 
 use super::common::ScanInput;
 use super::robot::ExtractRun;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::Path;
 use trunkline::io::atomic::Staged;
 use trunkline::io::labelled::{
@@ -121,7 +121,6 @@ fn las_labelled(
     trunkline::trunk::Extraction,
     Staged,
 )> {
-    let origin_m = super::common::parse_xyz(&input.origin).context("--origin")?;
     let mut stems: Option<(TrunkMembership, Dtm)> = None;
     let multiview = super::stems::extract_multiview_with(file, input, params, &mut |run| {
         stems = Some((TrunkMembership::from_stems(run), run.dtm.clone()));
@@ -134,6 +133,8 @@ fn las_labelled(
             (done, members, None)
         }
     };
+    // The frame the trunks were found in (a geo-referenced plot's working origin).
+    let origin_m = done.1.origin_m;
     let t0 = std::time::Instant::now();
     let (staged, counts) = stage_labelled_las(file, out, &mut |_, p| {
         let q = relative(p, origin_m);

@@ -84,6 +84,15 @@ fn run_multiview(
     let band = multiview::read_band(path, origin_m, p, &mut |n| reading.inc(n))
         .with_context(|| name.clone())?;
     reading.finish_and_clear();
+    if band.origin_moved {
+        super::output::note!(
+            "trunkline: {name}: the cloud lies more than 10 km from the origin {origin_m:?} (a \
+             geo-referenced file): the stem pipeline works relative to the centre of its bounds \
+             {:?}; coordinates are reported in the file's",
+            band.origin_m
+        );
+    }
+    let origin_m = band.origin_m;
     let band_words = |e: &trunkline::stems::ViewEvidence| {
         format!(
             "{:.0}% of the {} points {}–{} m above the ground lie behind a nearer point seen from the origin {:?}",

@@ -35,13 +35,20 @@ pub fn shared_data(sub: &str, probe: &str, test: &str) -> Option<PathBuf> {
 /// Writes `xyz` as a LAS 1.4 file of plain points (point format 6, 0.1 mm scale, no row,
 /// column or ring): a cloud without a single viewpoint's rows.
 pub fn write_plain_las(path: &Path, xyz: &[[f64; 3]]) {
+    write_plain_las_with(path, xyz, 1e-4, [0.0; 3]);
+}
+
+/// [`write_plain_las`] with the given scale and offsets (metres), as geo-referenced
+/// files store large coordinates.
+pub fn write_plain_las_with(path: &Path, xyz: &[[f64; 3]], scale: f64, offset_m: [f64; 3]) {
     let mut builder = las::Builder::from((1, 4));
     builder.point_format = las::point::Format::new(6).unwrap();
-    let t = las::Transform {
-        scale: 1e-4,
-        offset: 0.0,
+    let t = |offset| las::Transform { scale, offset };
+    builder.transforms = las::Vector {
+        x: t(offset_m[0]),
+        y: t(offset_m[1]),
+        z: t(offset_m[2]),
     };
-    builder.transforms = las::Vector { x: t, y: t, z: t };
     let mut w = las::Writer::from_path(path, builder.into_header().unwrap()).unwrap();
     for p in xyz {
         w.write_point(las::Point {

@@ -24,8 +24,37 @@ pub struct BandRead {
     pub ground_s: f64,
     /// Height span of the file (header bounds), metres.
     pub height_span_m: f64,
-    /// Origin the points are relative to, file coordinates, metres.
+    /// Origin the points are relative to, file coordinates, metres ([`working_origin`]).
     pub origin_m: [f64; 3],
+    /// The origin asked for was replaced by the cloud's centre ([`working_origin`]).
+    pub origin_moved: bool,
+}
+
+/// Height of the working origin above the lowest point of a geo-referenced cloud,
+/// metres (about a scanner's, as a plot's origin usually is).
+const WORKING_ORIGIN_HEIGHT_M: f64 = 1.5;
+
+/// The origin the stem pipeline works relative to: `requested_m`, unless the cloud
+/// (its header `bounds_m`: min x, y, z, max x, y, z) lies farther from it than points can
+/// be held in the sensor frame — a geo-referenced plot read without `--origin`. A plot
+/// has no sensor, so the centre of its bounds, 1.5 m above its lowest point, serves
+/// instead; results are reported in the file's coordinates either way.
+pub fn working_origin(requested_m: [f64; 3], bounds_m: [f64; 6]) -> [f64; 3] {
+    let far = (0..3)
+        .map(|k| {
+            (bounds_m[k] - requested_m[k])
+                .abs()
+                .max((bounds_m[k + 3] - requested_m[k]).abs())
+        })
+        .fold(0.0, f64::max);
+    if far <= crate::rows::MAX_OFFSET_M || !bounds_m.iter().all(|v| v.is_finite()) {
+        return requested_m;
+    }
+    [
+        (bounds_m[0] + bounds_m[3]) / 2.0,
+        (bounds_m[1] + bounds_m[4]) / 2.0,
+        bounds_m[2] + WORKING_ORIGIN_HEIGHT_M,
+    ]
 }
 
 /// What a cloud without rows goes through.
@@ -61,8 +90,9 @@ pub fn wants_band(path: &Path, mode: ViewMode) -> Result<bool> {
 }
 
 /// Streams `path` once (LAZ chunks decoded in parallel) into the points the stem
-/// pipeline can use, kept as the file's integers relative to `origin_m`, and builds the
-/// ground model. `on_points` hears of each decoded batch (its size).
+/// pipeline can use, kept as the file's integers relative to the
+/// [`working_origin`] for `origin_m`, and builds the ground model. `on_points` hears of
+/// each decoded batch (its size).
 ///
 /// Errors: the file cannot be read, its points are not finite, the parameters are
 /// invalid or the ground grid would be too large.
@@ -74,6 +104,8 @@ pub fn read_band(
 ) -> Result<BandRead> {
     let header = read_las_info(path)?;
     let b = header.bounds_m;
+    let requested_m = origin_m;
+    let origin_m = working_origin(requested_m, b);
     let anchor = [b[0] - origin_m[0], b[1] - origin_m[1], b[2] - origin_m[2]];
     let (scale_m, offset_m) = read_las_scale_offset(path)?;
     let quantum = Quantum {
@@ -96,6 +128,7 @@ pub fn read_band(
         ground_s: t.elapsed().as_secs_f64(),
         height_span_m: b[5] - b[2],
         origin_m,
+        origin_moved: origin_m != requested_m,
     })
 }
 
