@@ -39,6 +39,9 @@ pub struct Params {
     /// The multi-view stem pipeline for registered plots and SLAM submaps (ground,
     /// slices, stacking, DBH; our addition after the TLS inventory tools).
     pub stems: crate::stems::StemParams,
+    /// Ground and diameter at breast height of the row pipeline's trunks (our addition;
+    /// the model and fit are those of `stems`).
+    pub dbh: crate::trunk::dbh::RowDbhParams,
     /// Which method runs: ours, or the paper's steps alone.
     pub mode: ModeParams,
 }
@@ -167,6 +170,7 @@ impl Default for Params {
             integrate: IntegrateParams::default(),
             cross: CrossParams::default(),
             stems: crate::stems::StemParams::default(),
+            dbh: crate::trunk::dbh::RowDbhParams::default(),
             mode: ModeParams::default(),
         }
     }
@@ -287,6 +291,7 @@ impl Params {
         non_negative("cluster.above_tolerance_m", self.cluster.above_tolerance_m)?;
         positive("integrate.max_turn_rad", self.integrate.max_turn_rad)?;
         self.stems.validate()?;
+        self.dbh.validate()?;
         Ok(())
     }
 

@@ -5,13 +5,17 @@
 //! uphill side: the highest DTM value on the stem's circle at its foot. The DBH comes
 //! from the inliers of the slice circles in the band ±`dbh_band_half_m` around it,
 //! projected onto the plane perpendicular to the axis and fitted as one circle (robust
-//! fit, centre and radius free), not from one slice.
+//! fit, centre and radius free), not from one slice. The row pipeline measures its
+//! trunks with the same two steps ([`ground_at_stem`], [`fit_breast_circle`]; see
+//! [`crate::trunk::dbh`]).
 
 use super::ground::Dtm;
 use super::params::StemParams;
 use super::slices::SliceCircle;
 use super::stack::Stem;
-use crate::geometry::{fit_circle_robust, orthonormal_basis, RobustCircleOptions, Vec2, Vec3};
+use crate::geometry::{
+    fit_circle_robust, orthonormal_basis, Line3, RobustCircleOptions, Vec2, Vec3,
+};
 
 /// Breast-height measurement of a stem, in the frame of the points.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,13 +33,83 @@ pub struct Dbh {
     pub ground_seen: bool,
     /// Degrees of the breast-height circle with points (0–360).
     pub arc_coverage_deg: f64,
-    /// Slice circles of the band that gave the diameter (0: none in the band; the
-    /// diameter is then twice the stem's median radius).
+    /// Circles of the band that gave the diameter: slice circles (stem pipeline; 0: none
+    /// in the band, the diameter is then twice the stem's median radius) or the row
+    /// pipeline's segment circles (one per scan row) with inliers.
     pub circles: u32,
     /// Inlier points of the breast-height fit.
     pub points: u32,
     /// RMS residual of the breast-height fit, metres.
     pub residual_m: f64,
+}
+
+/// Ground height at a stem whose axis meets the ground at `foot_m`: the highest DTM value
+/// of 16 points on the circle of `radius_m` around it (the uphill side), metres.
+pub fn ground_at_stem(dtm: &Dtm, foot_m: &Vec3, radius_m: f64) -> f64 {
+    (0..16)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 16.0;
+            dtm.height_at(foot_m.x + radius_m * a.cos(), foot_m.y + radius_m * a.sin())
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The breast-height circle of [`fit_breast_circle`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BreastCircle {
+    /// Diameter, metres.
+    pub diameter_m: f64,
+    /// Arc covered by the inliers, degrees (0–360).
+    pub arc_coverage_deg: f64,
+    /// Inlier points.
+    pub points: u32,
+    /// RMS residual of the inliers, metres.
+    pub residual_m: f64,
+    /// Centre in the plane perpendicular to the axis, relative to `position_m`, metres.
+    pub offset_m: Vec2,
+}
+
+/// One circle, centre and radius free, through `points` projected onto the plane
+/// perpendicular to `axis` through `position_m` (robust fit: RANSAC, then Huber with the
+/// inlier distance `circle_inlier_m`, radii within `min_radius_m`–`max_radius_m`).
+///
+/// `None` when the fit fails, or its centre lies `max_offset_m` or more from the axis
+/// (an arc of something else). With the circle, the inliers' indices in input order.
+pub fn fit_breast_circle(
+    axis: &Line3,
+    position_m: &Vec3,
+    points: impl IntoIterator<Item = [f64; 3]>,
+    max_offset_m: f64,
+    p: &StemParams,
+) -> Option<(BreastCircle, Vec<usize>)> {
+    let b = orthonormal_basis(axis.direction)?;
+    let xy: Vec<Vec2> = points
+        .into_iter()
+        .map(|q| {
+            let d = Vec3::new(q[0], q[1], q[2]) - position_m;
+            Vec2::new(d.dot(&b.u), d.dot(&b.v))
+        })
+        .collect();
+    let opts = RobustCircleOptions {
+        inlier_m: p.circle_inlier_m,
+        samples: p.ransac_samples.max(100),
+        min_radius_m: p.min_radius_m,
+        max_radius_m: p.max_radius_m,
+        seed: 0xdb4,
+    };
+    let rc = fit_circle_robust(&xy, &opts)?;
+    (rc.fit.center_m.norm() < max_offset_m).then(|| {
+        (
+            BreastCircle {
+                diameter_m: 2.0 * rc.fit.radius_m,
+                arc_coverage_deg: rc.arc_coverage_rad.to_degrees(),
+                points: rc.inliers.len() as u32,
+                residual_m: rc.fit.rms_m,
+                offset_m: rc.fit.center_m,
+            },
+            rc.inliers,
+        )
+    })
 }
 
 /// Measures the DBH of `stem`.
@@ -48,12 +122,7 @@ pub fn measure_dbh(stem: &Stem, circles: &[SliceCircle], dtm: &Dtm, p: &StemPara
         .unwrap_or(axis.point_m.z);
     let foot = axis.at_height(foot_z).unwrap_or(axis.point_m);
     let r = stem.radius_m;
-    let ground_z_m = (0..16)
-        .map(|k| {
-            let a = k as f64 * std::f64::consts::TAU / 16.0;
-            dtm.height_at(foot.x + r * a.cos(), foot.y + r * a.sin())
-        })
-        .fold(f64::NEG_INFINITY, f64::max);
+    let ground_z_m = ground_at_stem(dtm, &foot, r);
     let bh_z = ground_z_m + p.breast_height_m;
     let position_m = axis.at_height(bh_z).unwrap_or(axis.point_m);
     let ground_seen = dtm.seen_near(foot.x, foot.y, 1.0);
@@ -79,34 +148,17 @@ pub fn measure_dbh(stem: &Stem, circles: &[SliceCircle], dtm: &Dtm, p: &StemPara
             (t - t_bh).abs() <= p.dbh_band_half_m
         })
         .collect();
-    let Some(b) = orthonormal_basis(axis.direction) else {
-        return fallback;
-    };
-    let xy: Vec<Vec2> = band
-        .iter()
-        .flat_map(|&k| circles[k].points.iter())
-        .map(|q| {
-            let d = Vec3::new(q[0], q[1], q[2]) - position_m;
-            Vec2::new(d.dot(&b.u), d.dot(&b.v))
-        })
-        .collect();
-    let opts = RobustCircleOptions {
-        inlier_m: p.circle_inlier_m,
-        samples: p.ransac_samples.max(100),
-        min_radius_m: p.min_radius_m,
-        max_radius_m: p.max_radius_m,
-        seed: 0xdb4,
-    };
-    match fit_circle_robust(&xy, &opts) {
-        Some(rc) if rc.fit.center_m.norm() < r => Dbh {
-            diameter_m: 2.0 * rc.fit.radius_m,
-            arc_coverage_deg: rc.arc_coverage_rad.to_degrees(),
+    let points = band.iter().flat_map(|&k| circles[k].points.iter().copied());
+    match fit_breast_circle(axis, &position_m, points, r, p) {
+        Some((c, _)) => Dbh {
+            diameter_m: c.diameter_m,
+            arc_coverage_deg: c.arc_coverage_deg,
             circles: band.len() as u32,
-            points: rc.inliers.len() as u32,
-            residual_m: rc.fit.rms_m,
+            points: c.points,
+            residual_m: c.residual_m,
             ..fallback
         },
-        _ => fallback,
+        None => fallback,
     }
 }
 

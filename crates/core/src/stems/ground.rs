@@ -19,7 +19,7 @@ use crate::{Error, Result};
 const MAX_CELLS: usize = 40_000_000;
 
 /// Half-height of the band of ground points around a cell's plane, metres.
-const PLANE_BAND_M: f64 = 0.1;
+pub(crate) const PLANE_BAND_M: f64 = 0.1;
 
 /// A digital terrain model on a regular grid.
 #[derive(Debug, Clone, PartialEq)]

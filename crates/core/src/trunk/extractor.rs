@@ -7,6 +7,8 @@
 use super::axis::{fit_section, SectionFit, SectionOutcome};
 use super::cluster::cluster_sections;
 use super::cross::{fit_cross_lines, CrossCounts, CrossLines};
+use super::dbh::measure_trunk_dbh;
+use super::ground::GroundCollector;
 use super::integrate::{integrate_cluster, Trunk};
 use super::seam::{open_seam, row_wraps};
 use super::section::{Section, SectionAssembler};
@@ -35,6 +37,9 @@ pub struct StageTimings {
     pub cross_s: f64,
     /// Stages 5–6: clustering and integration.
     pub cluster_integrate_s: f64,
+    /// Ground models and DBH at `finish` (keeping the ground candidates while rows
+    /// stream in counts in `segment_assemble_s`).
+    pub dbh_s: f64,
 }
 
 impl PartialEq for StageTimings {
@@ -46,7 +51,11 @@ impl PartialEq for StageTimings {
 impl StageTimings {
     /// All stages together, seconds.
     pub fn total_s(&self) -> f64 {
-        self.segment_assemble_s + self.circle_axis_s + self.cross_s + self.cluster_integrate_s
+        self.segment_assemble_s
+            + self.circle_axis_s
+            + self.cross_s
+            + self.cluster_integrate_s
+            + self.dbh_s
     }
 }
 
@@ -115,6 +124,8 @@ pub struct Extractor {
     deferred: Vec<Section>,
     /// Steep points for the cross-line pass, when it is on.
     cross: Option<CrossLines>,
+    /// Ground candidates for the trunks' DBH, when it is on.
+    ground: Option<GroundCollector>,
     /// Rows that told whether they wrap round in azimuth: (wrap, do not).
     wrap_votes: (u32, u32),
     /// A row rotated to open its azimuth seam.
@@ -130,8 +141,13 @@ impl Extractor {
     pub fn new(params: Params) -> Result<Self> {
         params.validate()?;
         let cross = (params.cross.enabled && params.additions()).then(CrossLines::new);
+        let ground = params
+            .dbh
+            .enabled
+            .then(|| GroundCollector::new(&params.stems));
         Ok(Extractor {
             cross,
+            ground,
             assembler: SectionAssembler::new(params.max_trunk_radius_m, params.section.clone()),
             params,
             segments: Vec::new(),
@@ -206,6 +222,9 @@ impl Extractor {
         };
         if let Some(cross) = &mut self.cross {
             cross.push_row(row);
+        }
+        if let Some(ground) = &mut self.ground {
+            ground.push_row(row);
         }
         let (yes, no) = self.wrap_votes;
         if yes + no < WRAP_VOTES {
@@ -348,6 +367,14 @@ impl Extractor {
         self.stats.clusters = clusters.len() as u64;
         self.stats.trunks = trunks.len() as u64;
         self.stats.timings.cluster_integrate_s = t0.elapsed().as_secs_f64();
+        if let Some(ground) = &self.ground {
+            let t0 = Instant::now();
+            for t in &mut trunks {
+                t.dbh =
+                    measure_trunk_dbh(t, &self.fits, ground, &self.params.dbh, &self.params.stems);
+            }
+            self.stats.timings.dbh_s = t0.elapsed().as_secs_f64();
+        }
         Extraction {
             trunks,
             sections: self.fits,

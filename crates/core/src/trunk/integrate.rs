@@ -38,7 +38,7 @@ pub struct Trunk {
     /// the stem pipeline, indices of the stem's circles in [`crate::stems::StemRun::circles`].
     pub section_ids: Vec<u32>,
     /// Diameter at breast height and its quality flags, where the ground is known (the
-    /// multi-view stem pipeline, [`crate::stems`]); `None` from the row pipeline.
+    /// multi-view stem pipeline, [`crate::stems`]; the row pipeline, [`super::dbh`]).
     pub dbh: Option<crate::stems::Dbh>,
 }
 

@@ -20,13 +20,18 @@
 //! 6. [`integrate`] — drop branch sections, merge bottom-up while the orientation holds,
 //!    re-fit the axis and compute the fitting error e_k (eq. 13).
 //!
+//! Then, our addition, [`dbh`] measures each trunk's diameter at breast height on the
+//! ground model of [`ground`], whose candidates the rows leave as they stream in.
+//!
 //! [`Extractor`] composes the stages; [`extract`] runs it over a scan in memory.
 
 pub mod axis;
 pub mod circle;
 pub mod cluster;
 pub mod cross;
+pub mod dbh;
 pub mod extractor;
+pub mod ground;
 pub mod integrate;
 pub mod membership;
 pub mod one_sided;
