@@ -310,7 +310,7 @@ fn a_multiview_plot_labels_stem_inliers_and_ground_of_its_ground_model() {
         let m = members.trunk_of([q[0] as f32, q[1] as f32, q[2] as f32]);
         assert_eq!(m.map_or(-1, |m| m as i32), *id);
         let h = q[2] - run.dtm.height_at(q[0], q[1]);
-        let is_ground = h.abs() <= 0.1 && run.dtm.seen_near(q[0], q[1], 0.0);
+        let is_ground = h.abs() <= 0.1 && run.dtm.measured_at(q[0], q[1]);
         let class = u8::from(p.classification);
         let expect = match (*id >= 0, is_ground) {
             (true, _) => 5,

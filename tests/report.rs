@@ -227,12 +227,19 @@ fn json_numbers_match_an_independent_extraction() {
     assert_eq!(rows, ek.len() + 1);
 
     // HTML: well formed, self-contained, one <svg> per figure: histogram, e_k vs range,
-    // radius error (truth), side view, one map per scan.
+    // radius error (truth), side view, DBH histogram (single scans measure DBH where
+    // they see the ground), one map per scan.
     let page = std::fs::read_to_string(&html).unwrap();
     let tags = check_html(&page);
-    assert_eq!(tags.iter().filter(|t| *t == "svg").count(), 4 + 3);
-    assert_eq!(page.matches("<svg").count(), 7);
-    for kind in ["ek-histogram", "ek-range", "radius-error", "side-view"] {
+    assert_eq!(tags.iter().filter(|t| *t == "svg").count(), 5 + 3);
+    assert_eq!(page.matches("<svg").count(), 8);
+    for kind in [
+        "ek-histogram",
+        "ek-range",
+        "radius-error",
+        "side-view",
+        "dbh-histogram",
+    ] {
         assert_eq!(
             page.matches(&format!("data-figure=\"{kind}\"")).count(),
             1,

@@ -315,3 +315,65 @@ fn a_plot_in_utm_coordinates_gives_the_same_stems() {
         "{on_trunks} labelled, {points} fitted"
     );
 }
+
+/// A merged submap with its ground cut away (every point less than 0.5 m above the
+/// terrain removed, as some inventory exports do): the stems are still found, none
+/// claims to stand on seen ground, and the output says why their DBH is doubtful. The
+/// plot has no shrubs, saplings, stones or low foliage: their lowest points, left by the
+/// cut, would read as ground, and no model of the cloud alone tells them from it.
+#[test]
+fn a_plot_without_ground_says_its_stems_stand_on_no_measured_ground() {
+    use trunkline::sim::{generate_scene_with, SceneKind, SceneParams};
+    let p = SceneParams {
+        tree_density_per_100m2: 6.0,
+        max_tree_distance_m: 9.0,
+        clear_radius_m: 0.5,
+        ground_slope_rad: 25f64.to_radians(),
+        shrub_density_per_100m2: 0.0,
+        occluders: 0,
+        sapling_density_per_100m2: 0.0,
+        stone_density_per_100m2: 0.0,
+        low_foliage_fraction: 0.0,
+        ..SceneParams::for_kind(SceneKind::Sloped)
+    };
+    let scene = generate_scene_with(&p, 2).unwrap();
+    let cloud: Vec<[f64; 3]> = submap(&scene, 4)
+        .into_iter()
+        .filter(|p| p[2] - scene.ground.height_at(p[0], p[1]) >= 0.5)
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("no_ground.las");
+    write_plain_las(&path, &cloud);
+    let (doc, err) = extract_json(&path);
+    let scan = &doc["scans"][0];
+    let trunks = scan["trunks"].as_array().unwrap();
+    assert!(trunks.len() >= 8, "{} stems", trunks.len());
+    let on_seen = |ts: &[serde_json::Value]| {
+        ts.iter()
+            .filter(|t| t["ground_seen"] == serde_json::json!(true))
+            .count()
+    };
+    assert_eq!(on_seen(trunks), 0, "{doc}");
+    let w = scan["warnings"][0].as_str().unwrap_or_default();
+    assert!(w.contains("no ground was measured"), "{doc}");
+    assert!(
+        err.contains("warning") && err.contains("no ground was measured"),
+        "{err}"
+    );
+    // With its ground, every stem has seen it and there is no warning.
+    let full = dir.path().join("plot.las");
+    write_plain_las(&full, &submap(&scene, 4));
+    let (doc, _) = extract_json(&full);
+    let scan = &doc["scans"][0];
+    assert!(scan.get("warnings").is_none(), "{}", scan["warnings"]);
+    let trunks = scan["trunks"].as_array().unwrap();
+    let seen = trunks
+        .iter()
+        .filter(|t| t["ground_seen"] == serde_json::json!(true))
+        .count();
+    assert!(
+        seen == trunks.len(),
+        "{seen} of {} on seen ground",
+        trunks.len()
+    );
+}

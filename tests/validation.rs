@@ -40,6 +40,11 @@ fn nodding_scans(dir: &Path) -> Vec<(PathBuf, PathBuf)> {
 struct Score {
     ev: Evaluation,
     fitting_errors_m: Vec<f64>,
+    /// Detected − true DBH of detectable matched trees with a DBH where the ground was
+    /// seen, metres.
+    dbh_errors_m: Vec<f64>,
+    /// Detectable matched trees whose truth has a DBH.
+    dbh_truths: usize,
 }
 
 impl Score {
@@ -52,6 +57,15 @@ impl Score {
             .map(|m| m.radius_error_m)
             .collect();
         (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt()
+    }
+
+    fn dbh_rmse_m(&self) -> f64 {
+        let e = &self.dbh_errors_m;
+        (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt()
+    }
+
+    fn dbh_bias_m(&self) -> f64 {
+        self.dbh_errors_m.iter().sum::<f64>() / self.dbh_errors_m.len().max(1) as f64
     }
 
     fn median_axis_deg(&self) -> f64 {
@@ -70,6 +84,7 @@ impl Score {
 fn score(scans: &[(PathBuf, PathBuf)], params: &Params) -> Score {
     let mut ev = Evaluation::default();
     let mut fitting_errors_m = Vec::new();
+    let (mut dbh_errors_m, mut dbh_truths) = (Vec::new(), 0);
     for (laz, gt) in scans {
         let scan = read_las(laz, &ReadOptions::default()).unwrap().scan;
         let truth = IndependentTruth::from_json_str(&std::fs::read_to_string(gt).unwrap()).unwrap();
@@ -81,6 +96,15 @@ fn score(scans: &[(PathBuf, PathBuf)], params: &Params) -> Score {
                 .filter(|m| m.detectable)
                 .map(|m| ex.trunks[m.trunk].fitting_error_m),
         );
+        for m in e.matches.iter().filter(|m| m.detectable) {
+            let Some(truth_m) = truth.dbh_m(m.tree) else {
+                continue;
+            };
+            dbh_truths += 1;
+            if let Some(d) = ex.trunks[m.trunk].dbh.as_ref().filter(|d| d.ground_seen) {
+                dbh_errors_m.push(d.diameter_m - truth_m);
+            }
+        }
         eprintln!(
             "{}: {} of {} detectable trees, {} trunks",
             laz.file_name().unwrap().to_string_lossy(),
@@ -93,6 +117,8 @@ fn score(scans: &[(PathBuf, PathBuf)], params: &Params) -> Score {
     Score {
         ev,
         fitting_errors_m,
+        dbh_errors_m,
+        dbh_truths,
     }
 }
 
@@ -123,6 +149,13 @@ fn organised_nodding_scans_of_the_independent_simulator() {
             ek.iter().map(|e| e.abs()).sum::<f64>() / ek.len().max(1) as f64 * 1e3,
             ek.iter().filter(|e| e.abs() < 0.005).count() as f64 / ek.len().max(1) as f64 * 100.0
         );
+        eprintln!(
+            "{name}: DBH where the ground was seen on {} of {} matched trees: RMSE {:.1} mm, bias {:+.1} mm",
+            s.dbh_errors_m.len(),
+            s.dbh_truths,
+            s.dbh_rmse_m() * 1e3,
+            s.dbh_bias_m() * 1e3
+        );
     }
     // Measured on the 9 shared scans: recall 0.937 (118 of 126), precision 1.000, radius
     // RMSE 6.2 mm, median axis 0.05°, mean |e_k| 1.44 mm, 94.1 % below 5 mm; paper mode
@@ -144,6 +177,19 @@ fn organised_nodding_scans_of_the_independent_simulator() {
     assert!(ours.radius_rmse_m() <= 0.0065, "{}", ours.radius_rmse_m());
     assert!(ours.median_axis_deg() <= 0.1);
     assert!(mean_abs(&ours) <= 0.0015 && share(&ours) >= 0.92);
+    // DBH where the ground was seen, measured: 103 of 118 trees, RMSE 12.0 mm, bias
+    // -4.4 mm (paper mode, whose trunks are cruder: RMSE 22.8 mm).
+    assert!(
+        ours.dbh_errors_m.len() >= 100,
+        "{} DBH",
+        ours.dbh_errors_m.len()
+    );
+    assert!(ours.dbh_rmse_m() <= 0.013, "DBH RMSE {}", ours.dbh_rmse_m());
+    assert!(
+        ours.dbh_bias_m().abs() <= 0.005,
+        "DBH bias {}",
+        ours.dbh_bias_m()
+    );
     assert!(paper.ev.recall() >= 0.95);
     assert!(paper.radius_rmse_m() >= 0.03, "{}", paper.radius_rmse_m());
 }

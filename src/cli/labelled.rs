@@ -32,7 +32,7 @@ fn relative(p: [f64; 3], origin_m: [f64; 3]) -> [f32; 3] {
 
 /// Whether the ground model marks the point at `q` (relative to the origin) ground.
 fn on_ground(dtm: &Dtm, q: [f64; 3]) -> bool {
-    (q[2] - dtm.height_at(q[0], q[1])).abs() <= GROUND_BAND_M && dtm.seen_near(q[0], q[1], 0.0)
+    (q[2] - dtm.height_at(q[0], q[1])).abs() <= GROUND_BAND_M && dtm.measured_at(q[0], q[1])
 }
 
 /// Runs one input (LAS/LAZ or MCAP) and stages its labelled points at `out`; the

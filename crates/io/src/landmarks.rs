@@ -142,10 +142,25 @@ pub struct ScanRecord {
 }
 
 /// Reasons to doubt an extraction, from its counts: a scan with no point, every point
-/// not finite, or no trunk because every tree section was shorter than the height
-/// filter (a thin slice of a plot, say, rather than a scan).
-pub fn scan_doubts(st: &Stats) -> Vec<String> {
+/// not finite, no trunk because every tree section was shorter than the height filter
+/// (a thin slice of a plot, say, rather than a scan), or most trunks with a DBH standing
+/// where no ground was measured (their breast height is then taken above an
+/// interpolated ground).
+pub fn scan_doubts(st: &Stats, trunks: &[Trunk]) -> Vec<String> {
     let mut out = Vec::new();
+    let measured: Vec<bool> = trunks
+        .iter()
+        .filter_map(|t| t.dbh.as_ref().map(|d| d.ground_seen))
+        .collect();
+    let unseen = measured.iter().filter(|s| !**s).count();
+    if unseen > 0 && 2 * unseen > measured.len() {
+        out.push(format!(
+            "{unseen} of {} trunks with a DBH stand where no ground was measured round \
+             them: their breast height is taken above an interpolated ground (has the \
+             ground been removed from the cloud?)",
+            measured.len()
+        ));
+    }
     if st.points == 0 {
         out.push("the scan holds no point".to_string());
     } else if st.points_nonfinite == st.points {
@@ -226,7 +241,7 @@ impl ScanRecord {
                 .collect(),
             stats: ex.stats,
             virtual_rows: None,
-            warnings: scan_doubts(&ex.stats),
+            warnings: scan_doubts(&ex.stats, &ex.trunks),
         }
     }
 }

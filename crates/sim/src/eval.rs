@@ -283,6 +283,32 @@ pub fn evaluate_detectable(trunks: &[Trunk], truth: &Truth, detectable: &[bool])
 pub struct IndependentTruth {
     /// The trees.
     pub trees: Vec<IndependentTree>,
+    /// Height of the sensor above the ground plane below it, metres.
+    #[serde(default)]
+    pub sensor_height: Option<f64>,
+    /// The ground plane's gradient (dz/dx, dz/dy).
+    #[serde(default)]
+    pub ground_gradient: Option<[f64; 2]>,
+}
+
+impl IndependentTruth {
+    /// Ground height at (x, y) in the sensor frame, metres, when the truth gives the plane.
+    pub fn ground_z_m(&self, x: f64, y: f64) -> Option<f64> {
+        let h = self.sensor_height?;
+        let g = self.ground_gradient.unwrap_or([0.0, 0.0]);
+        Some(-h + g[0] * x + g[1] * y)
+    }
+
+    /// Diameter at 1.3 m above the ground plane of `tree`, from the piece whose axis
+    /// crosses that height, metres.
+    pub fn dbh_m(&self, tree: u32) -> Option<f64> {
+        let t = self.trees.iter().find(|t| t.id == tree)?;
+        t.pieces.iter().find_map(|p| {
+            let top = [0, 1, 2].map(|k| p.base[k] + p.length * p.direction[k]);
+            let h = |q: [f64; 3]| Some(q[2] - self.ground_z_m(q[0], q[1])? - 1.3);
+            (h(p.base)? <= 0.0 && h(top)? >= 0.0).then_some(2.0 * p.radius)
+        })
+    }
 }
 
 /// One tree of [`IndependentTruth`].
@@ -487,6 +513,33 @@ mod tests {
     }
 
     #[test]
+    fn independent_dbh_is_the_piece_crossing_breast_height_above_the_plane() {
+        // Ground z = -1 + 0.5 x under a sensor 1 m up; at x = 2 the ground is at 0, so
+        // breast height is z = 1.3: the second piece (z 1.0 to 3.0) holds it.
+        let mut t = tree(0, 2.0, 0.2, 40);
+        t.pieces[0].length = 2.0;
+        t.pieces.push(IndependentPiece {
+            base: [2.0, 0.0, 1.0],
+            direction: [0.0, 0.0, 1.0],
+            radius: 0.15,
+            length: 2.0,
+        });
+        let mut truth = IndependentTruth {
+            trees: vec![t],
+            sensor_height: Some(1.0),
+            ground_gradient: Some([0.5, 0.0]),
+        };
+        assert_eq!(truth.ground_z_m(2.0, 3.0), Some(0.0));
+        assert_eq!(truth.dbh_m(0), Some(0.3));
+        // On flat ground 1 m below, breast height is z = 0.3: the first piece.
+        truth.ground_gradient = Some([0.0, 0.0]);
+        assert_eq!(truth.dbh_m(0), Some(0.4));
+        assert_eq!(truth.dbh_m(7), None);
+        truth.sensor_height = None;
+        assert_eq!(truth.dbh_m(0), None);
+    }
+
+    #[test]
     fn independent_truth_matching_follows_its_rule() {
         let truth = IndependentTruth {
             trees: vec![
@@ -494,6 +547,8 @@ mod tests {
                 tree(1, 8.0, 0.1, 5),
                 tree(2, 12.0, 0.3, 30),
             ],
+            sensor_height: None,
+            ground_gradient: None,
         };
         // Within 0.5 R + 0.15 = 0.25 m of tree 0 (at 0.2 m); a duplicate of it nearer
         // still is kept instead; one near the non-detectable tree 1; one far from all.

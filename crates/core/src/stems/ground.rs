@@ -10,16 +10,52 @@
 //! vegetation lowered step by step is still caught by the last window. Openings keep
 //! planar slopes of any steepness. Ground cells then get the height at their centre of a
 //! least-squares plane through their lowest points (the cell minimum alone sits low on a
-//! slope), and the others are filled from the ground cells around them.
+//! slope; points along one scan line fix only the height, with the local gradient), and
+//! the others are filled from the ground cells around them.
 
 use super::params::StemParams;
 use crate::{Error, Result};
+
+/// A cell's ground points give its plane's tilt only when their standard deviation
+/// across their main direction is at least this share of the cell (points spread
+/// uniformly over a cell: 0.29).
+const MIN_SPREAD: f64 = 0.1;
+
+/// What makes the ground round a stem "seen" ([`Dtm::seen_around`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundRing {
+    /// Width of the ring beyond the stem's own cells, metres.
+    pub width_m: f64,
+    /// Ground points a cell of the ring needs to count (not a branch or leaf crossing it).
+    pub min_points: u32,
+    /// Share of the ring's cells that must count.
+    pub min_share: f64,
+}
+
+impl GroundRing {
+    /// Multi-view clouds see the ring from all sides, densely: a quarter of its cells with
+    /// 3 ground points each. (A simulated plot with its ground cut away keeps at most 14 %:
+    /// a neighbour's cut base, a branch.)
+    pub const MULTI_VIEW: GroundRing = GroundRing {
+        width_m: 1.0,
+        min_points: 3,
+        min_share: 0.25,
+    };
+    /// A single scan sees the front of the ring, and far ground on one scan line a metre:
+    /// a tenth of its cells with a ground point (the trunk's own returns are already left
+    /// out of the ground patch it is measured on).
+    pub const SINGLE_VIEW: GroundRing = GroundRing {
+        width_m: 1.0,
+        min_points: 1,
+        min_share: 0.1,
+    };
+}
 
 /// Largest grid the model builds, cells (tiles beyond it).
 const MAX_CELLS: usize = 40_000_000;
 
 /// Half-height of the band of ground points around a cell's plane, metres.
-const PLANE_BAND_M: f64 = 0.1;
+pub(crate) const PLANE_BAND_M: f64 = 0.1;
 
 /// A digital terrain model on a regular grid.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,6 +74,8 @@ pub struct Dtm {
     pub z_m: Vec<f64>,
     /// Whether the cell's height was measured (ground points in it) or filled.
     pub measured: Vec<bool>,
+    /// Ground points of each measured cell (those its height is fitted to; 0 when filled).
+    pub ground_points: Vec<u32>,
 }
 
 impl Dtm {
@@ -73,24 +111,55 @@ impl Dtm {
             + (z(ix, jy) * (1.0 - tx) + z(jx, jy) * tx) * ty
     }
 
-    /// Whether a measured ground cell lies within `radius_m` of (x, y).
-    pub fn seen_near(&self, x: f64, y: f64, radius_m: f64) -> bool {
-        let k = (radius_m / self.cell_m).ceil() as isize;
-        let (cx, cy) = self.cell_of(x, y);
+    /// Whether the cell holding (x, y) was measured (ground points in it).
+    pub fn measured_at(&self, x: f64, y: f64) -> bool {
+        let (ix, iy) = self.cell_of(x, y);
+        self.measured[self.index(ix, iy)]
+    }
+
+    /// Whether the ground round a stem of `stem_radius_m` whose axis meets it at (x, y)
+    /// was measured. The ring's cells are those whose centres lie between
+    /// `stem_radius_m + cell` and that plus `rule.width_m` from the axis; a cell counts
+    /// when measured with `rule.min_points` ground points, at most `lowest_z_m` (the
+    /// stem's lowest point) plus its distance high (ground rising at 45°, not a branch or
+    /// crown taken for ground); `rule.min_share` of the cells must count. The cells the
+    /// stem's own surface falls in (centres within `stem_radius_m + 0.71 cell`) are left
+    /// out, so a stem standing on nothing has not seen the ground.
+    pub fn seen_around(
+        &self,
+        x: f64,
+        y: f64,
+        stem_radius_m: f64,
+        lowest_z_m: f64,
+        rule: &GroundRing,
+    ) -> bool {
+        let inner = stem_radius_m.max(0.0) + self.cell_m;
+        let outer = inner + rule.width_m.max(0.0);
+        let k = (outer / self.cell_m).ceil() as isize;
+        let (mut ring, mut ground) = (0u32, 0u32);
+        let (cx, cy) = ((x - self.x0_m) / self.cell_m, (y - self.y0_m) / self.cell_m);
+        let (ci, cj) = (cx.round() as isize, cy.round() as isize);
         for dy in -k..=k {
             for dx in -k..=k {
-                let (ix, iy) = (cx as isize + dx, cy as isize + dy);
-                if ix >= 0
-                    && iy >= 0
-                    && (ix as usize) < self.nx
-                    && (iy as usize) < self.ny
-                    && self.measured[self.index(ix as usize, iy as usize)]
+                let (ix, iy) = (ci + dx, cj + dy);
+                if ix < 0 || iy < 0 || ix as usize >= self.nx || iy as usize >= self.ny {
+                    continue;
+                }
+                let d = (ix as f64 - cx).hypot(iy as f64 - cy) * self.cell_m;
+                if !(inner..=outer).contains(&d) {
+                    continue;
+                }
+                ring += 1;
+                let i = self.index(ix as usize, iy as usize);
+                if self.measured[i]
+                    && self.ground_points[i] >= rule.min_points
+                    && self.z_m[i] <= lowest_z_m + d
                 {
-                    return true;
+                    ground += 1;
                 }
             }
         }
-        false
+        ground > 0 && ground as f64 >= rule.min_share * ring as f64
     }
 }
 
@@ -220,6 +289,7 @@ where
         ny,
         z_m: vec![f64::NAN; nx * ny],
         measured: vec![false; nx * ny],
+        ground_points: vec![0; nx * ny],
     };
     let cell_index = |q: &[f64; 3]| -> usize {
         let ix = (((q[0] - lo[0]) / cell) as usize).min(nx - 1);
@@ -320,11 +390,20 @@ where
         if !occupied[i] || flagged[i] || s[0] == 0.0 {
             continue;
         }
+        // Points that do not spread over the cell in both directions (a single scan's
+        // far ground: one or two scan lines) leave the plane's tilt across them free;
+        // the cell then keeps the local gradient and fits its height alone.
+        let n = s[0];
+        let (mx, my) = (s[1] / n, s[2] / n);
+        let (cxx, cxy, cyy) = (s[4] / n - mx * mx, s[5] / n - mx * my, s[6] / n - my * my);
+        let minor = 0.5 * (cxx + cyy) - (0.25 * (cxx - cyy).powi(2) + cxy * cxy).sqrt();
+        let spread = n >= 6.0 && minor >= (MIN_SPREAD * cell).powi(2);
         let m = nalgebra::Matrix3::new(s[0], s[1], s[2], s[1], s[4], s[5], s[2], s[5], s[6]);
         let b = nalgebra::Vector3::new(s[3], s[7], s[8]);
+        let g = gradient[i];
         planes[i] = match m.lu().solve(&b) {
-            Some(c) if s[0] >= 6.0 && c.iter().all(|v| v.is_finite()) => Some([c[0], c[1], c[2]]),
-            _ => Some([lowest[i] + 0.5 * PLANE_BAND_M, 0.0, 0.0]),
+            Some(c) if spread && c.iter().all(|v| v.is_finite()) => Some([c[0], c[1], c[2]]),
+            _ => Some([(s[3] - g[0] * s[1] - g[1] * s[2]) / n, g[0], g[1]]),
         };
     }
     let tol: Vec<f64> = (0..nx * ny)
@@ -335,6 +414,7 @@ where
             // A plane extrapolated from a corner can leave the cell's range of points.
             dtm.z_m[i] = c[0].clamp(min_z[i], min_z[i] + tol[i]);
             dtm.measured[i] = true;
+            dtm.ground_points[i] = sums[i][0] as u32;
         }
     }
     if dtm.measured.iter().all(|m| !m) {
@@ -431,6 +511,57 @@ mod tests {
     }
 
     #[test]
+    fn cells_seen_along_one_line_keep_the_slope() {
+        // A far slope seen by a single scan: each 0.5 m cell holds one line of points,
+        // along y, 0.2 m off its centre, on z = 0.3·x + 0.1·y. The model at the centres
+        // is the plane (before: the line's lowest point plus 5 cm, or a plane free to
+        // tilt about the line).
+        let (gx, gy) = (0.3, 0.1);
+        let mut pts = Vec::new();
+        for i in 0..24 {
+            for j in 0..240 {
+                let (x, y) = (i as f64 * 0.5 + 0.45, j as f64 * 0.05);
+                pts.push([x, y, gx * x + gy * y]);
+            }
+        }
+        let dtm = build_dtm(&pts, &StemParams::default()).unwrap();
+        let mut worst = 0.0f64;
+        for iy in 2..dtm.ny - 2 {
+            for ix in 2..dtm.nx - 2 {
+                let (x, y) = (dtm.x0_m + ix as f64 * 0.5, dtm.y0_m + iy as f64 * 0.5);
+                worst = worst.max((dtm.height_at(x, y) - (gx * x + gy * y)).abs());
+            }
+        }
+        assert!(worst < 1e-9, "{worst}");
+    }
+
+    #[test]
+    fn a_stem_standing_on_nothing_has_not_seen_the_ground() {
+        // Only a trunk of radius 0.2 m (no ground): its own lowest points make the model,
+        // but they lie in the cells the ring test leaves out.
+        let mut pts = Vec::new();
+        for k in 0..2000 {
+            let a = k as f64 * 0.41;
+            pts.push([
+                2.0 + 0.2 * a.cos(),
+                2.0 + 0.2 * a.sin(),
+                0.5 + k as f64 * 1e-3,
+            ]);
+        }
+        let dtm = build_dtm(&pts, &StemParams::default()).unwrap();
+        assert!(!dtm.seen_around(2.0, 2.0, 0.2, 0.5, &GroundRing::MULTI_VIEW));
+        assert!(!dtm.seen_around(2.0, 2.0, 0.2, 0.5, &GroundRing::SINGLE_VIEW));
+        // With ground round it, it has.
+        for i in 0..40 {
+            for j in 0..40 {
+                pts.push([i as f64 * 0.1, j as f64 * 0.1, 0.0]);
+            }
+        }
+        let dtm = build_dtm(&pts, &StemParams::default()).unwrap();
+        assert!(dtm.seen_around(2.0, 2.0, 0.2, 0.5, &GroundRing::MULTI_VIEW));
+    }
+
+    #[test]
     fn gaps_are_filled_and_measured_cells_flagged() {
         let mut pts = Vec::new();
         for i in 0..40 {
@@ -442,8 +573,21 @@ mod tests {
         }
         let dtm = build_dtm(&pts, &StemParams::default()).unwrap();
         assert!((dtm.height_at(2.0, 2.0) - 1.0).abs() < 1e-9);
-        assert!(dtm.seen_near(0.5, 0.5, 0.1));
-        assert!(!dtm.seen_near(2.2, 2.0, 0.0));
+        // Cells with centres at x <= 1.5 and x >= 2.5 are measured. A stem at x = 2 of
+        // radius 0.1 has the row x = 1 and x = 3 1 m away, in its ring 0.6-1.6 m; in a
+        // ring 0.8-0.85 m there is no cell centre.
+        let ring = |width_m| GroundRing {
+            width_m,
+            ..GroundRing::MULTI_VIEW
+        };
+        assert!(dtm.seen_around(2.0, 2.0, 0.1, 1.0, &ring(1.0)));
+        assert!(!dtm.seen_around(2.0, 2.0, 0.3, 1.0, &ring(0.05)));
+        assert!(dtm.seen_around(0.5, 0.5, 0.1, 1.0, &ring(0.3)));
+        // Ground 1 m above the stem's lowest point, 1 m away, is still ground rising at
+        // 45°; 2 m above it is something else.
+        assert!(dtm.seen_around(2.0, 2.0, 0.1, 0.0, &ring(1.0)));
+        assert!(!dtm.seen_around(2.0, 2.0, 0.1, -1.0, &ring(1.0)));
+        assert!(dtm.measured_at(1.4, 2.0) && !dtm.measured_at(2.1, 2.0));
         assert!(build_dtm(&[], &StemParams::default()).is_err());
     }
 }
