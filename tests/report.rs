@@ -452,8 +452,14 @@ fn a_multiview_plot_is_reported_with_its_stems_dbh_and_a_stem_map() {
     let page = std::fs::read_to_string(&html).unwrap();
     check_html(&page);
     assert!(page.contains(r#"data-figure="dbh-histogram""#));
-    assert!(page.contains("between 0.8 m and 1.8 m above the ground"));
-    assert!(page.contains("in height in the sensor frame"));
+    // Both maps, the plot's and the single scan's, are slices above the ground.
+    assert_eq!(
+        page.matches("between 0.8 m and 1.8 m above the ground")
+            .count(),
+        2,
+        "{page}"
+    );
+    assert!(!page.contains("in height in the sensor frame"));
     assert_eq!(
         page.matches(r#"class="trunk-id""#).count(),
         got.len() + one["trunks"].as_array().unwrap().len()

@@ -257,7 +257,7 @@ pub fn write_html(w: &mut dyn std::io::Write, report: &Report) -> std::io::Resul
     if !report.scans.is_empty() {
         let _ = write!(
             o,
-            r#"<h2>Maps</h2><p>Top-down view of each scan: the points of a trunk slice (at most {} per scan; its heights are under each map), trunks as circles at their radius (at least 3 px) where they were measured at breast height (else at their bottom), coloured by |e<sub>k</sub>| and labelled with their id in the trunk table. A single scan's slice is taken in the sensor frame and the triangle is the sensor; a multi-view cloud's is taken above its ground model, around breast height.</p>"#,
+            r#"<h2>Maps</h2><p>Top-down view of each scan: the points of a trunk slice (at most {} per scan; its heights are under each map), trunks as circles at their radius (at least 3 px) where they were measured at breast height (else at their bottom), coloured by |e<sub>k</sub>| and labelled with their id in the trunk table. The slice is taken above a ground model of the scan, around breast height (for a single scan whose ground could not be modelled, in the sensor frame); on a single scan's map the triangle is the sensor.</p>"#,
             super::MAP_POINTS
         );
         o.push_str(&svg::legend_html());

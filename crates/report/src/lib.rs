@@ -31,7 +31,8 @@
 //! let sim = simulate(&scene, &sensor, &pose, &SimOptions::default(), 3).unwrap();
 //! let ex = trunkline_core::trunk::extract(&sim.scan, &Default::default()).unwrap();
 //! let meta = ScanMeta { source: "sim".into(), index: 0, read_s: 0.0, extract_s: 0.1 };
-//! let summary = summarize_scan(meta, &sim.scan, &ex, Some(&sim.truth));
+//! let stems = trunkline_core::stems::StemParams::default();
+//! let summary = summarize_scan(meta, &sim.scan, &ex, Some(&sim.truth), &stems);
 //! let report = Report::new(vec![summary], Vec::new(), 0.1);
 //! assert_eq!(report.set.trunks, ex.trunks.len());
 //! let html = trunkline_report::html::render(&report);
@@ -65,14 +66,16 @@ use crate::scan::Scan;
 use crate::sim::Truth;
 use crate::trunk::Extraction;
 use serde::Serialize;
+use trunkline_core::stems::{build_dtm, StemParams};
 use trunkline_io::landmarks::TrunkRecord;
 
 /// Decimated points kept per scan for its top-down map.
 pub const MAP_POINTS: usize = 3000;
 /// Decimated points kept for the side view (of one scan only).
 pub const SIDE_POINTS: usize = 8000;
-/// Lowest point height kept in a map, metres in the sensor frame (the paper's sensor is
-/// about 1 m above the ground, so the map is a slice from 0.5 m to 2.5 m above it).
+/// Lowest point height kept in the map of a scan without a ground model, metres in the
+/// sensor frame (the paper's sensor is about 1 m above the ground, so the map is a slice
+/// from 0.5 m to 2.5 m above it).
 pub const MAP_SLICE_MIN_Z_M: f32 = -0.5;
 /// Highest point height kept in a map, metres in the sensor frame.
 pub const MAP_SLICE_MAX_Z_M: f32 = 1.5;
@@ -177,8 +180,8 @@ impl MapSample {
     }
 }
 
-/// The height slice of a map: in the sensor frame for a single scan, above the ground
-/// model for a multi-view cloud.
+/// The height slice of a map: above the ground model, or, for a single scan whose
+/// ground could not be modelled, in the sensor frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MapSlice {
     /// Lowest height kept, metres.
@@ -278,6 +281,48 @@ pub struct ScanFailure {
     pub error: String,
 }
 
+/// A single scan's map: the points 0.5 m either side of breast height above a ground
+/// model of the scan (the stem pipeline's, on all its points) where one can be built
+/// and measured a tenth of its cells; else the slice [`MAP_SLICE_MIN_Z_M`] to
+/// [`MAP_SLICE_MAX_Z_M`] in the sensor frame.
+pub fn map_of_scan(scan: &Scan, stems: &StemParams) -> MapSample {
+    let pts: Vec<[f64; 3]> = scan
+        .points()
+        .filter(|p| p.x.is_finite() && p.y.is_finite() && p.z.is_finite())
+        .map(|p| [p.x as f64, p.y as f64, p.z as f64])
+        .collect();
+    let dtm = build_dtm(&pts, stems)
+        .ok()
+        .filter(|d| 10 * d.measured.iter().filter(|m| **m).count() >= d.measured.len());
+    let slice = match dtm {
+        Some(_) => MapSlice {
+            min_m: stems.breast_height_m - PLOT_MAP_HALF_M,
+            max_m: stems.breast_height_m + PLOT_MAP_HALF_M,
+            above_ground: true,
+        },
+        None => MapSlice::default(),
+    };
+    let height = |q: &[f64; 3]| {
+        dtm.as_ref()
+            .map_or(q[2], |d| q[2] - d.height_at(q[0], q[1]))
+    };
+    let keep = |q: &&[f64; 3]| (slice.min_m..=slice.max_m).contains(&height(q));
+    let n = pts.iter().filter(keep).count();
+    let step = n.div_ceil(MAP_POINTS).max(1);
+    let cm = |v: f64| (v * 100.0).round().clamp(i16::MIN as f64, i16::MAX as f64) as i16;
+    MapSample {
+        xy_cm: pts
+            .iter()
+            .filter(keep)
+            .step_by(step)
+            .map(|q| [cm(q[0]), cm(q[1])])
+            .collect(),
+        of: n as u64,
+        center_m: [0.0; 2],
+        slice,
+    }
+}
+
 /// Every `step`-th point so that at most `max` remain.
 fn sample<'a, I>(points: I, total: usize, max: usize) -> PointSample
 where
@@ -291,12 +336,14 @@ where
 }
 
 /// Reduces one extraction to its summary: trunk records in file coordinates, decimated
-/// points, and, with `truth`, the matches of [`crate::eval`].
+/// points, a map slice (see [`map_of_scan`]), and, with `truth`, the matches of
+/// [`crate::eval`].
 pub fn summarize_scan(
     meta: ScanMeta,
     scan: &Scan,
     ex: &Extraction,
     truth: Option<&Truth>,
+    stems: &StemParams,
 ) -> ScanSummary {
     let mut trunks: Vec<TrunkSummary> = ex
         .trunks
@@ -328,21 +375,7 @@ pub fn summarize_scan(
             matched_trunks: e.matched_trunks,
         }
     });
-    let slice = |p: &&crate::scan::Point| (MAP_SLICE_MIN_Z_M..=MAP_SLICE_MAX_Z_M).contains(&p.z);
-    let in_slice = scan.points().filter(slice).count();
-    let step = in_slice.div_ceil(MAP_POINTS).max(1);
-    let cm = |v: f32| (v * 100.0).round().clamp(i16::MIN as f32, i16::MAX as f32) as i16;
-    let map = MapSample {
-        xy_cm: scan
-            .points()
-            .filter(slice)
-            .step_by(step)
-            .map(|p| [cm(p.x), cm(p.y)])
-            .collect(),
-        of: in_slice as u64,
-        center_m: [0.0; 2],
-        slice: MapSlice::default(),
-    };
+    let map = map_of_scan(scan, stems);
     let side = sample(scan.points(), scan.point_count(), SIDE_POINTS);
     ScanSummary {
         meta,
@@ -435,5 +468,39 @@ impl Report {
             failures,
             side_view,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scan::{Point, RowSource, ScanBuilder};
+
+    #[test]
+    fn a_scan_map_is_a_slice_above_its_ground_or_in_the_sensor_frame_without_one() {
+        // Ground z = -1 + 0.3 x (sensor 1 m up), and one point per column 1.3 m above it
+        // and 2.5 m above it: the map keeps the first (breast height ± 0.5 m) only.
+        let mut b = ScanBuilder::new();
+        for i in 0..200u32 {
+            for j in 0..40u32 {
+                let (x, y) = (i as f32 * 0.05 - 5.0, j as f32 * 0.1 - 2.0);
+                let g = -1.0 + 0.3 * x;
+                b.push(Point::new(x, y, g, i, 3 * j)).unwrap();
+                if j % 8 == 0 {
+                    b.push(Point::new(x, y, g + 1.3, i, 3 * j + 1)).unwrap();
+                    b.push(Point::new(x, y, g + 2.5, i, 3 * j + 2)).unwrap();
+                }
+            }
+        }
+        let scan = b.finish(RowSource::Real);
+        let p = StemParams::default();
+        let map = map_of_scan(&scan, &p);
+        assert!(map.slice.above_ground);
+        assert_eq!((map.slice.min_m, map.slice.max_m), (0.8, 1.8));
+        assert_eq!(map.of, 200 * 5);
+        // No point: the sensor-frame slice, empty.
+        let map = map_of_scan(&ScanBuilder::new().finish(RowSource::Real), &p);
+        assert_eq!(map.slice, MapSlice::default());
+        assert_eq!(map.of, 0);
     }
 }

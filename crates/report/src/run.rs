@@ -126,7 +126,13 @@ pub fn run(
                                 read_s: item.read_s,
                                 extract_s: t.elapsed().as_secs_f64(),
                             };
-                            let mut s = summarize_scan(meta, &item.scan, &ex, item.truth.as_ref());
+                            let mut s = summarize_scan(
+                                meta,
+                                &item.scan,
+                                &ex,
+                                item.truth.as_ref(),
+                                &params.stems,
+                            );
                             keep_side(&mut s);
                             Ok(s)
                         });
