@@ -70,6 +70,13 @@ impl Validate for RowDbhParams {
 /// Fixed-point steps of the foot search.
 const FOOT_STEPS: usize = 4;
 
+/// Largest departure of the breast-height diameter from the trunk's (twice its fitted
+/// radius), as a share of the latter. Taper between breast height and the middle of a
+/// trunk's visible length is a few per cent to a fifth; a free circle on a short, noisy
+/// arc of a few points can miss by half (a validation tree: 9 points on 164°, 0.07 m for
+/// a 0.22 m trunk), and such a DBH is left out rather than reported.
+const MAX_DEPARTURE: f64 = 0.35;
+
 /// The DBH of `trunk` from the points of its sections (`fits`, sorted by id) and the
 /// ground candidates of its scan (see the module notes).
 pub fn measure_trunk_dbh(
@@ -115,6 +122,7 @@ pub fn measure_trunk_dbh(
         || (circle.points as f64) < p.min_inlier_share * band.len() as f64
         || circle.arc_coverage_deg < p.min_arc_coverage_rad.to_degrees()
         || circle.residual_m > p.max_circle_rms_m
+        || (circle.diameter_m - 2.0 * r).abs() > MAX_DEPARTURE * 2.0 * r
     {
         return None;
     }
@@ -256,5 +264,12 @@ mod tests {
         let (trunk, fits, _) = scene(160.0, 0.3);
         let empty = GroundCollector::new(&p);
         assert!(measure_trunk_dbh(&trunk, &fits, &empty, &q, &p).is_none());
+        // A trunk whose fitted radius is 0.29 m (its points say 0.2 m at breast height):
+        // the diameter departs by 31 % and is kept; at 0.32 m (38 %) it is left out.
+        let (mut trunk, fits, ground) = scene(160.0, 0.3);
+        trunk.radius_m = 0.29;
+        assert!(measure_trunk_dbh(&trunk, &fits, &ground, &q, &p).is_some());
+        trunk.radius_m = 0.32;
+        assert!(measure_trunk_dbh(&trunk, &fits, &ground, &q, &p).is_none());
     }
 }
