@@ -350,9 +350,10 @@ impl Extractor {
             cluster_params.above_tolerance_m = 0.0;
         }
         let clusters = cluster_sections(&self.fits, &cluster_params);
+        let min_run_m = (self.params.additions()).then_some(self.params.section.min_height_m);
         let mut trunks: Vec<Trunk> = clusters
             .iter()
-            .filter_map(|c| integrate_cluster(c, &self.fits, &self.params.integrate))
+            .filter_map(|c| integrate_cluster(c, &self.fits, &self.params.integrate, min_run_m))
             .collect();
         trunks.sort_by(|a, b| {
             a.bottom_m

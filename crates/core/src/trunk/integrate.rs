@@ -80,6 +80,7 @@ pub fn integrate_cluster(
     cluster: &Cluster,
     fits: &[SectionFit],
     params: &IntegrateParams,
+    min_run_height_m: Option<f64>,
 ) -> Option<Trunk> {
     let mut chain: &[usize] = &cluster.sections;
     if cluster.label == Label::Branched {
@@ -87,14 +88,35 @@ pub fn integrate_cluster(
             chain = &chain[..=b];
         }
     }
-    // Bottom-up merge with the orientation change detector.
-    let mut merged = vec![chain[0]];
+    // Bottom-up merge with the orientation change detector: the paper keeps the run of
+    // sections below the first change. With `min_run_height_m` (our addition, with the
+    // kink split that makes such runs) that run must be as tall as a section must be,
+    // else the next run up that is stands for the trunk: a few rows at the foot merged
+    // with undergrowth, split off at a kink, no longer replace the trunk above them.
+    let mut runs: Vec<Vec<usize>> = vec![vec![chain[0]]];
     for w in chain.windows(2) {
         if turn_rad(&fits[w[0]].axis.direction, &fits[w[1]].axis.direction) > params.max_turn_rad {
-            break;
+            if min_run_height_m.is_none() {
+                break;
+            }
+            runs.push(Vec::new());
         }
-        merged.push(w[1]);
+        if let Some(run) = runs.last_mut() {
+            run.push(w[1]);
+        }
     }
+    let tall = |run: &&Vec<usize>| {
+        let lo = run
+            .iter()
+            .map(|&k| fits[k].lowest_z_m)
+            .fold(f64::INFINITY, f64::min);
+        let hi = run
+            .iter()
+            .map(|&k| fits[k].highest_z_m)
+            .fold(f64::NEG_INFINITY, f64::max);
+        min_run_height_m.is_none_or(|h| hi - lo >= h)
+    };
+    let merged = runs.iter().find(tall).unwrap_or(&runs[0]).clone();
     // One-sided circles (valid centres without a radius measurement, see
     // `super::one_sided`) were centred with their own section's radius: where circles with
     // two silhouettes exist, the axis is theirs.
@@ -239,7 +261,7 @@ mod tests {
             branch: None,
         };
         let fits = vec![lower, upper];
-        let t = integrate_cluster(&c, &fits, &IntegrateParams::default()).unwrap();
+        let t = integrate_cluster(&c, &fits, &IntegrateParams::default(), Some(1.0)).unwrap();
         assert_eq!(t.sections, 1);
         assert!((t.direction - Vec3::z()).norm() < 1e-9);
         let c = Cluster {
@@ -247,7 +269,8 @@ mod tests {
             label: Label::Branched,
             branch: Some(0),
         };
-        let t = integrate_cluster(&c, &fits, &IntegrateParams { max_turn_rad: 1.0 }).unwrap();
+        let t = integrate_cluster(&c, &fits, &IntegrateParams { max_turn_rad: 1.0 }, Some(1.0))
+            .unwrap();
         assert_eq!(t.sections, 1, "sections after t_branch are dropped");
     }
 
@@ -266,8 +289,33 @@ mod tests {
             label: Label::NonBranched,
             branch: None,
         };
-        let t = integrate_cluster(&c, &[a, b], &IntegrateParams::default()).unwrap();
+        let t = integrate_cluster(&c, &[a, b], &IntegrateParams::default(), Some(1.0)).unwrap();
         assert_eq!((t.sections, t.circles), (2, 10));
         assert!((t.bottom_m.z - 0.0).abs() < 1e-9 && (t.top_m.z - 5.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_stub_below_a_kink_gives_way_to_the_trunk_above_it_but_not_in_paper_mode() {
+        // Four circles of a tilted foot piece 0.3 m tall, then 20 of a vertical trunk
+        // (a bent tree's lower run of 2 m stays the trunk: the test above).
+        let stub = with_circles(
+            fit(0, Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.1, 0.2, 0.3), 0.3),
+            4,
+        );
+        let trunk = with_circles(
+            fit(1, Vec3::new(3.0, 0.0, 0.3), Vec3::new(3.0, 0.0, 3.3), 0.2),
+            20,
+        );
+        let c = Cluster {
+            sections: vec![0, 1],
+            label: Label::NonBranched,
+            branch: None,
+        };
+        let fits = vec![stub, trunk];
+        let t = integrate_cluster(&c, &fits, &IntegrateParams::default(), Some(1.0)).unwrap();
+        assert_eq!((t.section_ids.clone(), t.circles), (vec![1], 20));
+        assert!((t.direction - Vec3::z()).norm() < 1e-9);
+        let t = integrate_cluster(&c, &fits, &IntegrateParams::default(), None).unwrap();
+        assert_eq!((t.section_ids, t.circles), (vec![0], 4));
     }
 }
