@@ -23,7 +23,7 @@ fn nodding() -> Sensor {
 }
 
 #[test]
-fn register_writes_the_issue_record() {
+fn register_writes_its_record_with_sigmas_and_says_a_degenerate_result_once() {
     let dir = tempfile::tempdir().unwrap();
     let scene = generate_scene(SceneKind::Normal, 11);
     let pa = pose_on_ground(&scene, 0.0, 0.0, 0.4, 0.03, -0.02);
@@ -42,7 +42,9 @@ fn register_writes_the_issue_record() {
     let mut expect = vec![
         "a_from_b",
         "translation",
-        "quaternion_wxyz",
+        "quaternion_xyzw",
+        "rotation_sigma_deg",
+        "translation_sigma_m",
         "inliers",
         "matches",
         "rms_m",
@@ -61,7 +63,7 @@ fn register_writes_the_issue_record() {
         .collect();
     assert_eq!(m.len(), 16);
     assert_eq!(&m[12..], &[0.0, 0.0, 0.0, 1.0]);
-    let q: Vec<f64> = v["quaternion_wxyz"]
+    let q: Vec<f64> = v["quaternion_xyzw"]
         .as_array()
         .unwrap()
         .iter()
@@ -76,7 +78,7 @@ fn register_writes_the_issue_record() {
     assert_eq!([m[3], m[7], m[11]], [t[0], t[1], t[2]]);
     let est = Isometry3::from_parts(
         Translation3::new(t[0], t[1], t[2]),
-        UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
+        UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2])),
     );
     let (rot, tr) = pose_error(&est, &(pa.inverse() * pb));
     assert!(
@@ -85,6 +87,18 @@ fn register_writes_the_issue_record() {
     );
     let inliers = v["inliers"].as_u64().unwrap();
     assert!(inliers >= 5);
+    for k in ["rotation_sigma_deg", "translation_sigma_m"] {
+        let s: Vec<f64> = v[k]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert!(
+            s.len() == 3 && s.iter().all(|x| x.is_finite() && *x >= 0.0),
+            "{k}: {s:?}"
+        );
+    }
     assert_eq!(v["matches"].as_array().unwrap().len() as u64, inliers);
 
     // The same scan twice: the exact identity.
@@ -109,6 +123,29 @@ fn register_writes_the_issue_record() {
     // Errors exit 2.
     let o = trunkline(&["register", "a.las", "missing.las"], dir.path());
     assert_eq!(o.status.code(), Some(2));
+    // A scan with no tree against one with many: degenerate, written and marked so,
+    // its reason said once, exit 1.
+    let sparse = trunkline::sim::SceneParams {
+        tree_density_per_100m2: 0.0,
+        ..trunkline::sim::SceneParams::for_kind(SceneKind::Normal)
+    };
+    let one = trunkline::sim::generate_scene_with(&sparse, 3).unwrap();
+    let s = simulate(&one, &nodding(), &pa, &SimOptions::default(), 3).unwrap();
+    write_las(&dir.path().join("bare.las"), &s.scan).unwrap();
+    let o = trunkline(
+        &[
+            "register", "a.las", "bare.las", "--format", "json", "-o", "r.json",
+        ],
+        dir.path(),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("r.json")).unwrap()).unwrap();
+    assert_eq!(v["degenerate"], true);
+    let w = v["warnings"][0].as_str().unwrap();
+    assert_eq!(err.matches(w).count(), 1, "{err}");
+    assert!(v.get("rotation_sigma_deg").is_none());
 }
 
 #[test]

@@ -18,7 +18,7 @@ use trunkline::scan::Scan;
 /// Register scan B onto scan A from their trunk landmarks, without an initial guess.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "The result maps points of B into A's frame (file coordinates). Without enough common\ntrunks the result says \"degenerate\": true and gives no confident transform.\n\nExamples:\n  trunkline register a.laz b.laz\n  trunkline register a.laz b.laz --format json -o a_from_b.json\n  trunkline register drive.mcap drive.mcap --b-index 5"
+    after_help = "The result maps points of B into A's frame (file coordinates). Without enough common\ntrunks the result says \"degenerate\": true and gives no confident transform: it is still\nwritten, the reason is said once on stderr, and the command exits with 1.\n\nExamples:\n  trunkline register a.laz b.laz\n  trunkline register a.laz b.laz --format json -o a_from_b.json\n  trunkline register drive.mcap drive.mcap --b-index 5"
 )]
 pub struct RegisterArgs {
     /// Scan A (LAS/LAZ, or MCAP: message `--a-index`); `-` is standard input (A or B).
@@ -60,8 +60,17 @@ pub struct RegistrationRecord {
     pub a_from_b: [f64; 16],
     /// Translation, metres.
     pub translation: [f64; 3],
-    /// Rotation quaternion (w, x, y, z).
-    pub quaternion_wxyz: [f64; 4],
+    /// Rotation quaternion (x, y, z, w), the order of the TUM trajectories `odometry`
+    /// writes.
+    pub quaternion_xyzw: [f64; 4],
+    /// Standard deviations of the rotation about x, y, z, degrees (absent when the
+    /// registration is degenerate).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotation_sigma_deg: Option<[f64; 3]>,
+    /// Standard deviations of the translation along x, y, z, metres (absent when the
+    /// registration is degenerate).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub translation_sigma_m: Option<[f64; 3]>,
     /// Inlier correspondences.
     pub inliers: usize,
     /// Inlier pairs `[i_a, i_b]` (trunk indices of `extract` on each scan).
@@ -70,18 +79,26 @@ pub struct RegistrationRecord {
     pub rms_m: f64,
     /// True when there was not enough structure for a confident transform.
     pub degenerate: bool,
+    /// Why the result is doubtful, in words (absent when none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 impl RegistrationRecord {
     pub fn new(r: &Registration) -> Self {
+        let [qw, qx, qy, qz] = r.quaternion_wxyz();
+        let sigma = r.std_devs();
         RegistrationRecord {
             a_from_b: r.matrix_row_major(),
             translation: r.translation_m(),
-            quaternion_wxyz: r.quaternion_wxyz(),
+            quaternion_xyzw: [qx, qy, qz, qw],
+            rotation_sigma_deg: sigma.map(|(rs, _)| rs.map(f64::to_degrees)),
+            translation_sigma_m: sigma.map(|(_, ts)| ts),
             inliers: r.inliers(),
             matches: r.matches.iter().map(|m| [m.a, m.b]).collect(),
             rms_m: r.rms_m,
             degenerate: r.is_degenerate(),
+            warnings: r.degeneracy.iter().map(|d| d.to_string()).collect(),
         }
     }
 }
@@ -211,9 +228,6 @@ pub fn run(args: RegisterArgs) -> Result<()> {
     let lb = scan_landmarks(&sb, &params).with_context(|| format!("{}", args.b.display()))?;
     let mut reg = register(&la, &lb, &rp)?;
     reg.a_from_b = origin_shift(&sa) * reg.a_from_b * origin_shift(&sb).inverse();
-    if let Some(d) = &reg.degeneracy {
-        super::output::warning!("trunkline: {d}");
-    }
     let render = |w: &mut dyn Write| -> std::io::Result<()> {
         if args.format == "json" {
             serde_json::to_writer_pretty(&mut *w, &RegistrationRecord::new(&reg))?;
@@ -226,12 +240,22 @@ pub fn run(args: RegisterArgs) -> Result<()> {
         Some(out) => write_atomic(out, |w| render(w).map_err(|e| trunkline::Error::io(out, e)))?,
         None => super::output::to_stdout(render)?,
     }
-    Ok(())
+    // A degenerate registration is written (marked so) and said once, with exit code 1.
+    match &reg.degeneracy {
+        Some(d) => Err(super::output::PartialFailure(format!(
+            "no confident transform: {d} (the output is marked degenerate)"
+        ))
+        .into()),
+        None => Ok(()),
+    }
 }
 
 fn write_table(w: &mut dyn Write, r: &Registration, na: usize, nb: usize) -> std::io::Result<()> {
     match &r.degeneracy {
-        Some(d) => writeln!(w, "{d}")?,
+        Some(_) => writeln!(
+            w,
+            "a_from_b ({na} and {nb} trunks; degenerate, not confident):"
+        )?,
         None => writeln!(w, "a_from_b ({na} and {nb} trunks):")?,
     }
     let m = r.matrix_row_major();
