@@ -267,7 +267,7 @@ fn detail_scan(source: &str, s: &trunkline::io::landmarks::ScanRecord) {
         return;
     }
     output::detail!(
-        "trunkline: {source} (scan {}): {} points, {} rows; {} segments ({} kept), {} sections ({} kept), circles {} valid / {} invalid, {} clusters, {} trunks; segment+assemble {:.1} ms, circle+axis {:.1} ms, cross lines {:.1} ms, cluster+integrate {:.1} ms, total {:.1} ms",
+        "trunkline: {source} (scan {}): {} points, {} rows; {} segments ({} kept), {} sections ({} kept), circles {} valid / {} invalid, {} clusters, {} trunks; segment+assemble {:.1} ms, circle+axis {:.1} ms, cross lines {:.1} ms, cluster+integrate {:.1} ms, ground+DBH {:.1} ms, total {:.1} ms",
         s.index,
         s.points,
         s.rows,
@@ -283,6 +283,7 @@ fn detail_scan(source: &str, s: &trunkline::io::landmarks::ScanRecord) {
         t.circle_axis_s * 1e3,
         t.cross_s * 1e3,
         t.cluster_integrate_s * 1e3,
+        t.dbh_s * 1e3,
         s.elapsed_s * 1e3
     );
 }
