@@ -437,7 +437,9 @@ fn standard_input_gives_the_json_of_the_file() {
         .stdin(std::fs::File::open("scans/sloped.laz").unwrap())
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    // Two different scenes: a degenerate result, exit 1 both ways, the same record.
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(o.status.code(), file.status.code());
     assert_eq!(o.stdout, file.stdout);
 }
 
