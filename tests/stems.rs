@@ -318,25 +318,12 @@ fn a_plot_in_utm_coordinates_gives_the_same_stems() {
 
 /// A merged submap with its ground cut away (every point less than 0.5 m above the
 /// terrain removed, as some inventory exports do): the stems are still found, none
-/// claims to stand on seen ground, and the output says why their DBH is doubtful. The
-/// plot has no shrubs, saplings, stones or low foliage: their lowest points, left by the
-/// cut, would read as ground, and no model of the cloud alone tells them from it.
+/// claims to stand on seen ground (the shrubs, stones and cut stem bases left at the cut
+/// do not make a ring of ground round a stem), and the output says why their DBH is
+/// doubtful.
 #[test]
 fn a_plot_without_ground_says_its_stems_stand_on_no_measured_ground() {
-    use trunkline::sim::{generate_scene_with, SceneKind, SceneParams};
-    let p = SceneParams {
-        tree_density_per_100m2: 6.0,
-        max_tree_distance_m: 9.0,
-        clear_radius_m: 0.5,
-        ground_slope_rad: 25f64.to_radians(),
-        shrub_density_per_100m2: 0.0,
-        occluders: 0,
-        sapling_density_per_100m2: 0.0,
-        stone_density_per_100m2: 0.0,
-        low_foliage_fraction: 0.0,
-        ..SceneParams::for_kind(SceneKind::Sloped)
-    };
-    let scene = generate_scene_with(&p, 2).unwrap();
+    let scene = plot(2);
     let cloud: Vec<[f64; 3]> = submap(&scene, 4)
         .into_iter()
         .filter(|p| p[2] - scene.ground.height_at(p[0], p[1]) >= 0.5)
