@@ -34,8 +34,8 @@ pub struct GroundRing {
 
 impl GroundRing {
     /// Multi-view clouds see the ring from all sides, densely: a quarter of its cells with
-    /// 3 ground points each. (A simulated plot with its ground cut away keeps at most 14 %:
-    /// a neighbour's cut base, a branch.)
+    /// 3 ground points each. (A simulated plot without shrubs, its ground cut away, kept
+    /// at most 14 % so: a neighbour's cut base, a branch.)
     pub const MULTI_VIEW: GroundRing = GroundRing {
         width_m: 1.0,
         min_points: 3,
