@@ -73,7 +73,52 @@ impl Hasher for KeyHasher {
 /// A map keyed by small integer pairs, with [`KeyHasher`].
 pub(crate) type IntMap<V> = HashMap<(i32, i32), V, BuildHasherDefault<KeyHasher>>;
 
-type CellIndex = IntMap<u32>;
+/// Grid cells keyed by their (ix, iy), stored in order of first arrival, with the last
+/// cell used remembered (consecutive points of a scan mostly share a cell, so most
+/// points cost no hash look-up). Serves the band collector and the row pipeline's
+/// ground collector ([`crate::trunk::ground`]).
+#[derive(Debug, Clone)]
+pub(crate) struct CellSlots<C> {
+    index: IntMap<u32>,
+    /// The cells, in order of first arrival.
+    pub(crate) cells: Vec<C>,
+    last: Option<((i32, i32), u32)>,
+}
+
+impl<C> Default for CellSlots<C> {
+    fn default() -> Self {
+        CellSlots {
+            index: IntMap::default(),
+            cells: Vec::new(),
+            last: None,
+        }
+    }
+}
+
+impl<C> CellSlots<C> {
+    /// The cell of `key`, made by `make` when `key` is new.
+    #[inline]
+    pub(crate) fn get_or_insert(&mut self, key: (i32, i32), make: impl FnOnce() -> C) -> &mut C {
+        let slot = match self.last {
+            Some((k, s)) if k == key => s,
+            _ => {
+                let next = self.cells.len() as u32;
+                let s = *self.index.entry(key).or_insert(next);
+                if s == next {
+                    self.cells.push(make());
+                }
+                self.last = Some((key, s));
+                s
+            }
+        };
+        &mut self.cells[slot as usize]
+    }
+
+    /// The cell of `key`, if it has one.
+    pub(crate) fn get(&self, key: (i32, i32)) -> Option<&C> {
+        self.index.get(&key).map(|&s| &self.cells[s as usize])
+    }
+}
 
 /// How the collector stores coordinates: coordinate k of a point is `(scale_m[k] · n +
 /// offset_m[k]) − shift_m[k]` for an i32 `n` (LAS: the header's scale and offset, and the
@@ -156,9 +201,7 @@ pub struct BandCollector {
     keep: i64,
     anchor_m: [f64; 3],
     quantum: Quantum,
-    index: CellIndex,
-    cells: Vec<Cell>,
-    last: Option<((i32, i32), u32)>,
+    slots: CellSlots<Cell>,
     lo: [f64; 2],
     hi: [f64; 2],
     seen: u64,
@@ -189,9 +232,7 @@ impl BandCollector {
                 .min(1e15) as i64,
             anchor_m,
             quantum,
-            index: CellIndex::default(),
-            cells: Vec::new(),
-            last: None,
+            slots: CellSlots::default(),
             lo: [f64::INFINITY; 2],
             hi: [f64::NEG_INFINITY; 2],
             seen: 0,
@@ -212,27 +253,15 @@ impl BandCollector {
         let fy = ((q[1] - self.anchor_m[1]) / self.cell_m).floor();
         // Cells beyond ±2³¹ (clouds over 10⁹ cells across) share the edge cells.
         let key = (fx.clamp(-2e9, 2e9) as i32, fy.clamp(-2e9, 2e9) as i32);
-        let slot = match self.last {
-            Some((k, s)) if k == key => s,
-            _ => {
-                let next = self.cells.len() as u32;
-                let s = *self.index.entry(key).or_insert(next);
-                if s == next {
-                    self.cells.push(Cell {
-                        ix: key.0,
-                        iy: key.1,
-                        lowest: i64::MAX,
-                        next_filter: 16,
-                        points: Vec::new(),
-                    });
-                }
-                self.last = Some((key, s));
-                s
-            }
-        };
         let n = [0, 1, 2].map(|k| self.quantum.encode(k, q[k]));
         let keep = self.keep;
-        let cell = &mut self.cells[slot as usize];
+        let cell = self.slots.get_or_insert(key, || Cell {
+            ix: key.0,
+            iy: key.1,
+            lowest: i64::MAX,
+            next_filter: 16,
+            points: Vec::new(),
+        });
         cell.lowest = cell.lowest.min(i64::from(n[2]));
         if i64::from(n[2]) < cell.lowest + keep {
             cell.points.push(Kept { q: n, seq });
@@ -256,23 +285,24 @@ impl BandCollector {
 
     /// Points held now (some may go at the next filtering).
     pub fn held(&self) -> u64 {
-        self.cells.iter().map(|c| c.points.len() as u64).sum()
+        self.slots.cells.iter().map(|c| c.points.len() as u64).sum()
     }
 
     /// The kept cloud: every cell filtered by its lowest point, in row order.
-    pub fn finish(mut self) -> BandCloud {
+    pub fn finish(self) -> BandCloud {
         let keep = self.keep;
-        for c in &mut self.cells {
+        let mut cells = self.slots.cells;
+        for c in &mut cells {
             c.filter(keep);
             c.points.shrink_to_fit();
         }
-        self.cells.sort_by_key(|c| (c.iy, c.ix));
-        let kept = self.cells.iter().map(|c| c.points.len() as u64).sum();
+        cells.sort_by_key(|c| (c.iy, c.ix));
+        let kept = cells.iter().map(|c| c.points.len() as u64).sum();
         BandCloud {
             cell_m: self.cell_m,
             anchor_m: self.anchor_m,
             quantum: self.quantum,
-            cells: self.cells,
+            cells,
             extent_m: [self.lo[0], self.lo[1], self.hi[0], self.hi[1]],
             seen: self.seen,
             kept,

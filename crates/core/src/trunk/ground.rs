@@ -15,7 +15,7 @@
 
 use crate::geometry::Vec3;
 use crate::scan::Row;
-use crate::stems::band::IntMap;
+use crate::stems::band::CellSlots;
 use crate::stems::ground::PLANE_BAND_M;
 use crate::stems::{build_dtm_from, Dtm, StemParams};
 
@@ -47,9 +47,7 @@ pub struct GroundCollector {
     cell_m: f64,
     inv_cell: f32,
     keep_m: f32,
-    index: IntMap<u32>,
-    cells: Vec<GroundCell>,
-    last: Option<((i32, i32), u32)>,
+    slots: CellSlots<GroundCell>,
 }
 
 impl GroundCollector {
@@ -61,9 +59,7 @@ impl GroundCollector {
             cell_m: p.ground_cell_m,
             inv_cell: (1.0 / p.ground_cell_m) as f32,
             keep_m: keep as f32 + ROUNDING_M,
-            index: IntMap::default(),
-            cells: Vec::new(),
-            last: None,
+            slots: CellSlots::default(),
         }
     }
 
@@ -78,24 +74,12 @@ impl GroundCollector {
     #[inline]
     pub fn push(&mut self, x: f32, y: f32, z: f32) {
         let key = self.key(x, y);
-        let slot = match self.last {
-            Some((k, s)) if k == key => s,
-            _ => {
-                let next = self.cells.len() as u32;
-                let s = *self.index.entry(key).or_insert(next);
-                if s == next {
-                    self.cells.push(GroundCell {
-                        lowest_m: f32::INFINITY,
-                        next_filter: 16,
-                        points: Vec::new(),
-                    });
-                }
-                self.last = Some((key, s));
-                s
-            }
-        };
         let keep_m = self.keep_m;
-        let cell = &mut self.cells[slot as usize];
+        let cell = self.slots.get_or_insert(key, || GroundCell {
+            lowest_m: f32::INFINITY,
+            next_filter: 16,
+            points: Vec::new(),
+        });
         if z < cell.lowest_m + keep_m {
             cell.lowest_m = cell.lowest_m.min(z);
             cell.points.push([x, y, z]);
@@ -114,7 +98,7 @@ impl GroundCollector {
 
     /// Points held (some may go at the next filtering).
     pub fn held(&self) -> usize {
-        self.cells.iter().map(|c| c.points.len()).sum()
+        self.slots.cells.iter().map(|c| c.points.len()).sum()
     }
 
     /// The ground model of the square of half-side `half_m` around `centre_m` (x, y), on
@@ -133,8 +117,7 @@ impl GroundCollector {
         let mut points: Vec<[f64; 3]> = Vec::new();
         for iy in y0..=y1 {
             for ix in x0..=x1 {
-                if let Some(&s) = self.index.get(&(ix, iy)) {
-                    let c = &self.cells[s as usize];
+                if let Some(c) = self.slots.get((ix, iy)) {
                     let top = c.lowest_m + self.keep_m;
                     points.extend(
                         c.points
