@@ -60,8 +60,8 @@ pub fn ground_at_stem(dtm: &Dtm, foot_m: &Vec3, radius_m: f64) -> f64 {
 pub struct BreastCircle {
     /// Diameter, metres.
     pub diameter_m: f64,
-    /// Arc covered by the inliers, degrees (0–360).
-    pub arc_coverage_deg: f64,
+    /// Arc covered by the inliers, radians (0–2π).
+    pub arc_coverage_rad: f64,
     /// Inlier points.
     pub points: u32,
     /// RMS residual of the inliers, metres.
@@ -99,18 +99,19 @@ pub fn fit_breast_circle(
         seed: 0xdb4,
     };
     let rc = fit_circle_robust(&xy, &opts)?;
-    (rc.fit.center_m.norm() < max_offset_m).then(|| {
-        (
-            BreastCircle {
-                diameter_m: 2.0 * rc.fit.radius_m,
-                arc_coverage_deg: rc.arc_coverage_rad.to_degrees(),
-                points: rc.inliers.len() as u32,
-                residual_m: rc.fit.rms_m,
-                offset_m: rc.fit.center_m,
-            },
-            rc.inliers,
-        )
-    })
+    // A centre off the axis, or not a number: an arc of something else.
+    let near_axis = rc.fit.center_m.norm() < max_offset_m;
+    if !near_axis {
+        return None;
+    }
+    let circle = BreastCircle {
+        diameter_m: 2.0 * rc.fit.radius_m,
+        arc_coverage_rad: rc.arc_coverage_rad,
+        points: rc.inliers.len() as u32,
+        residual_m: rc.fit.rms_m,
+        offset_m: rc.fit.center_m,
+    };
+    Some((circle, rc.inliers))
 }
 
 /// Measures the DBH of `stem`.
@@ -154,7 +155,7 @@ pub fn measure_dbh(stem: &Stem, circles: &[SliceCircle], dtm: &Dtm, p: &StemPara
     match fit_breast_circle(axis, &position_m, points, r, p) {
         Some((c, _)) => Dbh {
             diameter_m: c.diameter_m,
-            arc_coverage_deg: c.arc_coverage_deg,
+            arc_coverage_deg: c.arc_coverage_rad.to_degrees(),
             circles: band.len() as u32,
             points: c.points,
             residual_m: c.residual_m,

@@ -173,6 +173,18 @@ fn positive(name: &str, v: f64) -> Result<()> {
 }
 
 impl StemParams {
+    /// Whether a robust circle with `inliers` of `of` points, `arc_rad` of arc covered
+    /// and an RMS residual of `rms_m` is accepted as a stem circle: at least
+    /// `min_circle_points` inliers and `min_inlier_share` of the points, at least
+    /// `min_arc_coverage_rad`, at most `max_circle_rms_m` (slice circles and the row
+    /// pipeline's breast-height circles alike).
+    pub fn accepts_circle(&self, inliers: usize, of: usize, arc_rad: f64, rms_m: f64) -> bool {
+        inliers >= self.min_circle_points as usize
+            && inliers as f64 >= self.min_inlier_share * of as f64
+            && arc_rad >= self.min_arc_coverage_rad
+            && rms_m <= self.max_circle_rms_m
+    }
+
     /// Checks every value's range; errors name the field (`stems.<field>`).
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [

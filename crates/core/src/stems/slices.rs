@@ -170,11 +170,7 @@ fn fit_slice(
         let Some(rc) = fit_circle_robust(&xy, &opts) else {
             continue;
         };
-        if rc.inliers.len() < p.min_circle_points as usize
-            || (rc.inliers.len() as f64) < p.min_inlier_share * m.len() as f64
-            || rc.arc_coverage_rad < p.min_arc_coverage_rad
-            || rc.fit.rms_m > p.max_circle_rms_m
-        {
+        if !p.accepts_circle(rc.inliers.len(), m.len(), rc.arc_coverage_rad, rc.fit.rms_m) {
             continue;
         }
         let inl: Vec<u32> = rc.inliers.iter().map(|&k| m[k]).collect();

@@ -18,8 +18,9 @@
 //! A trunk gets no DBH (`None`, not a diameter from elsewhere) when no ground was kept
 //! near it, when its points do not reach breast height, or when the circle there fails
 //! (occluded at breast height, seen over too short an arc); `ground_seen` says whether
-//! the ground was measured within 1 m of the foot or interpolated from farther cells of
-//! the patch.
+//! ground was measured in a ring round the foot ([`crate::stems::Dtm::seen_around`],
+//! [`crate::stems::ground::GroundRing::SINGLE_VIEW`]) or interpolated from farther
+//! cells of the patch.
 
 use super::axis::SectionFit;
 use super::ground::GroundCollector;
@@ -117,13 +118,14 @@ pub fn measure_trunk_dbh(
         })
         .collect();
     let (circle, _) = fit_breast_circle(&axis, &position_m, band.iter().copied(), r, p)?;
-    // The stem pipeline's acceptance of a slice circle.
-    if circle.points < p.min_circle_points
-        || (circle.points as f64) < p.min_inlier_share * band.len() as f64
-        || circle.arc_coverage_deg < p.min_arc_coverage_rad.to_degrees()
-        || circle.residual_m > p.max_circle_rms_m
-        || (circle.diameter_m - 2.0 * r).abs() > MAX_DEPARTURE * 2.0 * r
-    {
+    // The stem pipeline's acceptance of a slice circle, and the trunk's own diameter.
+    let accepted = p.accepts_circle(
+        circle.points as usize,
+        band.len(),
+        circle.arc_coverage_rad,
+        circle.residual_m,
+    );
+    if !accepted || (circle.diameter_m - 2.0 * r).abs() > MAX_DEPARTURE * 2.0 * r {
         return None;
     }
     let circles = sections
@@ -143,7 +145,7 @@ pub fn measure_trunk_dbh(
             trunk.bottom_m.z,
             &crate::stems::ground::GroundRing::SINGLE_VIEW,
         ),
-        arc_coverage_deg: circle.arc_coverage_deg,
+        arc_coverage_deg: circle.arc_coverage_rad.to_degrees(),
         circles,
         points: circle.points,
         residual_m: circle.residual_m,
