@@ -203,6 +203,15 @@ impl Default for MapSlice {
 }
 
 impl MapSlice {
+    /// [`PLOT_MAP_HALF_M`] either side of `breast_height_m`, above the ground.
+    pub fn around_breast_height(breast_height_m: f64) -> Self {
+        MapSlice {
+            min_m: breast_height_m - PLOT_MAP_HALF_M,
+            max_m: breast_height_m + PLOT_MAP_HALF_M,
+            above_ground: true,
+        }
+    }
+
     /// The slice in words (`between 0.8 m and 1.8 m above the ground`).
     pub fn describe(&self) -> String {
         format!(
@@ -295,30 +304,39 @@ pub fn map_of_scan(scan: &Scan, stems: &StemParams) -> MapSample {
         .ok()
         .filter(|d| 10 * d.measured.iter().filter(|m| **m).count() >= d.measured.len());
     let slice = match dtm {
-        Some(_) => MapSlice {
-            min_m: stems.breast_height_m - PLOT_MAP_HALF_M,
-            max_m: stems.breast_height_m + PLOT_MAP_HALF_M,
-            above_ground: true,
-        },
+        Some(_) => MapSlice::around_breast_height(stems.breast_height_m),
         None => MapSlice::default(),
     };
     let height = |q: &[f64; 3]| {
         dtm.as_ref()
             .map_or(q[2], |d| q[2] - d.height_at(q[0], q[1]))
     };
-    let keep = |q: &&[f64; 3]| (slice.min_m..=slice.max_m).contains(&height(q));
-    let n = pts.iter().filter(keep).count();
+    slice_map(|| pts.iter().copied(), height, slice, [0.0; 2])
+}
+
+/// The map of the points (`points()` walks them, twice) whose `height` lies in `slice`:
+/// at most [`MAP_POINTS`] of them, evenly taken, in cm relative to `center_m`.
+pub(crate) fn slice_map<I>(
+    points: impl Fn() -> I,
+    height: impl Fn(&[f64; 3]) -> f64,
+    slice: MapSlice,
+    center_m: [f64; 2],
+) -> MapSample
+where
+    I: Iterator<Item = [f64; 3]>,
+{
+    let keep = |q: &[f64; 3]| (slice.min_m..=slice.max_m).contains(&height(q));
+    let n = points().filter(|q| keep(q)).count();
     let step = n.div_ceil(MAP_POINTS).max(1);
     let cm = |v: f64| (v * 100.0).round().clamp(i16::MIN as f64, i16::MAX as f64) as i16;
     MapSample {
-        xy_cm: pts
-            .iter()
-            .filter(keep)
+        xy_cm: points()
+            .filter(|q| keep(q))
             .step_by(step)
-            .map(|q| [cm(q[0]), cm(q[1])])
+            .map(|q| [cm(q[0] - center_m[0]), cm(q[1] - center_m[1])])
             .collect(),
         of: n as u64,
-        center_m: [0.0; 2],
+        center_m,
         slice,
     }
 }

@@ -3,8 +3,8 @@
 //! taken above the ground model (a stem map at breast height) rather than in a sensor
 //! frame the cloud does not have.
 
-use super::{MapSample, MapSlice, PointSample, ScanMeta, ScanSummary, ScanView, TrunkSummary};
-use super::{MAP_POINTS, SIDE_POINTS};
+use super::SIDE_POINTS;
+use super::{slice_map, MapSlice, PointSample, ScanMeta, ScanSummary, ScanView, TrunkSummary};
 use crate::io::multiview::BandRead;
 use trunkline_core::stems::StemRun;
 use trunkline_io::landmarks::TrunkRecord;
@@ -33,37 +33,19 @@ pub fn summarize_plot(
             truth: None,
         })
         .collect();
-    let slice = MapSlice {
-        min_m: breast_height_m - PLOT_MAP_HALF_M,
-        max_m: breast_height_m + PLOT_MAP_HALF_M,
-        above_ground: true,
-    };
-    let dtm = &run.dtm;
-    let in_slice = |q: &[f64; 3]| {
-        let h = q[2] - dtm.height_at(q[0], q[1]);
-        h >= slice.min_m && h <= slice.max_m
-    };
     let e = band.cloud.extent_m();
     let center_m = if e.iter().all(|v| v.is_finite()) {
         [(e[0] + e[2]) / 2.0, (e[1] + e[3]) / 2.0]
     } else {
         [0.0; 2]
     };
-    let n = band.cloud.points().filter(in_slice).count();
-    let step = n.div_ceil(MAP_POINTS).max(1);
-    let cm = |v: f64| (v * 100.0).round().clamp(i16::MIN as f64, i16::MAX as f64) as i16;
-    let map = MapSample {
-        xy_cm: band
-            .cloud
-            .points()
-            .filter(in_slice)
-            .step_by(step)
-            .map(|q| [cm(q[0] - center_m[0]), cm(q[1] - center_m[1])])
-            .collect(),
-        of: n as u64,
+    let dtm = &run.dtm;
+    let map = slice_map(
+        || band.cloud.points(),
+        |q| q[2] - dtm.height_at(q[0], q[1]),
+        MapSlice::around_breast_height(breast_height_m),
         center_m,
-        slice,
-    };
+    );
     let kept = band.cloud.kept() as usize;
     let side = PointSample {
         points: band
