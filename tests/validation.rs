@@ -177,8 +177,8 @@ fn organised_nodding_scans_of_the_independent_simulator() {
     assert!(ours.radius_rmse_m() <= 0.0065, "{}", ours.radius_rmse_m());
     assert!(ours.median_axis_deg() <= 0.1);
     assert!(mean_abs(&ours) <= 0.0015 && share(&ours) >= 0.92);
-    // DBH where the ground was seen, measured: 103 of 118 trees, RMSE 12.0 mm, bias
-    // -4.4 mm (paper mode, whose trunks are cruder: RMSE 22.8 mm).
+    // DBH where the ground was seen, measured: 102 of 118 trees, RMSE 12.5 mm, bias
+    // -4.6 mm (paper mode, whose trunks are cruder: 96 of 121, RMSE 14.6 mm).
     assert!(
         ours.dbh_errors_m.len() >= 100,
         "{} DBH",

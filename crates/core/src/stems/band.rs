@@ -99,6 +99,13 @@ impl<C> CellSlots<C> {
     /// The cell of `key`, made by `make` when `key` is new.
     #[inline]
     pub(crate) fn get_or_insert(&mut self, key: (i32, i32), make: impl FnOnce() -> C) -> &mut C {
+        let slot = self.slot_or_insert(key, make);
+        &mut self.cells[slot]
+    }
+
+    /// The index in `cells` of the cell of `key`, made by `make` when `key` is new.
+    #[inline]
+    pub(crate) fn slot_or_insert(&mut self, key: (i32, i32), make: impl FnOnce() -> C) -> usize {
         let slot = match self.last {
             Some((k, s)) if k == key => s,
             _ => {
@@ -111,12 +118,12 @@ impl<C> CellSlots<C> {
                 s
             }
         };
-        &mut self.cells[slot as usize]
+        slot as usize
     }
 
-    /// The cell of `key`, if it has one.
-    pub(crate) fn get(&self, key: (i32, i32)) -> Option<&C> {
-        self.index.get(&key).map(|&s| &self.cells[s as usize])
+    /// The index in `cells` of the cell of `key`, if it has one.
+    pub(crate) fn slot(&self, key: (i32, i32)) -> Option<usize> {
+        self.index.get(&key).map(|&s| s as usize)
     }
 }
 

@@ -210,32 +210,88 @@ fn fill_gaps(z: &mut [f64], nx: usize, ny: usize) {
     }
 }
 
-/// Square-window minimum (`max = false`) or maximum of half-width `k` cells, separable.
-fn window_extreme(z: &[f64], nx: usize, ny: usize, k: usize, max: bool) -> Vec<f64> {
+/// Square-window minimum (`max = false`) or maximum of half-width `k` cells, the window
+/// clipped at the grid's edges: separable, each pass by van Herk's and Gil & Werman's
+/// running extremes over blocks of the window's width (three comparisons a cell, whatever
+/// the window). NaN cells count only where a window holds nothing else.
+fn window_extreme(z: &[f64], nx: usize, k: usize, max: bool) -> Vec<f64> {
     let pick = |a: f64, b: f64| if max { a.max(b) } else { a.min(b) };
+    let mut s = Scratch::default();
     let mut rows = vec![0.0; z.len()];
-    for iy in 0..ny {
-        for ix in 0..nx {
-            let (lo, hi) = (ix.saturating_sub(k), (ix + k).min(nx - 1));
-            let row = &z[iy * nx..(iy + 1) * nx];
-            rows[iy * nx + ix] = row[lo..=hi]
-                .iter()
-                .copied()
-                .reduce(pick)
-                .unwrap_or(f64::NAN);
-        }
+    for (src, dst) in z.chunks_exact(nx).zip(rows.chunks_exact_mut(nx)) {
+        running_extreme(src, dst, 1, k, pick, &mut s);
     }
+    // Along Y, each row of the grid a lane of the same running extremes.
     let mut out = vec![0.0; z.len()];
-    for iy in 0..ny {
-        let (lo, hi) = (iy.saturating_sub(k), (iy + k).min(ny - 1));
-        for ix in 0..nx {
-            out[iy * nx + ix] = (lo..=hi)
-                .map(|jy| rows[jy * nx + ix])
-                .reduce(pick)
-                .unwrap_or(f64::NAN);
+    running_extreme(&rows, &mut out, nx, k, pick, &mut s);
+    out
+}
+
+/// Buffers of [`running_extreme`], kept between its calls.
+#[derive(Default)]
+struct Scratch {
+    forward: Vec<f64>,
+    backward: Vec<f64>,
+}
+
+/// For `values` of n = len / `lanes` steps of `lanes` independent lanes (step i of lane l
+/// at i·lanes + l): `out` at step i = `pick` over steps i−k ..= i+k (clipped to 0..n).
+/// The steps are padded with NaN (which `f64::min`/`max` skip) to whole blocks of
+/// w = 2k+1 steps; g is the running extreme of each block forwards, h backwards, and
+/// out[i] = pick(h[i], g[i+w−1]) in padded steps.
+fn running_extreme(
+    values: &[f64],
+    out: &mut [f64],
+    lanes: usize,
+    k: usize,
+    pick: impl Fn(f64, f64) -> f64,
+    s: &mut Scratch,
+) {
+    let n = values.len() / lanes;
+    if n == 0 {
+        return;
+    }
+    if k + 1 >= n {
+        // Every window holds every step.
+        for l in 0..lanes {
+            let e = (0..n).map(|i| values[i * lanes + l]).fold(f64::NAN, &pick);
+            for i in 0..n {
+                out[i * lanes + l] = e;
+            }
+        }
+        return;
+    }
+    let w = 2 * k + 1;
+    let steps = (n + 2 * k).div_ceil(w) * w;
+    let (f, b) = (&mut s.forward, &mut s.backward);
+    f.clear();
+    f.resize(steps * lanes, f64::NAN);
+    f[k * lanes..(k + n) * lanes].copy_from_slice(values);
+    b.clear();
+    b.extend_from_slice(f);
+    for block in (0..steps).step_by(w) {
+        for i in block + 1..block + w {
+            let (done, next) = f.split_at_mut(i * lanes);
+            for (v, prev) in next[..lanes].iter_mut().zip(&done[(i - 1) * lanes..]) {
+                *v = pick(*prev, *v);
+            }
+        }
+        for i in (block..block + w - 1).rev() {
+            let (this, after) = b.split_at_mut((i + 1) * lanes);
+            for (v, next) in this[i * lanes..].iter_mut().zip(&after[..lanes]) {
+                *v = pick(*next, *v);
+            }
         }
     }
-    out
+    for i in 0..n {
+        let (h, g) = (
+            &b[i * lanes..(i + 1) * lanes],
+            &f[(i + w - 1) * lanes..(i + w) * lanes],
+        );
+        for ((o, &h), &g) in out[i * lanes..(i + 1) * lanes].iter_mut().zip(h).zip(g) {
+            *o = pick(h, g);
+        }
+    }
 }
 
 /// Builds the DTM of `points` (metres, any frame with Z up).
@@ -291,9 +347,13 @@ where
         measured: vec![false; nx * ny],
         ground_points: vec![0; nx * ny],
     };
-    let cell_index = |q: &[f64; 3]| -> usize {
+    let cell_xy = |q: &[f64; 3]| -> (usize, usize) {
         let ix = (((q[0] - lo[0]) / cell) as usize).min(nx - 1);
         let iy = (((q[1] - lo[1]) / cell) as usize).min(ny - 1);
+        (ix, iy)
+    };
+    let cell_index = |q: &[f64; 3]| -> usize {
+        let (ix, iy) = cell_xy(q);
         iy * nx + ix
     };
     let mut min_z = vec![f64::NAN; nx * ny];
@@ -313,7 +373,7 @@ where
     let (mut k, mut prev_w) = (1usize, 1usize);
     while ((2 * k + 1) as f64) * cell <= p.ground_max_window_m.max(3.0 * cell) {
         let w = 2 * k + 1;
-        let opened = window_extreme(&window_extreme(&surface, nx, ny, k, false), nx, ny, k, true);
+        let opened = window_extreme(&window_extreme(&surface, nx, k, false), nx, k, true);
         let dh = if w <= 3 {
             p.ground_initial_dh_m
         } else {
@@ -355,8 +415,8 @@ where
         }
     }
     let local = |q: &[f64; 3]| -> (usize, f64, f64) {
-        let i = cell_index(q);
-        let (ix, iy) = (i % nx, i / nx);
+        let (ix, iy) = cell_xy(q);
+        let i = iy * nx + ix;
         (
             i,
             q[0] - (dtm.x0_m + ix as f64 * cell),
@@ -559,6 +619,53 @@ mod tests {
         }
         let dtm = build_dtm(&pts, &StemParams::default()).unwrap();
         assert!(dtm.seen_around(2.0, 2.0, 0.2, 0.5, &GroundRing::MULTI_VIEW));
+    }
+
+    #[test]
+    fn window_extremes_match_brute_force() {
+        let brute = |z: &[f64], nx: usize, ny: usize, k: usize, max: bool| -> Vec<f64> {
+            let mut out = vec![f64::NAN; nx * ny];
+            for iy in 0..ny {
+                for ix in 0..nx {
+                    let mut best = f64::NAN;
+                    for jy in iy.saturating_sub(k)..=(iy + k).min(ny - 1) {
+                        for jx in ix.saturating_sub(k)..=(ix + k).min(nx - 1) {
+                            let v = z[jy * nx + jx];
+                            best = if max { best.max(v) } else { best.min(v) };
+                        }
+                    }
+                    out[iy * nx + ix] = best;
+                }
+            }
+            out
+        };
+        let mut seed = 7u64;
+        for (nx, ny) in [(1, 1), (1, 9), (7, 3), (17, 17), (40, 23)] {
+            let z: Vec<f64> = (0..nx * ny)
+                .map(|_| {
+                    seed = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    let v = (seed >> 33) as f64 / (1u64 << 31) as f64;
+                    if v < 0.1 {
+                        f64::NAN
+                    } else {
+                        v
+                    }
+                })
+                .collect();
+            for k in [0, 1, 2, 4, 8, 16, 40] {
+                for max in [false, true] {
+                    let (got, want) = (window_extreme(&z, nx, k, max), brute(&z, nx, ny, k, max));
+                    for (a, b) in got.iter().zip(&want) {
+                        assert!(
+                            a == b || (a.is_nan() && b.is_nan()),
+                            "{nx}×{ny} k {k}: {a} {b}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]

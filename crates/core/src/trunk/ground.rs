@@ -8,8 +8,13 @@
 //! above the lowest once levelled by the local gradient, which is bounded by the slope
 //! parameter s = tan(`ground_max_slope_rad`): less than `PLANE_BAND_M + 2·s·c` above the
 //! lowest point, c = `ground_cell_m`. The collector keeps those points of every cell of
-//! the model's grid (cells counted from the scan origin), so a patch's model is the one
-//! [`crate::stems::build_dtm_from`] gives with every point of the scan in the patch.
+//! the model's grid (cells counted from the scan origin). A cell near the scanner gets
+//! thousands of ground returns, and its plane needs a few dozen: once a cell holds
+//! `CELL_CAP` candidates it keeps every other one (and its lowest point), and from then
+//! on every 2nd, 4th … candidate that arrives. A patch's model is then the one
+//! [`crate::stems::build_dtm_from`] gives with every point of the scan in the patch
+//! where the cells are sparse, and its plane through an even sample of them where they
+//! are dense (the lowest point, which the morphological filter uses, is always kept).
 //! Per point the work is one cell look-up (the last cell is remembered: consecutive
 //! returns of a row mostly share a cell) and a comparison.
 
@@ -23,31 +28,93 @@ use crate::stems::{build_dtm_from, Dtm, StemParams};
 /// metres.
 const ROUNDING_M: f32 = 0.01;
 
-/// The kept points of one ground cell.
+/// Candidates a cell holds before it thins them (a plane through 16–32 points of a
+/// 0.5 m cell: its height to a tenth of the range noise).
+const CELL_CAP: usize = 32;
+
+/// The state of one ground cell; its points are the collector's block of the same index.
 #[derive(Debug, Clone)]
 struct GroundCell {
     /// Lowest z so far, metres.
     lowest_m: f32,
-    /// Length at which the list is filtered next.
-    next_filter: usize,
-    points: Vec<[f32; 3]>,
+    /// Candidates seen (points below the lowest plus the allowance when they arrived).
+    seen: u32,
+    /// log2 of the share of candidates kept: every 2^`thin`-th.
+    thin: u32,
+    /// Points held: the first `len` of the cell's block.
+    len: u32,
 }
 
+/// The points of one ground cell (in one array for all cells, so a cell costs no
+/// allocation of its own).
+type Block = [[f32; 3]; CELL_CAP];
+
 impl GroundCell {
-    fn filter(&mut self, keep_m: f32) {
-        let top = self.lowest_m + keep_m;
-        self.points.retain(|q| q[2] < top);
-        self.next_filter = (2 * self.points.len()).max(16);
+    /// Takes a candidate `q` (z below the lowest plus the allowance `keep_m`).
+    #[inline]
+    fn take(&mut self, block: &mut Block, q: [f32; 3], keep_m: f32) {
+        let lowest = q[2] < self.lowest_m;
+        let kept = lowest || self.seen & ((1u32 << self.thin) - 1) == 0;
+        self.seen = self.seen.wrapping_add(1);
+        if kept {
+            self.lowest_m = self.lowest_m.min(q[2]);
+            block[self.len as usize] = q;
+            self.len += 1;
+            if self.len as usize >= CELL_CAP {
+                self.filter(block, keep_m);
+            }
+        }
     }
+
+    /// Drops the points no longer within `keep_m` of the lowest, and when the cell is
+    /// still full, every other point but the lowest (the later candidates are thinned
+    /// alike).
+    fn filter(&mut self, block: &mut Block, keep_m: f32) {
+        let top = self.lowest_m + keep_m;
+        self.retain(block, |q, _| q[2] < top);
+        if self.len as usize >= CELL_CAP / 2 {
+            let lowest = self.lowest_m;
+            let first_lowest = block[..self.len as usize]
+                .iter()
+                .position(|q| q[2] == lowest)
+                .unwrap_or(0);
+            self.retain(block, |_, k| k % 2 == 0 || k == first_lowest);
+            self.thin = (self.thin + 1).min(24);
+        }
+    }
+
+    /// Keeps, in order, the held points for which `keep(point, its rank)` holds.
+    fn retain(&mut self, block: &mut Block, keep: impl Fn(&[f32; 3], usize) -> bool) {
+        let mut n = 0;
+        for k in 0..self.len as usize {
+            let q = block[k];
+            if keep(&q, k) {
+                block[n] = q;
+                n += 1;
+            }
+        }
+        self.len = n as u32;
+    }
+}
+
+/// ⌊v⌋ for finite |v| < 2³¹ without a library call.
+#[inline]
+fn floor_i32(v: f32) -> i32 {
+    let i = v as i32;
+    i - (v < i as f32) as i32
 }
 
 /// Ground candidates of a scan (see the module notes).
 #[derive(Debug, Clone)]
 pub struct GroundCollector {
-    cell_m: f64,
+    cell_m: f32,
     inv_cell: f32,
     keep_m: f32,
     slots: CellSlots<GroundCell>,
+    /// The points of each cell of `slots`, by its index.
+    blocks: Vec<Block>,
+    /// The last cell used: its index, and its bounds x₀, x₁, y₀, y₁ (metres).
+    last: Option<(usize, [f32; 4])>,
 }
 
 impl GroundCollector {
@@ -56,36 +123,59 @@ impl GroundCollector {
     pub fn new(p: &StemParams) -> Self {
         let keep = PLANE_BAND_M + 2.0 * p.ground_max_slope_rad.tan() * p.ground_cell_m;
         GroundCollector {
-            cell_m: p.ground_cell_m,
+            cell_m: p.ground_cell_m as f32,
             inv_cell: (1.0 / p.ground_cell_m) as f32,
             keep_m: keep as f32 + ROUNDING_M,
             slots: CellSlots::default(),
+            blocks: Vec::new(),
+            last: None,
         }
     }
 
     /// Cell key of (x, y); cells beyond ±2³¹ share the edge cells.
     #[inline]
     fn key(&self, x: f32, y: f32) -> (i32, i32) {
-        let f = |v: f32| (v * self.inv_cell).floor().clamp(-2e9, 2e9) as i32;
+        let f = |v: f32| floor_i32((v * self.inv_cell).clamp(-2e9, 2e9));
         (f(x), f(y))
+    }
+
+    /// Index of the cell of (x, y), made when new.
+    #[inline]
+    fn slot(&mut self, x: f32, y: f32) -> usize {
+        if let Some((s, [x0, x1, y0, y1])) = self.last {
+            if x >= x0 && x < x1 && y >= y0 && y < y1 {
+                return s;
+            }
+        }
+        let key = self.key(x, y);
+        let s = self.slots.slot_or_insert(key, || GroundCell {
+            lowest_m: f32::INFINITY,
+            seen: 0,
+            thin: 0,
+            len: 0,
+        });
+        if s == self.blocks.len() {
+            self.blocks.push([[0.0; 3]; CELL_CAP]);
+        }
+        // The cell's bounds, shrunk by more than the rounding of the key's product, so
+        // that a point inside them has this key.
+        let bounds = |k: i32| {
+            let lo = k as f32 * self.cell_m;
+            let margin = 1e-5 + 1e-6 * lo.abs();
+            [lo + margin, lo + self.cell_m - margin]
+        };
+        let ([x0, x1], [y0, y1]) = (bounds(key.0), bounds(key.1));
+        self.last = Some((s, [x0, x1, y0, y1]));
+        s
     }
 
     /// Takes one point (metres, finite).
     #[inline]
     pub fn push(&mut self, x: f32, y: f32, z: f32) {
-        let key = self.key(x, y);
-        let keep_m = self.keep_m;
-        let cell = self.slots.get_or_insert(key, || GroundCell {
-            lowest_m: f32::INFINITY,
-            next_filter: 16,
-            points: Vec::new(),
-        });
-        if z < cell.lowest_m + keep_m {
-            cell.lowest_m = cell.lowest_m.min(z);
-            cell.points.push([x, y, z]);
-            if cell.points.len() >= cell.next_filter {
-                cell.filter(keep_m);
-            }
+        let s = self.slot(x, y);
+        let cell = &mut self.slots.cells[s];
+        if z < cell.lowest_m + self.keep_m {
+            cell.take(&mut self.blocks[s], [x, y, z], self.keep_m);
         }
     }
 
@@ -98,7 +188,7 @@ impl GroundCollector {
 
     /// Points held (some may go at the next filtering).
     pub fn held(&self) -> usize {
-        self.slots.cells.iter().map(|c| c.points.len()).sum()
+        self.slots.cells.iter().map(|c| c.len as usize).sum()
     }
 
     /// The ground model of the square of half-side `half_m` around `centre_m` (x, y), on
@@ -117,10 +207,11 @@ impl GroundCollector {
         let mut points: Vec<[f64; 3]> = Vec::new();
         for iy in y0..=y1 {
             for ix in x0..=x1 {
-                if let Some(c) = self.slots.get((ix, iy)) {
+                if let Some(s) = self.slots.slot((ix, iy)) {
+                    let c = &self.slots.cells[s];
                     let top = c.lowest_m + self.keep_m;
                     points.extend(
-                        c.points
+                        self.blocks[s][..c.len as usize]
                             .iter()
                             .filter(|q| q[2] < top)
                             .map(|q| [q[0] as f64, q[1] as f64, q[2] as f64])
@@ -132,7 +223,7 @@ impl GroundCollector {
         if points.is_empty() {
             return None;
         }
-        let c = self.cell_m;
+        let c = self.cell_m as f64;
         // The model's grid is the collector's: cells (x0, y0) … (x1, y1).
         let (nx, ny) = ((x1 - x0 + 1) as f64, (y1 - y0 + 1) as f64);
         let extent = [
@@ -149,44 +240,54 @@ impl GroundCollector {
 mod tests {
     use super::*;
 
-    /// A sloped plane of ground points with a trunk and a low box on it, in shuffled
-    /// order, pushed one by one: the patch model equals the one built from every point
-    /// in the patch.
-    #[test]
-    fn patch_model_equals_the_model_of_every_point() {
-        let p = StemParams::default();
-        let (gx, gy) = (0.35, -0.2);
+    const SLOPE: (f64, f64) = (0.35, -0.2);
+
+    /// A sloped plane of ground points `spacing_m` apart with ±1 cm of noise, a trunk of
+    /// `trunk_points` returns and a low box (points `box_spacing_m` apart) on it, in a
+    /// deterministic shuffle (lower points arriving late exercise the filtering).
+    fn scene(spacing_m: f64, trunk_points: usize, box_spacing_m: f64) -> Vec<[f32; 3]> {
+        let (gx, gy) = SLOPE;
         let mut pts: Vec<[f32; 3]> = Vec::new();
-        for i in 0..200 {
-            for j in 0..200 {
-                let (x, y) = (-5.0 + i as f64 * 0.05, -5.0 + j as f64 * 0.05);
-                let e = 0.01 * (((i * 31 + j * 17) % 7) as f64 - 3.0) / 3.0;
+        let mut seed = 11u64;
+        let n = (10.0 / spacing_m) as usize;
+        for i in 0..n {
+            for j in 0..n {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let e = 0.02 * ((seed >> 33) as f64 / (1u64 << 31) as f64 - 0.5);
+                let (x, y) = (-5.0 + i as f64 * spacing_m, -5.0 + j as f64 * spacing_m);
                 pts.push([x as f32, y as f32, (gx * x + gy * y + e) as f32]);
             }
         }
-        for k in 0..3000 {
+        for k in 0..trunk_points {
             let (a, z) = (k as f64 * 0.37, (k % 100) as f64 * 0.05);
             let (x, y) = (1.0 + 0.2 * a.cos(), 0.5 + 0.2 * a.sin());
             pts.push([x as f32, y as f32, (gx + gy * 0.5 + z) as f32]);
         }
-        for i in 0..10 {
-            for j in 0..10 {
-                let (x, y) = (-2.0 + i as f64 * 0.06, 2.0 + j as f64 * 0.06);
+        let m = (0.6 / box_spacing_m) as usize;
+        for i in 0..m {
+            for j in 0..m {
+                let (x, y) = (
+                    -2.0 + i as f64 * box_spacing_m,
+                    2.0 + j as f64 * box_spacing_m,
+                );
                 pts.push([x as f32, y as f32, (gx * x + gy * y + 0.5) as f32]);
             }
         }
-        // A deterministic shuffle: lower points arriving late exercise the filtering.
         let n = pts.len();
-        let order: Vec<usize> = (0..n).map(|i| (i * 7919) % n).collect();
+        (0..n).map(|i| pts[(i * 7919) % n]).collect()
+    }
+
+    /// The patch model of `pts` pushed one by one, and the model of every point in the
+    /// patch on the same grid.
+    fn patch_and_full_model(pts: &[[f32; 3]]) -> (Dtm, Dtm, GroundCollector) {
+        let p = StemParams::default();
         let mut c = GroundCollector::new(&p);
-        for &i in &order {
-            let q = pts[i];
+        for q in pts {
             c.push(q[0], q[1], q[2]);
         }
-        // The trunk's points more than 0.8 m above its cell's ground go.
-        assert!(c.held() <= n - 2400, "{} of {n}", c.held());
-        let centre = Vec3::new(0.9, 0.4, 0.0);
-        let half = 3.0;
+        let (centre, half) = (Vec3::new(0.9, 0.4, 0.0), 3.0);
         let got = c.dtm_near(&centre, half, &p, |_| false).unwrap();
         let (x0, y0) = ((0.9f64 - half) / 0.5, (0.4f64 - half) / 0.5);
         let (x0, y0) = (x0.floor() * 0.5, y0.floor() * 0.5);
@@ -209,25 +310,88 @@ mod tests {
             .collect();
         let want = build_dtm_from(|| all.iter().copied(), Some(extent), &p).unwrap();
         assert_eq!((got.nx, got.ny), (13, 13));
-        // The same cells and heights, up to the order of the points in the sums.
         assert_eq!(
             (got.x0_m, got.y0_m, &got.measured),
             (want.x0_m, want.y0_m, &want.measured)
         );
-        let worst = got
-            .z_m
+        (got, want, c)
+    }
+
+    fn worst_difference(a: &Dtm, b: &Dtm) -> f64 {
+        a.z_m
             .iter()
-            .zip(&want.z_m)
+            .zip(&b.z_m)
             .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(worst < 1e-12, "{worst}");
-        // And it is the plane (the trunk and the box are not ground).
+            .fold(0.0, f64::max)
+    }
+
+    /// The patch is the plane: the trunk and the box are not ground.
+    fn assert_plane(dtm: &Dtm, tolerance_m: f64) {
+        let (gx, gy) = SLOPE;
         for (x, y) in [(1.0, 0.5), (-1.8, 2.2), (0.0, 0.0), (2.5, -1.5)] {
-            let z = got.height_at(x, y);
-            assert!((z - (gx * x + gy * y)).abs() < 0.03, "({x}, {y}): {z}");
+            let z = dtm.height_at(x, y);
+            assert!(
+                (z - (gx * x + gy * y)).abs() < tolerance_m,
+                "({x}, {y}): {z}"
+            );
         }
+    }
+
+    /// Cells that never fill up keep every candidate: the patch model is the model of
+    /// every point in the patch, up to the order of the points in the sums.
+    #[test]
+    fn patch_model_of_sparse_cells_equals_the_model_of_every_point() {
+        let pts = scene(0.15, 100, 0.2);
+        let (got, want, c) = patch_and_full_model(&pts);
+        assert!(
+            c.slots.cells.iter().all(|cell| cell.thin == 0),
+            "no cell was thinned"
+        );
+        let worst = worst_difference(&got, &want);
+        assert!(worst < 1e-12, "{worst}");
+        assert_plane(&got, 0.03);
+        let p = StemParams::default();
         assert!(c
             .dtm_near(&Vec3::new(50.0, 50.0, 0.0), 1.0, &p, |_| false)
             .is_none());
+    }
+
+    /// Cells of 100 ground returns keep an even sample of 16–32 of them: the patch model
+    /// is that of every point to 1.3 mm RMS over the cells (±1 cm of noise), 7 mm at
+    /// worst in the trunk's cells, whose own low returns take slots from the ground's.
+    #[test]
+    fn patch_model_of_dense_cells_is_close_to_the_model_of_every_point() {
+        let pts = scene(0.05, 3000, 0.06);
+        let n = pts.len();
+        let (got, want, c) = patch_and_full_model(&pts);
+        assert!(c.held() <= 32 * c.slots.cells.len(), "{} of {n}", c.held());
+        assert!(c.slots.cells.iter().any(|cell| cell.thin >= 2));
+        let worst = worst_difference(&got, &want);
+        let rms = (got
+            .z_m
+            .iter()
+            .zip(&want.z_m)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            / got.z_m.len() as f64)
+            .sqrt();
+        assert!(worst < 0.008 && rms < 0.0015, "{worst} {rms}");
+        assert_plane(&got, 0.03);
+    }
+
+    /// Quantised coordinates put many returns at the same lowest height: a cell keeps
+    /// one of them as its lowest and thins the rest like any other.
+    #[test]
+    fn returns_at_one_height_fill_a_cell_without_overflowing_it() {
+        let p = StemParams::default();
+        let mut c = GroundCollector::new(&p);
+        for k in 0..1000 {
+            c.push(0.1 + 0.0003 * k as f32, 0.2, 1.25);
+        }
+        assert!((16..=32).contains(&c.held()), "{}", c.held());
+        let dtm = c
+            .dtm_near(&Vec3::new(0.2, 0.2, 0.0), 1.0, &p, |_| false)
+            .unwrap();
+        assert!((dtm.height_at(0.2, 0.2) - 1.25).abs() < 1e-6);
     }
 }
