@@ -1,10 +1,9 @@
-//! Stage 2 — horizontal slices above the ground, clustered in 2D (DBSCAN over a kiddo
-//! k-d tree), one robust circle per cluster ([`crate::geometry::fit_circle_robust`]),
+//! Stage 2 — horizontal slices above the ground, clustered in 2D (DBSCAN over a grid of
+//! cells of its radius), one robust circle per cluster ([`crate::geometry::fit_circle_robust`]),
 //! kept by its inliers, arc coverage and residual.
 
 use super::params::StemParams;
 use crate::geometry::{fit_circle_robust, RobustCircleOptions, Vec2};
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 /// A circle fitted in one slice.
@@ -41,23 +40,109 @@ pub struct SliceCounts {
     pub circles: u64,
 }
 
-/// DBSCAN labels of `pts` (None = noise), a cluster id per point.
+/// Points binned in square cells of the DBSCAN radius: a point's neighbours within the
+/// radius are in its cell's 3 × 3 block, whose cells lie in three runs of the cells
+/// sorted by (row, column). For one fixed radius this does per query what a k-d tree
+/// does in a few comparisons, and it is built by one sort.
+struct CellGrid {
+    /// Point indices, sorted by cell.
+    order: Vec<u32>,
+    /// The occupied cells' keys (row << 32 | column), sorted.
+    keys: Vec<u64>,
+    /// Where each cell's points start in `order` (one more entry at the end).
+    starts: Vec<u32>,
+    /// Each point's cell, an index into `keys`.
+    cell_of: Vec<u32>,
+}
+
+impl CellGrid {
+    fn new(pts: &[[f32; 2]], cell_m: f32) -> Option<CellGrid> {
+        let (mut x0, mut y0) = (f32::INFINITY, f32::INFINITY);
+        for q in pts {
+            x0 = x0.min(q[0]);
+            y0 = y0.min(q[1]);
+        }
+        if !(x0.is_finite() && y0.is_finite() && cell_m > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / cell_m;
+        // Columns and rows from 1, so that the block's first column is never negative.
+        let cell = |v: f32, lo: f32| ((v - lo) * inv).clamp(0.0, 1e9) as u64 + 1;
+        let mut keyed: Vec<(u64, u32)> = pts
+            .iter()
+            .enumerate()
+            .map(|(i, q)| (cell(q[1], y0) << 32 | cell(q[0], x0), i as u32))
+            .collect();
+        keyed.sort_unstable();
+        let (mut keys, mut starts) = (Vec::new(), Vec::new());
+        let mut cell_of = vec![0u32; pts.len()];
+        for (k, &(key, i)) in keyed.iter().enumerate() {
+            if keys.last() != Some(&key) {
+                keys.push(key);
+                starts.push(k as u32);
+            }
+            cell_of[i as usize] = (keys.len() - 1) as u32;
+        }
+        starts.push(keyed.len() as u32);
+        let order = keyed.into_iter().map(|(_, i)| i).collect();
+        Some(CellGrid {
+            order,
+            keys,
+            starts,
+            cell_of,
+        })
+    }
+
+    /// Calls `visit` with every point of the 3 × 3 block of cells around point `i`.
+    fn block(&self, i: usize, mut visit: impl FnMut(u32)) {
+        let key = self.keys[self.cell_of[i] as usize];
+        let (row, column) = (key >> 32, key & 0xffff_ffff);
+        for r in row - 1..=row + 1 {
+            let (lo, hi) = (r << 32 | (column - 1), r << 32 | (column + 1));
+            let first = self.keys.partition_point(|&k| k < lo);
+            let last = first + self.keys[first..].partition_point(|&k| k <= hi);
+            let span = self.starts[first] as usize..self.starts[last] as usize;
+            for &j in &self.order[span] {
+                visit(j);
+            }
+        }
+    }
+}
+
+/// DBSCAN labels of `pts` (None = noise), a cluster id per point. Neighbours are the
+/// points within `eps_m` (inclusive), found in a grid of cells of that size.
 pub fn dbscan(pts: &[[f32; 2]], eps_m: f64, min_points: usize) -> Vec<Option<u32>> {
     let mut labels = vec![None; pts.len()];
-    let Ok(tree) = ImmutableKdTree::<f32, 2>::new_from_slice(pts) else {
+    let Some(grid) = CellGrid::new(pts, eps_m as f32) else {
         return labels;
     };
     let r2 = (eps_m * eps_m) as f32;
     let neighbours = |i: usize, out: &mut Vec<usize>| {
         out.clear();
-        tree.query(&pts[i])
-            .within::<SquaredEuclidean<f32>>(r2)
-            .unsorted()
-            .visit(|h| out.push(h.item as usize));
+        let p = pts[i];
+        grid.block(i, |j| {
+            let q = pts[j as usize];
+            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+            if dx * dx + dy * dy <= r2 {
+                out.push(j as usize);
+            }
+        });
     };
-    let mut visited = vec![false; pts.len()];
+    expand_clusters(&mut labels, min_points, neighbours);
+    labels
+}
+
+/// DBSCAN's expansion over `labels.len()` points, given each point's neighbours (itself
+/// included): seeds in index order, so the labels do not depend on the order in which
+/// `neighbours` lists them.
+fn expand_clusters(
+    labels: &mut [Option<u32>],
+    min_points: usize,
+    neighbours: impl Fn(usize, &mut Vec<usize>),
+) {
+    let mut visited = vec![false; labels.len()];
     let (mut next_id, mut nb, mut queue) = (0u32, Vec::new(), Vec::new());
-    for i in 0..pts.len() {
+    for i in 0..labels.len() {
         if visited[i] {
             continue;
         }
@@ -85,7 +170,6 @@ pub fn dbscan(pts: &[[f32; 2]], eps_m: f64, min_points: usize) -> Vec<Option<u32
             }
         }
     }
-    labels
 }
 
 /// Cuts the slices, clusters them and fits circles. `heights` are the points' heights
@@ -207,6 +291,47 @@ mod tests {
         assert!(l.iter().step_by(2).take(20).all(|x| *x == l[0]));
         assert!(l.iter().skip(1).step_by(2).take(20).all(|x| *x == l[1]));
         assert_ne!(l[0], l[1]);
+    }
+
+    /// The grid's neighbours are the brute-force ones: the same labels on clustered and
+    /// scattered points, some on the cells' edges and some exactly the radius apart.
+    #[test]
+    fn dbscan_on_the_grid_equals_dbscan_by_brute_force() {
+        let mut seed = 3u64;
+        let mut rand = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut pts: Vec<[f32; 2]> = Vec::new();
+        for c in 0..30 {
+            let (cx, cy) = (rand() * 20.0 - 10.0, rand() * 20.0 - 10.0);
+            for _ in 0..(c % 7) * 15 {
+                pts.push([cx + 0.3 * rand(), cy + 0.3 * rand()]);
+            }
+        }
+        for _ in 0..500 {
+            pts.push([rand() * 20.0 - 10.0, rand() * 20.0 - 10.0]);
+        }
+        for k in 0..40 {
+            pts.push([0.25 * k as f32, 12.0]);
+        }
+        for (eps, min_points) in [(0.05, 3), (0.25, 4), (0.1, 10)] {
+            let got = dbscan(&pts, eps, min_points);
+            let r2 = (eps * eps) as f32;
+            let mut want = vec![None; pts.len()];
+            expand_clusters(&mut want, min_points, |i, out| {
+                out.clear();
+                out.extend((0..pts.len()).filter(|&j| {
+                    let (dx, dy) = (pts[i][0] - pts[j][0], pts[i][1] - pts[j][1]);
+                    dx * dx + dy * dy <= r2
+                }));
+            });
+            assert_eq!(got, want, "eps {eps}");
+            assert!(got.iter().flatten().max().unwrap() > &5);
+        }
+        assert!(dbscan(&[], 0.1, 3).is_empty());
     }
 
     #[test]
