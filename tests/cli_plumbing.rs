@@ -1,5 +1,5 @@
 //! Plumbing a user expects: one JSON document for several inputs (JSON Lines on request),
-//! `-o -` for standard output, and exit code 1 when some inputs failed while the others
+//! the format of `-o FILE` from its extension, `-o -` for standard output, and exit code 1 when some inputs failed while the others
 //! were processed (2 when nothing could be done).
 
 use std::process::{Command, Output};
@@ -51,6 +51,43 @@ fn several_inputs_make_one_json_document_and_jsonl_streams_them() {
     assert_eq!(lines.len(), 2);
     assert_eq!(trunks(&lines[0]), trunks(&doc[0]));
     assert_eq!(trunks(&lines[1]), trunks(&doc[1]));
+}
+
+/// Without `--format`, `-o FILE` writes the format its extension names.
+#[test]
+fn the_output_extension_chooses_the_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let files = ["scans/normal.laz", "scans/cluttered.laz"];
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_owned();
+    for (name, first) in [
+        ("t.csv", "source,scan,"),
+        ("t.CSV", "source,scan,"),
+        ("t.jsonl", "{\"schema_version\""),
+        ("t.json", "["),
+        ("t.out", "["),
+    ] {
+        let out = path(name);
+        let o = trunkline(&["extract", "-q", files[0], files[1], "-o", &out]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert!(
+            text.starts_with(first),
+            "{name}: {}",
+            &text[..40.min(text.len())]
+        );
+        if name == "t.jsonl" {
+            assert_eq!(text.lines().count(), 2);
+        }
+    }
+    let out = path("t.ply");
+    let o = trunkline(&["extract", "-q", files[0], "-o", &out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read(&out).unwrap().starts_with(b"ply"));
+    // `--format` wins over the extension.
+    let out = path("u.csv");
+    let o = trunkline(&["extract", "-q", files[0], "--format", "json", "-o", &out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&out).unwrap().starts_with('{'));
 }
 
 #[test]

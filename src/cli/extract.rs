@@ -23,7 +23,8 @@ pub struct ExtractArgs {
     /// `csv` (one row per trunk), `trees` (the tree list: position at breast height, DBH,
     /// length, tilt, arc coverage, e_k, label; columns in docs/outputs.md), `table`
     /// (readable) or `ply` (trunks as 12-sided frustum
-    /// meshes, needs -o; `.obj` writes OBJ) [default: table, or json when -o is given].
+    /// meshes, needs -o; `.obj` writes OBJ) [default: table; with -o, from its extension:
+    /// `.csv` csv, `.jsonl` jsonl, `.ply`/`.obj` ply, otherwise json].
     #[arg(long, value_name = "FORMAT")]
     pub format: Option<String>,
     /// Output file (written atomically) instead of standard output; `-` is standard
@@ -89,6 +90,21 @@ impl PipelineArgs {
     }
 }
 
+/// The format `-o FILE` implies when `--format` is not given: by the file's extension
+/// (case-insensitive), JSON otherwise (standard output included).
+fn format_of_extension(out: &std::path::Path) -> &'static str {
+    let ext = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("csv") => "csv",
+        Some("jsonl" | "ndjson") => "jsonl",
+        Some("ply" | "obj") => "ply",
+        _ => "json",
+    }
+}
+
 pub fn run(args: ExtractArgs) -> Result<()> {
     let params = args.pipeline.load()?;
     if args.print_params {
@@ -100,7 +116,7 @@ pub fn run(args: ExtractArgs) -> Result<()> {
         (Some(other), _) => {
             bail!("--format: expected json, jsonl, csv, trees, table or ply, got `{other}`")
         }
-        (None, Some(_)) => "json",
+        (None, Some(o)) => format_of_extension(o),
         (None, None) => "table",
     };
     // `-o -` is standard output.
