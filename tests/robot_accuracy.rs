@@ -146,7 +146,12 @@ fn spinning_lidar_accuracy_table() {
     }
     println!("{} seeds per row\n{}", SEEDS, lines.join("\n"));
     // Bounds sit just outside the worst row measured (10 seeds, deterministic): fittable
-    // recall 0.810, precision 0.994, radius RMSE 16.4 mm, axis 0.64°, mean |e_k| 3.28 mm.
+    // recall 0.857, precision 0.994, radius RMSE 16.2 mm, axis 0.54°, mean |e_k| 4.10 mm.
+    // The |e_k| bound rose from 4.0 to 4.3 mm when one missing beam became bridged in
+    // rings (`segment.bridge_missing_beams_full_revolution`): on cluttered OS1-64 scenes
+    // mean |e_k| went from 2.94 to 4.10 mm while fittable recall rose from 0.920 to 0.960
+    // (VLP-16: 0.810 to 0.857), and on the independent simulator's OS1-64 scans recall
+    // rose from 0.833 to 0.870 with radius RMSE from 8.2 to 6.5 mm.
     for (name, kind, t) in results {
         let what = format!("{name} {}", kind.name());
         assert!(
@@ -155,7 +160,7 @@ fn spinning_lidar_accuracy_table() {
             t.detectable
         );
         assert!(
-            t.recall_fittable() >= 0.78,
+            t.recall_fittable() >= 0.83,
             "{what}: recall of fittable trees {:.3}",
             t.recall_fittable()
         );
@@ -165,16 +170,16 @@ fn spinning_lidar_accuracy_table() {
             t.precision()
         );
         assert!(
-            t.radius_rmse_m() <= 0.019,
+            t.radius_rmse_m() <= 0.0175,
             "{what}: radius RMSE {:.4}",
             t.radius_rmse_m()
         );
         assert!(
-            t.axis_deg() <= 0.9,
+            t.axis_deg() <= 0.7,
             "{what}: axis error {:.2}°",
             t.axis_deg()
         );
-        assert!(t.ek_mm() <= 4.0, "{what}: mean |e_k| {:.2} mm", t.ek_mm());
+        assert!(t.ek_mm() <= 4.3, "{what}: mean |e_k| {:.2} mm", t.ek_mm());
     }
 }
 

@@ -58,18 +58,50 @@ pub struct ModeParams {
 }
 
 /// Stage 1 (§III-A): row segmentation.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SegmentParams {
     /// Consecutive beams without return that do not split a segment when the points on
     /// both sides pass the occlusion test and the gap matches the segment's beam spacing
-    /// ([`crate::trunk::segment::segment_row_bridging`]); our addition, for returns lost on
-    /// the bark (dropouts, mixed pixels) that cut a thin trunk's segment and its section in
-    /// two. Default 0: the paper splits at every missing beam. With 1, on the validation
-    /// scans of an independent simulator the OS1-64-like recall rose 0.833 → 0.852 and the
-    /// unorganised one 0.925 → 0.962, but on our simulator's cluttered scenes mean |e_k|
-    /// rose (nodding 2.65 → 3.48 mm, OS1-64 3.28 → 4.40 mm).
+    /// ([`crate::trunk::segment::segment_row_bridging`]), in scans whose rows do not wrap a
+    /// full revolution (nodding scanners, sectors); our addition, for returns lost on the
+    /// bark (dropouts, mixed pixels) that cut a thin trunk's segment and its section in
+    /// two. Default 0: the paper splits at every missing beam. A nodding scanner puts ten
+    /// or more returns a row on a trunk, so a split leaves pieces that still make circles;
+    /// with 1, on our simulator's cluttered scenes bridges to clutter raised mean |e_k|
+    /// from 2.83 to 3.84 mm (85.3 % below 5 mm), while the validation scans of an
+    /// independent simulator kept their recall (0.937) and |e_k| fell from 1.44 to 1.38 mm.
     pub bridge_missing_beams: u32,
+    /// The same in scans whose rows wrap a full revolution (spinning sensors: an OS1-64 or
+    /// VLP-16 ring puts 2–6 returns on a trunk, and one dropout leaves pieces too small
+    /// for a circle), from the row the scan is known to wrap (within its first eight).
+    /// Default 1 (our addition; 0 in paper mode): on the independent simulator's OS1-64
+    /// scans recall rose from 0.833 to 0.870 and radius RMSE fell from 8.2 to 6.6 mm
+    /// (VLP-16: recall 1.000 both, 3.6 to 3.3 mm); on ours, cluttered OS1-64 recall of the
+    /// trees a circle can fit rose from 0.920 to 0.960 and VLP-16's from 0.810 to 0.857,
+    /// mean |e_k| of cluttered OS1-64 from 2.94 to 4.10 mm.
+    pub bridge_missing_beams_full_revolution: u32,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        SegmentParams {
+            bridge_missing_beams: 0,
+            bridge_missing_beams_full_revolution: 1,
+        }
+    }
+}
+
+impl SegmentParams {
+    /// Missing beams bridged in a row of a scan that does (`full_revolution`) or does not
+    /// wrap a full revolution.
+    pub fn bridged_beams(&self, full_revolution: bool) -> u32 {
+        if full_revolution {
+            self.bridge_missing_beams_full_revolution
+        } else {
+            self.bridge_missing_beams
+        }
+    }
 }
 
 /// Stage 2 (§III-B): which closed sections are tall enough to be trunks.
@@ -268,12 +300,18 @@ impl Params {
             1,
             1000,
         )?;
-        validate::budget(
-            "segment.bridge_missing_beams",
-            self.segment.bridge_missing_beams.into(),
-            0,
-            64,
-        )?;
+        for (name, beams) in [
+            (
+                "segment.bridge_missing_beams",
+                self.segment.bridge_missing_beams,
+            ),
+            (
+                "segment.bridge_missing_beams_full_revolution",
+                self.segment.bridge_missing_beams_full_revolution,
+            ),
+        ] {
+            validate::budget(name, beams.into(), 0, 64)?;
+        }
         positive("axis.max_tilt_rad", self.axis.max_tilt_rad)?;
         positive("axis.kink_min_turn_rad", self.axis.kink_min_turn_rad)?;
         if !(self.axis.max_centre_flatness > 0.0 && self.axis.max_centre_flatness <= 1.0) {

@@ -132,8 +132,9 @@ pub struct Extractor {
     seam_row: Row,
 }
 
-/// Rows asked whether they wrap round in azimuth before the scan is taken for a
-/// spinning LiDAR's (full revolutions) or not; a majority decides.
+/// Rows asked whether they wrap round in azimuth: the scan is taken for a spinning
+/// LiDAR's (full revolutions) from the first row where those that wrap outnumber those
+/// that do not, so that its first rings already get the seam and bridging of one.
 const WRAP_VOTES: u32 = 8;
 
 impl Extractor {
@@ -228,21 +229,26 @@ impl Extractor {
         }
         let (yes, no) = self.wrap_votes;
         if yes + no < WRAP_VOTES {
-            match row_wraps(&row.points) {
+            let columns = self
+                .assembler
+                .columns()
+                .or(self.max_column.map(|m| m.saturating_add(1)));
+            match row_wraps(&row.points, columns) {
                 Some(true) => self.wrap_votes.0 += 1,
                 Some(false) => self.wrap_votes.1 += 1,
                 None => {}
             }
-            if self.wrap_votes.0 > WRAP_VOTES / 2 && !self.assembler.full_revolution() {
+            if self.wrap_votes.0 > self.wrap_votes.1 && !self.assembler.full_revolution() {
                 self.assembler.set_full_revolution();
             }
         }
+        let bridged = (self.params.segment).bridged_beams(self.assembler.full_revolution());
         let row = if self.params.additions()
             && self.assembler.full_revolution()
             && open_seam(
                 &row.points,
                 self.params.max_trunk_radius_m,
-                self.params.segment.bridge_missing_beams,
+                bridged,
                 &mut self.seam_row.points,
             ) {
             self.seam_row.index = row.index;
@@ -255,7 +261,7 @@ impl Extractor {
             segment_row_bridging(
                 &row.points,
                 self.params.max_trunk_radius_m,
-                self.params.segment.bridge_missing_beams,
+                bridged,
                 &mut self.segments,
             );
         } else {

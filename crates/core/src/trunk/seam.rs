@@ -46,12 +46,30 @@ fn median_step_rad(points: &[Point]) -> Option<f64> {
     Some(*steps.select_nth_unstable_by(m, f64::total_cmp).1)
 }
 
-/// Whether a row (points in ascending column order) closes on itself in azimuth: the XY
-/// turn from its last point round to its first is at most twice the median turn between
-/// neighbouring beams (those two are neighbouring beams too), or less than half the
-/// widest turn inside the row (the widest gap of the ring is elsewhere: no field-of-view
-/// edge at the seam). `None` for rows of fewer than [`MIN_POINTS_TO_TELL`] points.
-pub fn row_wraps(points: &[Point]) -> Option<bool> {
+/// Neighbouring pairs of beams a row needs for its beam spacing to tell, with the row's
+/// width in beams, that it covers a full turn.
+const MIN_PAIRS_TO_TELL: usize = 8;
+
+/// Whether a row (points in ascending column order) closes on itself in azimuth: with
+/// `columns` (beams a row has) known, when that many times the median turn between
+/// neighbouring beams is a full turn to within 10 % (a ring whose returns are only the
+/// trunks round the sensor, as an upper ring in a forest, tells so too); else when the XY
+/// turn from its last point round to its first is at most twice that median turn (those
+/// two are neighbouring beams too), or less than half the widest turn inside the row
+/// (the widest gap of the ring is elsewhere: no field-of-view edge at the seam). `None`
+/// for rows of fewer than [`MIN_POINTS_TO_TELL`] points that the first test does not
+/// settle.
+pub fn row_wraps(points: &[Point], columns: Option<u32>) -> Option<bool> {
+    let pairs = points
+        .windows(2)
+        .filter(|w| w[1].column == w[0].column + 1)
+        .count();
+    if let (Some(n), true) = (columns, pairs >= MIN_PAIRS_TO_TELL) {
+        let turn = median_step_rad(points)? * n as f64;
+        if (turn / std::f64::consts::TAU - 1.0).abs() <= 0.1 {
+            return Some(true);
+        }
+    }
     if points.len() < MIN_POINTS_TO_TELL {
         return None;
     }
@@ -170,17 +188,38 @@ mod tests {
     #[test]
     fn a_ring_wraps_and_a_270_degree_row_does_not() {
         let ring = ring_with_trunk_on_seam(1024);
-        assert_eq!(row_wraps(&ring), Some(true));
+        assert_eq!(row_wraps(&ring, None), Some(true));
         // The same beams over 270° only: the seam is a 90° field-of-view gap.
         let fov: Vec<Point> = ring[..768].to_vec();
-        assert_eq!(row_wraps(&fov), Some(false));
+        assert_eq!(row_wraps(&fov, None), Some(false));
+        assert_eq!(row_wraps(&fov, Some(768)), Some(false));
         // Reversed column order (clockwise ring) wraps too.
         let mut cw = ring.clone();
         for p in &mut cw {
             p.y = -p.y;
         }
-        assert_eq!(row_wraps(&cw), Some(true));
-        assert_eq!(row_wraps(&ring[..10]), None);
+        assert_eq!(row_wraps(&cw, None), Some(true));
+        assert_eq!(row_wraps(&ring[..10], None), None);
+    }
+
+    /// An upper ring in a forest: returns only where trunks stand round the sensor, the
+    /// widest gap anywhere. Its points alone cannot tell; its beam spacing times its
+    /// 1024 columns is a full turn.
+    #[test]
+    fn a_sparse_ring_wraps_by_its_beam_spacing() {
+        let ring = ring_with_trunk_on_seam(1024);
+        let sparse: Vec<Point> = ring
+            .iter()
+            .filter(|p| matches!(p.column % 200, 37..=41) || p.column > 1019)
+            .copied()
+            .collect();
+        assert!(sparse.len() >= 25, "{}", sparse.len());
+        assert_ne!(row_wraps(&sparse, None), Some(true));
+        assert_eq!(row_wraps(&sparse, Some(1024)), Some(true));
+        // A 270° scanner's row of the same spacing is not a full turn.
+        let partial: Vec<Point> = sparse.iter().filter(|p| p.column < 768).copied().collect();
+        assert_ne!(row_wraps(&partial, Some(768)), Some(true));
+        assert_eq!(row_wraps(&sparse[..3], Some(1024)), None);
     }
 
     #[test]
