@@ -15,8 +15,8 @@
 //! [`crate::stems::build_dtm_from`] gives with every point of the scan in the patch
 //! where the cells are sparse, and its plane through an even sample of them where they
 //! are dense (the lowest point, which the morphological filter uses, is always kept).
-//! Per point the work is one cell look-up (the last cell is remembered: consecutive
-//! returns of a row mostly share a cell) and a comparison.
+//! Per point the work is one cell look-up (the last cell's bounds are remembered:
+//! consecutive returns of a row mostly share a cell) and a comparison.
 
 use crate::geometry::Vec3;
 use crate::scan::Row;
@@ -32,7 +32,7 @@ const ROUNDING_M: f32 = 0.01;
 /// 0.5 m cell: its height to a tenth of the range noise).
 const CELL_CAP: usize = 32;
 
-/// The state of one ground cell; its points are the collector's block of the same index.
+/// The kept points of one ground cell.
 #[derive(Debug, Clone)]
 struct GroundCell {
     /// Lowest z so far, metres.
@@ -41,27 +41,23 @@ struct GroundCell {
     seen: u32,
     /// log2 of the share of candidates kept: every 2^`thin`-th.
     thin: u32,
-    /// Points held: the first `len` of the cell's block.
-    len: u32,
+    /// Points held, at most `CELL_CAP` (a far cell holds one or two: the list grows as
+    /// needed, so memory follows the cells' points, not a fixed block per cell).
+    points: Vec<[f32; 3]>,
 }
-
-/// The points of one ground cell (in one array for all cells, so a cell costs no
-/// allocation of its own).
-type Block = [[f32; 3]; CELL_CAP];
 
 impl GroundCell {
     /// Takes a candidate `q` (z below the lowest plus the allowance `keep_m`).
     #[inline]
-    fn take(&mut self, block: &mut Block, q: [f32; 3], keep_m: f32) {
+    fn take(&mut self, q: [f32; 3], keep_m: f32) {
         let lowest = q[2] < self.lowest_m;
         let kept = lowest || self.seen & ((1u32 << self.thin) - 1) == 0;
         self.seen = self.seen.wrapping_add(1);
         if kept {
             self.lowest_m = self.lowest_m.min(q[2]);
-            block[self.len as usize] = q;
-            self.len += 1;
-            if self.len as usize >= CELL_CAP {
-                self.filter(block, keep_m);
+            self.points.push(q);
+            if self.points.len() >= CELL_CAP {
+                self.filter(keep_m);
             }
         }
     }
@@ -69,31 +65,19 @@ impl GroundCell {
     /// Drops the points no longer within `keep_m` of the lowest, and when the cell is
     /// still full, every other point but the lowest (the later candidates are thinned
     /// alike).
-    fn filter(&mut self, block: &mut Block, keep_m: f32) {
+    fn filter(&mut self, keep_m: f32) {
         let top = self.lowest_m + keep_m;
-        self.retain(block, |q, _| q[2] < top);
-        if self.len as usize >= CELL_CAP / 2 {
+        self.points.retain(|q| q[2] < top);
+        if self.points.len() >= CELL_CAP / 2 {
             let lowest = self.lowest_m;
-            let first_lowest = block[..self.len as usize]
-                .iter()
-                .position(|q| q[2] == lowest)
-                .unwrap_or(0);
-            self.retain(block, |_, k| k % 2 == 0 || k == first_lowest);
+            let first_lowest = self.points.iter().position(|q| q[2] == lowest);
+            let mut k = 0usize;
+            self.points.retain(|_| {
+                k += 1;
+                k % 2 == 1 || Some(k - 1) == first_lowest
+            });
             self.thin = (self.thin + 1).min(24);
         }
-    }
-
-    /// Keeps, in order, the held points for which `keep(point, its rank)` holds.
-    fn retain(&mut self, block: &mut Block, keep: impl Fn(&[f32; 3], usize) -> bool) {
-        let mut n = 0;
-        for k in 0..self.len as usize {
-            let q = block[k];
-            if keep(&q, k) {
-                block[n] = q;
-                n += 1;
-            }
-        }
-        self.len = n as u32;
     }
 }
 
@@ -111,8 +95,6 @@ pub struct GroundCollector {
     inv_cell: f32,
     keep_m: f32,
     slots: CellSlots<GroundCell>,
-    /// The points of each cell of `slots`, by its index.
-    blocks: Vec<Block>,
     /// The last cell used: its index, and its bounds x₀, x₁, y₀, y₁ (metres).
     last: Option<(usize, [f32; 4])>,
 }
@@ -127,7 +109,6 @@ impl GroundCollector {
             inv_cell: (1.0 / p.ground_cell_m) as f32,
             keep_m: keep as f32 + ROUNDING_M,
             slots: CellSlots::default(),
-            blocks: Vec::new(),
             last: None,
         }
     }
@@ -152,11 +133,8 @@ impl GroundCollector {
             lowest_m: f32::INFINITY,
             seen: 0,
             thin: 0,
-            len: 0,
+            points: Vec::new(),
         });
-        if s == self.blocks.len() {
-            self.blocks.push([[0.0; 3]; CELL_CAP]);
-        }
         // The cell's bounds, shrunk by more than the rounding of the key's product, so
         // that a point inside them has this key.
         let bounds = |k: i32| {
@@ -175,7 +153,7 @@ impl GroundCollector {
         let s = self.slot(x, y);
         let cell = &mut self.slots.cells[s];
         if z < cell.lowest_m + self.keep_m {
-            cell.take(&mut self.blocks[s], [x, y, z], self.keep_m);
+            cell.take([x, y, z], self.keep_m);
         }
     }
 
@@ -188,7 +166,7 @@ impl GroundCollector {
 
     /// Points held (some may go at the next filtering).
     pub fn held(&self) -> usize {
-        self.slots.cells.iter().map(|c| c.len as usize).sum()
+        self.slots.cells.iter().map(|c| c.points.len()).sum()
     }
 
     /// The ground model of the square of half-side `half_m` around `centre_m` (x, y), on
@@ -211,7 +189,7 @@ impl GroundCollector {
                     let c = &self.slots.cells[s];
                     let top = c.lowest_m + self.keep_m;
                     points.extend(
-                        self.blocks[s][..c.len as usize]
+                        c.points
                             .iter()
                             .filter(|q| q[2] < top)
                             .map(|q| [q[0] as f64, q[1] as f64, q[2] as f64])
