@@ -4,6 +4,8 @@
 //! (any point) and over trees hit on >= 12 rows with >= 3 points (a circle needs 3),
 //! precision, radius RMSE, median axis error, mean |e_k| and the share of |e_k| < 5 mm;
 //! last, recall over trees seen on >= 12 such rows away from the field-of-view edges.
+//! `UNORGANISED=1`: each scan's points lose their rows and columns and get the virtual
+//! rows chosen from the cloud, as `extract` does with an unorganised file and no flags.
 mod common;
 use rayon::prelude::*;
 use trunkline::eval::{
@@ -42,7 +44,11 @@ fn main() -> anyhow::Result<()> {
                     opts.dropout_probability = 0.0;
                 }
                 let sim = simulate(&scene, &sensor, &pose, &opts, seed).unwrap();
-                let ex = trunkline::trunk::extract(&sim.scan, &params).unwrap();
+                let ex = if std::env::var("UNORGANISED").as_deref() == Ok("1") {
+                    trunkline::trunk::extract(&unorganised(&sim.scan), &params).unwrap()
+                } else {
+                    trunkline::trunk::extract(&sim.scan, &params).unwrap()
+                };
                 let any = detectable_any_point(&sim.truth);
                 let usable = detectable_usable_rows(&sim.scan, &sim.truth);
                 let in_view = detectable_in_view(&sim.scan, &sim.truth);
@@ -85,4 +91,20 @@ fn main() -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// The scan's points without rows or columns, on the virtual rows chosen from the cloud.
+fn unorganised(scan: &trunkline::scan::Scan) -> trunkline::scan::Scan {
+    use trunkline::scan::{build_virtual_rows, choose_grid, GridRequest};
+    let xyz: Vec<[f64; 3]> = scan
+        .points()
+        .map(|p| [p.x as f64, p.y as f64, p.z as f64])
+        .collect();
+    let request = GridRequest {
+        projection: None,
+        row_step_rad: None,
+        col_step_rad: None,
+    };
+    let choice = choose_grid(&xyz, [0.0; 3], &request).unwrap();
+    build_virtual_rows(&xyz, &choice.chosen.grid).unwrap()
 }
