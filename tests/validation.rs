@@ -16,11 +16,12 @@ fn validation_dir(test: &str) -> Option<PathBuf> {
 
 /// The organised nodding scans: `*_nod_*.laz` with row/column, each with its truth.
 fn nodding_scans(dir: &Path) -> Vec<(PathBuf, PathBuf)> {
-    scans_named(dir, "_nod_")
+    scans_named(dir, "_nod_", false)
 }
 
-/// The scans whose name holds `part` (unorganised ones left out), each with its truth.
-fn scans_named(dir: &Path, part: &str) -> Vec<(PathBuf, PathBuf)> {
+/// The scans whose name holds `part`, the unorganised ones or the others, each with its
+/// truth.
+fn scans_named(dir: &Path, part: &str, unorganised: bool) -> Vec<(PathBuf, PathBuf)> {
     let mut out: Vec<(PathBuf, PathBuf)> = std::fs::read_dir(dir)
         .map(|r| {
             r.filter_map(|e| e.ok().map(|e| e.path()))
@@ -30,7 +31,9 @@ fn scans_named(dir: &Path, part: &str) -> Vec<(PathBuf, PathBuf)> {
         .into_iter()
         .filter(|p| {
             let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-            name.ends_with(".laz") && name.contains(part) && !name.contains("unorganised")
+            name.ends_with(".laz")
+                && name.contains(part)
+                && name.contains("unorganised") == unorganised
         })
         .map(|p| {
             let gt = p.with_extension("gt.json");
@@ -199,15 +202,21 @@ fn organised_nodding_scans_of_the_independent_simulator() {
     assert!(paper.radius_rmse_m() >= 0.03, "{}", paper.radius_rmse_m());
 }
 
-/// The spinning sensors' scans (OS1-64-like and VLP-16-like rings) with default
+/// The spinning sensors' scans (OS1-64-like and VLP-16-like rings) and the unorganised
+/// nodding clouds (no row or column: virtual rows chosen from the cloud), with default
 /// parameters.
 #[test]
-fn spinning_scans_of_the_independent_simulator() {
-    let Some(dir) = validation_dir("spinning_scans_of_the_independent_simulator") else {
+fn spinning_and_unorganised_scans_of_the_independent_simulator() {
+    let Some(dir) = validation_dir("spinning_and_unorganised_scans_of_the_independent_simulator")
+    else {
         return;
     };
-    for (part, recall_min, rmse_max_m) in [("_os64_", 0.86, 0.0070), ("_vlp16_", 0.99, 0.0040)] {
-        let scans = scans_named(&dir, part);
+    for (part, unorganised, recall_min, rmse_max_m) in [
+        ("_os64_", false, 0.86, 0.0070),
+        ("_vlp16_", false, 0.99, 0.0040),
+        ("_nod_", true, 0.95, 0.0052),
+    ] {
+        let scans = scans_named(&dir, part, unorganised);
         if scans.is_empty() {
             eprintln!("SKIPPED: no {part} scan with truth in {}", dir.display());
             continue;
@@ -220,15 +229,17 @@ fn spinning_scans_of_the_independent_simulator() {
             s.ev.precision_detectable(),
             s.radius_rmse_m() * 1e3
         );
-        // Measured on the 2 + 2 shared scans: OS1-64 recall 0.870 (47 of 54), precision
-        // 1.000, radius RMSE 6.5 mm; VLP-16 1.000 (11 of 11), 1.000, 3.3 mm. Before one
-        // missing beam was bridged in rings: OS1-64 0.833 and 8.2 mm, VLP-16 3.6 mm.
+        // Measured on the 2 + 2 + 3 shared scans: OS1-64 recall 0.870 (47 of 54),
+        // precision 1.000, radius RMSE 6.5 mm; VLP-16 1.000 (11 of 11), 1.000, 3.3 mm;
+        // unorganised 0.962 (51 of 53), 0.981, 4.7 mm. Before one missing beam was bridged
+        // in rings and virtual rows: OS1-64 0.833 and 8.2 mm, VLP-16 3.6 mm, unorganised
+        // 5.2 mm.
         assert!(
             s.ev.recall() >= recall_min,
             "{part}: recall {}",
             s.ev.recall()
         );
-        assert!(s.ev.precision_detectable() >= 0.98);
+        assert!(s.ev.precision_detectable() >= 0.98, "{part}: precision");
         assert!(
             s.radius_rmse_m() <= rmse_max_m,
             "{part}: {}",

@@ -81,6 +81,13 @@ pub struct SegmentParams {
     /// trees a circle can fit rose from 0.920 to 0.960 and VLP-16's from 0.810 to 0.857,
     /// mean |e_k| of cluttered OS1-64 from 2.94 to 4.10 mm.
     pub bridge_missing_beams_full_revolution: u32,
+    /// The same in virtual rows (an unorganised cloud binned from its origin), where a
+    /// cell stays empty wherever the grid and the beams disagree, far more often than a
+    /// scanner loses a return. Default 1 (our addition; 0 in paper mode): on the
+    /// independent simulator's unorganised nodding clouds radius RMSE fell from 5.2 to
+    /// 4.7 mm and mean |e_k| from 1.65 to 0.83 mm (recall 0.962 both). Our simulator's
+    /// beams lie on an exact grid, which its virtual rows reproduce: it cannot tell.
+    pub bridge_missing_beams_virtual_rows: u32,
 }
 
 impl Default for SegmentParams {
@@ -88,15 +95,18 @@ impl Default for SegmentParams {
         SegmentParams {
             bridge_missing_beams: 0,
             bridge_missing_beams_full_revolution: 1,
+            bridge_missing_beams_virtual_rows: 1,
         }
     }
 }
 
 impl SegmentParams {
-    /// Missing beams bridged in a row of a scan that does (`full_revolution`) or does not
-    /// wrap a full revolution.
-    pub fn bridged_beams(&self, full_revolution: bool) -> u32 {
-        if full_revolution {
+    /// Missing beams bridged in a row of virtual rows, or of a scan that does
+    /// (`full_revolution`) or does not wrap a full revolution.
+    pub fn bridged_beams(&self, virtual_rows: bool, full_revolution: bool) -> u32 {
+        if virtual_rows {
+            self.bridge_missing_beams_virtual_rows
+        } else if full_revolution {
             self.bridge_missing_beams_full_revolution
         } else {
             self.bridge_missing_beams
@@ -308,6 +318,10 @@ impl Params {
             (
                 "segment.bridge_missing_beams_full_revolution",
                 self.segment.bridge_missing_beams_full_revolution,
+            ),
+            (
+                "segment.bridge_missing_beams_virtual_rows",
+                self.segment.bridge_missing_beams_virtual_rows,
             ),
         ] {
             validate::budget(name, beams.into(), 0, 64)?;

@@ -130,6 +130,8 @@ pub struct Extractor {
     wrap_votes: (u32, u32),
     /// A row rotated to open its azimuth seam.
     seam_row: Row,
+    /// The rows are virtual ([`Extractor::set_virtual_rows`]).
+    virtual_rows: bool,
 }
 
 /// Rows asked whether they wrap round in azimuth: the scan is taken for a spinning
@@ -162,6 +164,7 @@ impl Extractor {
             deferred: Vec::new(),
             wrap_votes: (0, 0),
             seam_row: Row::default(),
+            virtual_rows: false,
         })
     }
 
@@ -174,6 +177,13 @@ impl Extractor {
     /// Both ways give the same trunks.
     pub fn set_columns(&mut self, columns: Option<u32>) {
         self.assembler.set_columns(columns);
+    }
+
+    /// Tells the extractor that the rows are virtual (an unorganised cloud binned from
+    /// its origin: `segment.bridge_missing_beams_virtual_rows` applies). Before the first
+    /// row.
+    pub fn set_virtual_rows(&mut self, virtual_rows: bool) {
+        self.virtual_rows = virtual_rows;
     }
 
     /// Stages 1–2 on one row. Rows must come in one strictly monotonic order (either
@@ -242,7 +252,8 @@ impl Extractor {
                 self.assembler.set_full_revolution();
             }
         }
-        let bridged = (self.params.segment).bridged_beams(self.assembler.full_revolution());
+        let bridged = (self.params.segment)
+            .bridged_beams(self.virtual_rows, self.assembler.full_revolution());
         let row = if self.params.additions()
             && self.assembler.full_revolution()
             && open_seam(
@@ -395,6 +406,7 @@ pub fn extract(scan: &Scan, params: &Params) -> Result<Extraction> {
     let mut ex = Extractor::new(params.clone())?;
     // Rows are in ascending column order (push_row refuses others): the last point of
     // each row holds its highest column, so no pass over every point is needed.
+    ex.set_virtual_rows(scan.row_source == crate::scan::RowSource::Virtual);
     ex.set_columns(
         scan.rows
             .iter()
