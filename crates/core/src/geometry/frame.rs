@@ -1,6 +1,6 @@
 //! Rotations and frames: plane bases and the "two rotations" of the stereo fruit-tree paper §4.2.
 
-use super::Vec3;
+use super::{Vec2, Vec3};
 use nalgebra::Rotation3;
 
 /// A right-handed orthonormal basis `(u, v, n)`; `u`, `v` span the plane normal to `n`.
@@ -12,6 +12,14 @@ pub struct Basis {
     pub v: Vec3,
     /// Plane normal (unit).
     pub n: Vec3,
+}
+
+impl Basis {
+    /// Coordinates of `d` along `u` and `v`: its projection onto the plane.
+    #[inline]
+    pub fn in_plane(&self, d: &Vec3) -> Vec2 {
+        Vec2::new(d.dot(&self.u), d.dot(&self.v))
+    }
 }
 
 /// An orthonormal basis whose third axis is `normal` (normalised here).

@@ -86,10 +86,7 @@ pub fn fit_breast_circle(
     let b = orthonormal_basis(axis.direction)?;
     let xy: Vec<Vec2> = points
         .into_iter()
-        .map(|q| {
-            let d = Vec3::new(q[0], q[1], q[2]) - position_m;
-            Vec2::new(d.dot(&b.u), d.dot(&b.v))
-        })
+        .map(|q| b.in_plane(&(Vec3::new(q[0], q[1], q[2]) - position_m)))
         .collect();
     let opts = RobustCircleOptions {
         inlier_m: p.circle_inlier_m,

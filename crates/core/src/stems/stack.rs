@@ -244,16 +244,10 @@ pub fn fit_stem(
             let xy: Vec<Vec2> = c
                 .points
                 .iter()
-                .map(|q| {
-                    let d = Vec3::new(q[0], q[1], q[2]) - a;
-                    Vec2::new(d.dot(&b.u), d.dot(&b.v))
-                })
+                .map(|q| b.in_plane(&(Vec3::new(q[0], q[1], q[2]) - a)))
                 .collect();
             let start = CircleFit {
-                center_m: {
-                    let d = centre3(c) - a;
-                    Vec2::new(d.dot(&b.u), d.dot(&b.v))
-                },
+                center_m: b.in_plane(&(centre3(c) - a)),
                 radius_m: c.radius_m,
                 rms_m: 0.0,
                 iterations: 0,

@@ -127,10 +127,7 @@ impl<'a> SegmentContext<'a> {
 /// circle.
 pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> SegmentCircle {
     let b = ctx.basis;
-    let proj = |p: &[f32; 3]| {
-        let v = Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-        Vec2::new(v.dot(&b.u), v.dot(&b.v))
-    };
+    let proj = |p: &[f32; 3]| b.in_plane(&Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
     let invalid = SegmentCircle {
         center_m: Vec3::zeros(),
         radius_m: 0.0,
