@@ -27,9 +27,16 @@ fn turn_rad(a: &Point, b: &Point) -> f64 {
     }
 }
 
-/// Median XY turn per column between points one column apart, radians; `None` when the
-/// row has no such pair.
-fn median_step_rad(points: &[Point]) -> Option<f64> {
+/// The beam spacing of a row: the median XY turn between points one column apart,
+/// radians.
+struct BeamStep {
+    median_rad: f64,
+    /// Pairs of points one column apart.
+    pairs: usize,
+}
+
+/// The row's [`BeamStep`]; `None` when it has no pair of points one column apart.
+fn beam_step(points: &[Point]) -> Option<BeamStep> {
     let mut steps: Vec<f64> = points
         .windows(2)
         .filter(|w| w[1].column == w[0].column + 1)
@@ -42,8 +49,11 @@ fn median_step_rad(points: &[Point]) -> Option<f64> {
     if steps.is_empty() {
         return None;
     }
-    let m = steps.len() / 2;
-    Some(*steps.select_nth_unstable_by(m, f64::total_cmp).1)
+    let (pairs, m) = (steps.len(), steps.len() / 2);
+    Some(BeamStep {
+        median_rad: *steps.select_nth_unstable_by(m, f64::total_cmp).1,
+        pairs,
+    })
 }
 
 /// Neighbouring pairs of beams a row needs for its beam spacing to tell, with the row's
@@ -60,13 +70,10 @@ const MIN_PAIRS_TO_TELL: usize = 8;
 /// for rows of fewer than [`MIN_POINTS_TO_TELL`] points that the first test does not
 /// settle.
 pub fn row_wraps(points: &[Point], columns: Option<u32>) -> Option<bool> {
-    let pairs = points
-        .windows(2)
-        .filter(|w| w[1].column == w[0].column + 1)
-        .count();
-    if let (Some(n), true) = (columns, pairs >= MIN_PAIRS_TO_TELL) {
-        let turn = median_step_rad(points)? * n as f64;
-        if (turn / std::f64::consts::TAU - 1.0).abs() <= 0.1 {
+    let step = beam_step(points);
+    if let (Some(n), Some(s)) = (columns, &step) {
+        let turn = s.median_rad * n as f64;
+        if s.pairs >= MIN_PAIRS_TO_TELL && (turn / std::f64::consts::TAU - 1.0).abs() <= 0.1 {
             return Some(true);
         }
     }
@@ -101,7 +108,7 @@ pub fn row_wraps(points: &[Point], columns: Option<u32>) -> Option<bool> {
             }
         })
         .fold(0.0, f64::max);
-    let step = median_step_rad(points)?;
+    let step = step?.median_rad;
     Some(closing <= 2.0 * step || closing < 0.5 * widest)
 }
 
