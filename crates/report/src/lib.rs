@@ -302,7 +302,7 @@ pub fn map_of_scan(scan: &Scan, stems: &StemParams) -> MapSample {
         .collect();
     let dtm = build_dtm(&pts, stems)
         .ok()
-        .filter(|d| 10 * d.measured.iter().filter(|m| **m).count() >= d.measured.len());
+        .filter(|d| 10 * (0..d.z_m.len()).filter(|&i| d.measured(i)).count() >= d.z_m.len());
     let slice = match dtm {
         Some(_) => MapSlice::around_breast_height(stems.breast_height_m),
         None => MapSlice::default(),

@@ -526,7 +526,7 @@ mod tests {
         let whole = super::super::build_dtm(&pts, &p).unwrap();
         let kept = band.dtm(&p).unwrap();
         assert_eq!((kept.nx, kept.ny), (whole.nx, whole.ny));
-        assert_eq!(kept.measured, whole.measured);
+        assert_eq!(kept.measured_cells(), whole.measured_cells());
         let worst = kept
             .z_m
             .iter()

@@ -72,9 +72,8 @@ pub struct Dtm {
     pub ny: usize,
     /// Ground height per cell (row-major, y then x), metres.
     pub z_m: Vec<f64>,
-    /// Whether the cell's height was measured (ground points in it) or filled.
-    pub measured: Vec<bool>,
-    /// Ground points of each measured cell (those its height is fitted to; 0 when filled).
+    /// Ground points of each cell (those its height is fitted to): more than 0 when its
+    /// height was measured, 0 when it was filled ([`Dtm::measured`]).
     pub ground_points: Vec<u32>,
 }
 
@@ -111,10 +110,23 @@ impl Dtm {
             + (z(ix, jy) * (1.0 - tx) + z(jx, jy) * tx) * ty
     }
 
+    /// Whether cell `i` (row-major, y then x) was measured (ground points in it) or
+    /// filled.
+    pub fn measured(&self, i: usize) -> bool {
+        self.ground_points[i] > 0
+    }
+
+    /// Whether each cell was measured ([`Dtm::measured`]), row-major.
+    pub fn measured_cells(&self) -> Vec<bool> {
+        (0..self.ground_points.len())
+            .map(|i| self.measured(i))
+            .collect()
+    }
+
     /// Whether the cell holding (x, y) was measured (ground points in it).
     pub fn measured_at(&self, x: f64, y: f64) -> bool {
         let (ix, iy) = self.cell_of(x, y);
-        self.measured[self.index(ix, iy)]
+        self.measured(self.index(ix, iy))
     }
 
     /// Whether the ground round a stem of `stem_radius_m` whose axis meets it at (x, y)
@@ -151,7 +163,7 @@ impl Dtm {
                 }
                 ring += 1;
                 let i = self.index(ix as usize, iy as usize);
-                if self.measured[i]
+                if self.measured(i)
                     && self.ground_points[i] >= rule.min_points
                     && self.z_m[i] <= lowest_z_m + d
                 {
@@ -344,7 +356,6 @@ where
         nx,
         ny,
         z_m: vec![f64::NAN; nx * ny],
-        measured: vec![false; nx * ny],
         ground_points: vec![0; nx * ny],
     };
     let cell_xy = |q: &[f64; 3]| -> (usize, usize) {
@@ -473,11 +484,10 @@ where
         if let Some(c) = planes[i] {
             // A plane extrapolated from a corner can leave the cell's range of points.
             dtm.z_m[i] = c[0].clamp(min_z[i], min_z[i] + tol[i]);
-            dtm.measured[i] = true;
             dtm.ground_points[i] = sums[i][0] as u32;
         }
     }
-    if dtm.measured.iter().all(|m| !m) {
+    if dtm.ground_points.iter().all(|&n| n == 0) {
         dtm.z_m.copy_from_slice(&min_z);
     }
     fill_gaps(&mut dtm.z_m, nx, ny);

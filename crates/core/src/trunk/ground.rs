@@ -289,8 +289,8 @@ mod tests {
         let want = build_dtm_from(|| all.iter().copied(), Some(extent), &p).unwrap();
         assert_eq!((got.nx, got.ny), (13, 13));
         assert_eq!(
-            (got.x0_m, got.y0_m, &got.measured),
-            (want.x0_m, want.y0_m, &want.measured)
+            (got.x0_m, got.y0_m, got.measured_cells()),
+            (want.x0_m, want.y0_m, want.measured_cells())
         );
         (got, want, c)
     }
