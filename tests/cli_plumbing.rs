@@ -140,7 +140,7 @@ fn some_inputs_failing_exit_1_and_all_failing_exit_2() {
         rows.lines()
             .filter(|l| l.starts_with("scans/normal.laz,"))
             .count(),
-        9,
+        14,
         "{rows}"
     );
     // Nothing succeeded: 2, and no output.

@@ -145,13 +145,21 @@ fn spinning_lidar_accuracy_table() {
         }
     }
     println!("{} seeds per row\n{}", SEEDS, lines.join("\n"));
-    // Bounds sit just outside the worst row measured (10 seeds, deterministic): fittable
-    // recall 0.857, precision 0.994, radius RMSE 16.2 mm, axis 0.54°, mean |e_k| 4.10 mm.
+    // Bounds sit just outside the worst row measured (10 seeds, deterministic): recall
+    // 0.828, fittable recall 0.857, precision 0.989, radius RMSE 14.6 mm, axis 0.53°,
+    // mean |e_k| 4.67 mm.
     // The |e_k| bound rose from 4.0 to 4.3 mm when one missing beam became bridged in
     // rings (`segment.bridge_missing_beams_full_revolution`): on cluttered OS1-64 scenes
     // mean |e_k| went from 2.94 to 4.10 mm while fittable recall rose from 0.920 to 0.960
     // (VLP-16: 0.810 to 0.857), and on the independent simulator's OS1-64 scans recall
     // rose from 0.833 to 0.870 with radius RMSE from 8.2 to 6.5 mm.
+    // It rose again to 5.0 mm with sparse trunks (one to three returns a ring, kept
+    // together in stage 2 and fitted from their two-point rings): OS1-64 recall over all
+    // detectable trees went from 0.543 to 0.870 (normal) and 0.529 to 0.828 (cluttered),
+    // and cluttered mean |e_k| from 4.10 to 4.67 mm, as far trunks seen on a few rings
+    // carry clutter and mixed pixels beside every return; on the independent
+    // simulator's OS1-64 scans recall rose from 0.870 to 0.907 (radius RMSE 6.5 to
+    // 6.2 mm, mean |e_k| 1.30 to 1.31 mm).
     for (name, kind, t) in results {
         let what = format!("{name} {}", kind.name());
         assert!(
@@ -159,27 +167,28 @@ fn spinning_lidar_accuracy_table() {
             "{what}: {} detectable trees",
             t.detectable
         );
+        assert!(t.recall() >= 0.82, "{what}: recall {:.3}", t.recall());
         assert!(
             t.recall_fittable() >= 0.83,
             "{what}: recall of fittable trees {:.3}",
             t.recall_fittable()
         );
         assert!(
-            t.precision() >= 0.97,
+            t.precision() >= 0.98,
             "{what}: precision {:.3}",
             t.precision()
         );
         assert!(
-            t.radius_rmse_m() <= 0.0175,
+            t.radius_rmse_m() <= 0.0155,
             "{what}: radius RMSE {:.4}",
             t.radius_rmse_m()
         );
         assert!(
-            t.axis_deg() <= 0.7,
+            t.axis_deg() <= 0.6,
             "{what}: axis error {:.2}°",
             t.axis_deg()
         );
-        assert!(t.ek_mm() <= 4.3, "{what}: mean |e_k| {:.2} mm", t.ek_mm());
+        assert!(t.ek_mm() <= 5.0, "{what}: mean |e_k| {:.2} mm", t.ek_mm());
     }
 }
 

@@ -165,10 +165,11 @@ fn organised_nodding_scans_of_the_independent_simulator() {
             s.dbh_bias_m() * 1e3
         );
     }
-    // Measured on the 9 shared scans: recall 0.937 (118 of 126), precision 1.000, radius
-    // RMSE 6.2 mm, median axis 0.05°, mean |e_k| 1.44 mm, 94.1 % below 5 mm; paper mode
-    // 0.960, 1.000, 34.5 mm, 0.22°, 4.51 mm, 74.4 %. The paper keeps three trees more,
-    // seen on one silhouette with 3–4 points a row, whose radius it misses by 36–190 mm.
+    // Measured on the 9 shared scans: recall 0.960 (121 of 126), precision 1.000, radius
+    // RMSE 6.1 mm, median axis 0.05°, mean |e_k| 1.19 mm, 93.4 % below 5 mm; paper mode
+    // 0.960, 1.000, 34.5 mm, 0.22°, 4.51 mm, 74.4 %. Each finds 3 trees the other
+    // misses: ours sparse trunks (two returns a row), the paper three seen on one
+    // silhouette with 3–4 points a row, whose radius it misses by 36–190 mm.
     let mean_abs = |s: &Score| {
         s.fitting_errors_m.iter().map(|e| e.abs()).sum::<f64>()
             / s.fitting_errors_m.len().max(1) as f64
@@ -180,15 +181,15 @@ fn organised_nodding_scans_of_the_independent_simulator() {
             .count() as f64
             / s.fitting_errors_m.len().max(1) as f64
     };
-    assert!(ours.ev.recall() >= 0.93, "recall {}", ours.ev.recall());
+    assert!(ours.ev.recall() >= 0.955, "recall {}", ours.ev.recall());
     assert!(ours.ev.precision_detectable() >= 0.99);
     assert!(ours.radius_rmse_m() <= 0.0065, "{}", ours.radius_rmse_m());
     assert!(ours.median_axis_deg() <= 0.1);
-    assert!(mean_abs(&ours) <= 0.0015 && share(&ours) >= 0.92);
-    // DBH where the ground was seen, measured: 102 of 118 trees, RMSE 12.5 mm, bias
-    // -4.6 mm (paper mode, whose trunks are cruder: 96 of 121, RMSE 14.6 mm).
+    assert!(mean_abs(&ours) <= 0.0013 && share(&ours) >= 0.93);
+    // DBH where the ground was seen, measured: 106 of 121 trees, RMSE 12.3 mm, bias
+    // -4.3 mm (paper mode, whose trunks are cruder: 96 of 121, RMSE 14.6 mm).
     assert!(
-        ours.dbh_errors_m.len() >= 100,
+        ours.dbh_errors_m.len() >= 104,
         "{} DBH",
         ours.dbh_errors_m.len()
     );
@@ -212,9 +213,9 @@ fn spinning_and_unorganised_scans_of_the_independent_simulator() {
         return;
     };
     for (part, unorganised, recall_min, rmse_max_m) in [
-        ("_os64_", false, 0.86, 0.0070),
+        ("_os64_", false, 0.90, 0.0065),
         ("_vlp16_", false, 0.99, 0.0040),
-        ("_nod_", true, 0.95, 0.0052),
+        ("_nod_", true, 0.97, 0.0050),
     ] {
         let scans = scans_named(&dir, part, unorganised);
         if scans.is_empty() {

@@ -1,4 +1,5 @@
 //! Accuracy of one simulated scan: `cargo run --release -p trunkline-dev --example eval_scan -- SCENE SEED [SENSOR]`.
+mod common;
 use trunkline::eval::{evaluate, DETECTABLE_MIN_ROWS};
 use trunkline::scan::{NoddingSensor, Sensor, SpinningSensor};
 use trunkline::sim::{generate_scene, pose_on_ground, simulate, SimOptions};
@@ -24,7 +25,7 @@ fn main() -> anyhow::Result<()> {
         SimOptions::default()
     };
     let sim = simulate(&scene, &sensor, &pose, &opts, seed)?;
-    let ex = trunkline::trunk::extract(&sim.scan, &trunkline::params::Params::default())?;
+    let ex = trunkline::trunk::extract(&sim.scan, &common::params_from_env()?)?;
     let ev = evaluate(&ex.trunks, &sim.truth, DETECTABLE_MIN_ROWS);
     println!(
         "recall {:.3} precision {:.3} ({} detectable, {} trunks)",
@@ -59,6 +60,20 @@ fn main() -> anyhow::Result<()> {
                 None => String::new(),
             }
         );
+    }
+    for (i, t) in ex.trunks.iter().enumerate() {
+        if !ev.matches.iter().any(|m| m.trunk == i) {
+            println!(
+                "UNMATCHED trunk {i} r={:.3} dist={:.1} len={:.2} circles={} points={} e_k={:.1}mm {:?}",
+                t.radius_m,
+                t.bottom_m.xy().norm(),
+                (t.top_m - t.bottom_m).norm(),
+                t.circles,
+                t.points,
+                t.fitting_error_m * 1e3,
+                t.label
+            );
+        }
     }
     if let Some(id) = std::env::var("ROWS")
         .ok()

@@ -382,7 +382,7 @@ fn write_table(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<(
             let st = &s.stats;
             writeln!(
                 w,
-                "stages: {} segments ({} kept), {} sections ({} kept, {} too short, {} too few circles), circles {} valid / {} invalid, {} clusters",
+                "stages: {} segments ({} kept), {} sections ({} kept, {} too short, {} too few circles), circles {} valid / {} invalid, {} clusters, {} trunks thinner than the minimum and {} with |e_k| above their radius left out",
                 st.segments,
                 st.segments_kept,
                 st.sections,
@@ -391,7 +391,9 @@ fn write_table(w: &mut dyn Write, records: &[SourceRecord]) -> std::io::Result<(
                 st.sections_dropped_circles,
                 st.circles_valid,
                 st.circles_invalid,
-                st.clusters
+                st.clusters,
+                st.trunks_dropped_thin,
+                st.trunks_dropped_misfit
             )?;
             if st.cross.points > 0 {
                 writeln!(

@@ -22,6 +22,13 @@ pub struct Params {
     /// D_t (stage 1, eq. 1), the width filter w < 2 R_max (stage 2, eq. 2) and bounds
     /// valid circles (stage 3). Default 0.5 (paper §III-A).
     pub max_trunk_radius_m: f64,
+    /// Trunks thinner than this are not reported, metres (our addition; off in paper
+    /// mode). Default 0.035, a diameter of 7 cm: the merchantable-timber limit that
+    /// European national forest inventories measure trees from. Thinner stems are
+    /// saplings, which sway and are not kept as landmarks; since sections of two returns
+    /// a row are assembled and fitted, a sapling of 2–3 cm radius a few metres from the
+    /// sensor is found as readily as a trunk.
+    pub min_trunk_radius_m: f64,
     /// Stage 1, row segmentation (beyond R_max).
     pub segment: SegmentParams,
     /// Stage 2, tree-section assembly.
@@ -123,6 +130,14 @@ pub struct SectionParams {
     pub min_height_m: f64,
     /// Minimum number of segments (rows) in a section (paper silent). Default 4.
     pub min_segments: u32,
+    /// Constraint 2 (a segment joins a section when its mass centre is within half the
+    /// section's last segment width) reaches at least this many of that segment's own
+    /// beam spacings, and a one-point segment keeps the reach of the one before it. Our
+    /// addition (0 in paper mode, which is the paper's rule): a trunk two beams wide
+    /// shows two returns a row, its mass centre moves by a whole beam spacing whenever
+    /// the sampling shifts by one column, twice the paper's reach, and its section falls
+    /// apart into pieces too short to pass the height filter. Default 1.0.
+    pub min_reach_beams: f64,
 }
 
 /// Stage 3 (§IV-A): circle estimation.
@@ -170,6 +185,13 @@ pub struct AxisParams {
     /// with planes through one line, so every row cuts it at the same height. Paper
     /// silent; default 0.05 (trunk sections measure 1e-4–2e-3, such clumps 0.09–0.8).
     pub max_centre_flatness: f64,
+    /// A section with enough radius measurements (segments whose two ends are
+    /// silhouettes, two-point ones included) but fewer than `min_valid_circles` segments
+    /// of three points gets its centres from its two-point segments, fitted with the
+    /// common radius (eq. 7 needs two points once R is fixed). Our addition (off in
+    /// paper mode): a trunk two beams wide shows two returns a row and no circle of the
+    /// paper's. Default true.
+    pub two_point_centres: bool,
 }
 
 /// Stage 5 (§V-A): clustering of sections into trees.
@@ -177,8 +199,14 @@ pub struct AxisParams {
 #[serde(default, deny_unknown_fields)]
 pub struct ClusterParams {
     /// Vertical tolerance when testing whether a section is above the highest section
-    /// of a cluster (insertion rule 1), metres. Neighbouring sections of one tree can
-    /// overlap by a row's height; paper silent. Default 0.1.
+    /// of a cluster (insertion rule 1), metres. Neighbouring sections of one tree
+    /// overlap by the height one row spans on the trunk, 2 R tan θ for a row inclined θ
+    /// from the horizontal: near a nodding scanner's nod axis rows cross trunks steeply,
+    /// up to 0.3 m for R = 0.25 m at 50°. Paper silent; default 0.3. At 0.1, a section of
+    /// the lowest metre found there since sparse rows are assembled overlapped the
+    /// trunk above it by 0.11 m, was taken for a branch, and integration then kept the
+    /// lowest metre alone (bundled normal scan; validation mean |e_k| 1.46 mm at 0.1,
+    /// 1.19 mm at 0.3).
     pub above_tolerance_m: f64,
 }
 
@@ -204,6 +232,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             max_trunk_radius_m: 0.5,
+            min_trunk_radius_m: 0.035,
             segment: SegmentParams::default(),
             section: SectionParams::default(),
             circle: CircleParams::default(),
@@ -238,6 +267,7 @@ impl Default for SectionParams {
         SectionParams {
             min_height_m: 1.0,
             min_segments: 4,
+            min_reach_beams: 1.0,
         }
     }
 }
@@ -261,6 +291,7 @@ impl Default for AxisParams {
             max_tilt_rad: 60f64.to_radians(),
             kink_min_turn_rad: 10f64.to_radians(),
             max_centre_flatness: 0.05,
+            two_point_centres: true,
         }
     }
 }
@@ -268,7 +299,7 @@ impl Default for AxisParams {
 impl Default for ClusterParams {
     fn default() -> Self {
         ClusterParams {
-            above_tolerance_m: 0.1,
+            above_tolerance_m: 0.3,
         }
     }
 }
@@ -285,7 +316,15 @@ impl Params {
     /// Checks every value's range.
     pub fn validate(&self) -> Result<()> {
         positive("max_trunk_radius_m", self.max_trunk_radius_m)?;
+        non_negative("min_trunk_radius_m", self.min_trunk_radius_m)?;
+        if self.min_trunk_radius_m >= self.max_trunk_radius_m {
+            return Err(Error::param(
+                "min_trunk_radius_m",
+                "must be below max_trunk_radius_m",
+            ));
+        }
         non_negative("section.min_height_m", self.section.min_height_m)?;
+        non_negative("section.min_reach_beams", self.section.min_reach_beams)?;
         if self.section.min_segments < 2 {
             return Err(Error::param("section.min_segments", "must be at least 2"));
         }

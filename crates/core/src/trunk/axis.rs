@@ -8,6 +8,7 @@
 use super::circle::{fit_segment_circle, SegmentCircle, SegmentContext};
 use super::one_sided::{fit_common_tangent_radius, TangentGroup};
 use super::section::{z_range_m, Section};
+use super::sparse::{mostly_two_points, narrow_rows, sparse_radius_m};
 use crate::geometry::{fit_line3_iter, orthonormal_basis, Line3, LineMoments, Vec2, Vec3};
 use crate::params::Params;
 
@@ -90,10 +91,20 @@ pub const SPLIT_ID_FLAG: u32 = 1 << 31;
 /// `axis.kink_min_turn_rad` and halve the residual, the section is split at the kink and
 /// each part fitted again (our addition). Sections tilted more than `axis.max_tilt_rad`
 /// from vertical are rejected.
-pub fn fit_section(section: Section, params: &Params) -> Vec<SectionOutcome> {
-    let mut outcome = fit_straight(&section, params);
+pub fn fit_section(mut section: Section, params: &Params) -> Vec<SectionOutcome> {
+    // A sparse trunk: its few three-point circles would carry the axis alone, and its
+    // wider segments are something else joined to it (clutter, the ground at its foot).
+    let mut sparse_fit = None;
+    if params.additions() && params.axis.two_point_centres && mostly_two_points(&section) {
+        let narrow = narrow_rows(&section);
+        if let Some(f) = fit_common_radius(&narrow, params, true) {
+            sparse_fit = Some(SectionOutcome::Fitted(f));
+            section = narrow;
+        }
+    }
+    let mut outcome = sparse_fit.unwrap_or_else(|| fit_straight(&section, params));
     if params.additions() && matches!(outcome, SectionOutcome::Rejected { .. }) {
-        if let Some(f) = fit_one_sided(&section, params) {
+        if let Some(f) = fit_common_radius(&section, params, false) {
             outcome = SectionOutcome::Fitted(f);
         }
     }
@@ -333,13 +344,18 @@ fn is_cross_section(points: &[[f32; 3]], basis: &crate::geometry::Basis) -> bool
     hi - lo < across
 }
 
-/// Stages 3–4 for a section whose circles are mostly one-sided (our addition, see
-/// [`super::one_sided`]): a trunk behind another or cut by the field of view, with fewer
-/// than `axis.min_valid_circles` radius measurements. Its radius is the common radius of
-/// the circles tangent to the visible silhouettes; the centres of those and of the valid
-/// circles are fitted with that radius (eq. 7) and the axis iterated as in
-/// [`fit_straight`].
-fn fit_one_sided(section: &Section, params: &Params) -> Option<SectionFit> {
+/// Stages 3–4 with one radius for the whole section (our additions), then its centres
+/// fitted with that radius (eq. 7) and the axis iterated as in [`fit_straight`]:
+///
+/// - `sparse` (see [`super::sparse`]): a trunk about two beams wide, with at least
+///   `axis.min_valid_circles` radius measurements. The radius is
+///   [`sparse_radius_m`]; every segment whose ends are silhouettes, two-point ones
+///   included, gives a centre.
+/// - otherwise, one-sided circles (see [`super::one_sided`]): a trunk behind another or
+///   cut by the field of view, with fewer radius measurements than that. The radius is
+///   the common radius of the circles tangent to the visible silhouettes, which give
+///   centres as the valid circles do.
+fn fit_common_radius(section: &Section, params: &Params, sparse: bool) -> Option<SectionFit> {
     let mut direction = Vec3::z();
     let mut iterations = 0;
     loop {
@@ -350,7 +366,6 @@ fn fit_one_sided(section: &Section, params: &Params) -> Option<SectionFit> {
         let slice: Vec<bool> = (0..section.segments.len())
             .map(|k| is_cross_section(section.segment_points(k), &basis))
             .collect();
-        let usable = |k: usize, c: &SegmentCircle| c.valid || (c.tangent.is_some() && slice[k]);
         let mut first = circles_for(section, direction, None, params);
         for (k, c) in first.iter_mut().enumerate() {
             if !slice[k] {
@@ -362,12 +377,22 @@ fn fit_one_sided(section: &Section, params: &Params) -> Option<SectionFit> {
             .filter(|c| c.radius_valid)
             .map(|c| c.radius_m)
             .collect();
-        // With enough radius measurements the section is the paper's case; it failed
-        // for too few centres, which one-sided circles do not repair.
-        if measured.len() >= params.axis.min_valid_circles as usize {
+        // A sparse trunk needs enough radius measurements; a section with that many
+        // failed for too few centres, which one-sided circles do not repair.
+        if sparse != (measured.len() >= params.axis.min_valid_circles as usize) {
             return None;
         }
-        let radius_m = {
+        let usable = |k: usize, c: &SegmentCircle| {
+            c.valid
+                || if sparse {
+                    c.radius_valid
+                } else {
+                    c.tangent.is_some() && slice[k]
+                }
+        };
+        let radius_m = if sparse {
+            sparse_radius_m(section, &basis, &first, params)?
+        } else {
             let groups: Vec<TangentGroup> = first
                 .iter()
                 .enumerate()

@@ -88,6 +88,11 @@ pub struct Stats {
     pub clusters: u64,
     /// Trunks from stage 6.
     pub trunks: u64,
+    /// Trunks left out as thinner than `min_trunk_radius_m` (saplings).
+    pub trunks_dropped_thin: u64,
+    /// Trunks left out because |e_k| exceeded their radius: their points do not lie on
+    /// the fitted cylinder.
+    pub trunks_dropped_misfit: u64,
     /// The cross-line pass (zero when it is off).
     pub cross: CrossCounts,
     /// Timings.
@@ -151,7 +156,7 @@ impl Extractor {
         Ok(Extractor {
             cross,
             ground,
-            assembler: SectionAssembler::new(params.max_trunk_radius_m, params.section.clone()),
+            assembler: SectionAssembler::for_params(&params),
             params,
             segments: Vec::new(),
             closed: Vec::new(),
@@ -372,6 +377,16 @@ impl Extractor {
             .iter()
             .filter_map(|c| integrate_cluster(c, &self.fits, &self.params.integrate, min_run_m))
             .collect();
+        if self.params.additions() {
+            // Saplings, and clusters whose points lie farther from the cylinder on
+            // average than it is thick: no trunk was fitted to them.
+            let before = trunks.len();
+            trunks.retain(|t| t.radius_m >= self.params.min_trunk_radius_m);
+            self.stats.trunks_dropped_thin = (before - trunks.len()) as u64;
+            let before = trunks.len();
+            trunks.retain(|t| t.fitting_error_m.abs() <= t.radius_m);
+            self.stats.trunks_dropped_misfit = (before - trunks.len()) as u64;
+        }
         trunks.sort_by(|a, b| {
             a.bottom_m
                 .xy()

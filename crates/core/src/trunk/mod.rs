@@ -38,6 +38,7 @@ pub mod one_sided;
 pub mod seam;
 pub mod section;
 pub mod segment;
+pub mod sparse;
 
 pub use cluster::Label;
 pub use extractor::{extract, Extraction, Extractor, StageTimings, Stats};

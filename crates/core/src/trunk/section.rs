@@ -120,7 +120,8 @@ struct OpenSection {
     section: Section,
     last_row: u32,
     last_center: [f64; 2],
-    last_width: f64,
+    /// Constraint 2's distance for the next row's segment, metres.
+    reach_m: f64,
 }
 
 /// Counts kept by the assembler.
@@ -141,6 +142,7 @@ pub struct AssemblyCounts {
 pub struct SectionAssembler {
     max_width_m: f64,
     filter: SectionParams,
+    reach_beams: f64,
     columns: Option<u32>,
     full_revolution: bool,
     spare: Vec<Section>,
@@ -165,6 +167,7 @@ impl SectionAssembler {
         SectionAssembler {
             max_width_m: 2.0 * max_trunk_radius_m,
             filter,
+            reach_beams: 0.0,
             columns: None,
             full_revolution: false,
             spare: Vec::new(),
@@ -179,6 +182,36 @@ impl SectionAssembler {
             segment_of: Vec::new(),
             new_index: Vec::new(),
             still_open: Vec::new(),
+        }
+    }
+
+    /// The assembler of `params`: constraint 2's reach of `section.min_reach_beams`
+    /// unless in paper mode.
+    pub fn for_params(params: &crate::params::Params) -> Self {
+        let mut a = Self::new(params.max_trunk_radius_m, params.section.clone());
+        if params.additions() {
+            a.set_min_reach_beams(params.section.min_reach_beams);
+        }
+        a
+    }
+
+    /// Constraint 2 reaches at least `beams` of a segment's own beam spacings
+    /// (`section.min_reach_beams`, our addition; 0, the paper's half width, by default
+    /// here). A one-point segment keeps the reach of the segment before it.
+    pub fn set_min_reach_beams(&mut self, beams: f64) {
+        self.reach_beams = beams;
+    }
+
+    /// Constraint 2's distance after segment `s`, with `previous_m` the section's
+    /// distance before it (none for a new section).
+    fn reach_m(&self, s: &Segment, previous_m: f64) -> f64 {
+        let half = 0.5 * s.width_m;
+        if self.reach_beams <= 0.0 {
+            return half;
+        }
+        match s.len() {
+            0 | 1 => previous_m,
+            n => half.max(self.reach_beams * s.width_m / (n - 1) as f64),
         }
     }
 
@@ -241,7 +274,7 @@ impl SectionAssembler {
                 // Squared distances: one square root per candidate, not per pair.
                 for &k in adjacent.iter() {
                     let o = &self.open[k];
-                    let reach2 = (0.5 * o.last_width).powi(2);
+                    let reach2 = o.reach_m.powi(2);
                     for &si in &self.segment_of {
                         let c = segments[si].center_xy_m;
                         let d2 =
@@ -258,7 +291,7 @@ impl SectionAssembler {
                     let o = &open[k];
                     let q = [o.last_center[0] as f32, o.last_center[1] as f32];
                     // f32 search radius padded; the exact test below is in f64.
-                    let r = (0.5 * o.last_width) as f32 * (1.0 + 1e-5) + 1e-6;
+                    let r = o.reach_m as f32 * (1.0 + 1e-5) + 1e-6;
                     tree.query(&q)
                         .within::<SquaredEuclidean<f32>>(r * r)
                         .unsorted()
@@ -268,7 +301,7 @@ impl SectionAssembler {
                             let d = ((o.last_center[0] - s.center_xy_m[0]).powi(2)
                                 + (o.last_center[1] - s.center_xy_m[1]).powi(2))
                             .sqrt();
-                            if d <= 0.5 * o.last_width {
+                            if d <= o.reach_m {
                                 candidates.push((d, si, k));
                             }
                         });
@@ -326,16 +359,17 @@ impl SectionAssembler {
                         section,
                         last_row: row.index,
                         last_center: s.center_xy_m,
-                        last_width: s.width_m,
+                        reach_m: 0.0,
                     });
                     self.next_id += 1;
                     self.open.len() - 1
                 }
             };
+            let reach_m = self.reach_m(s, self.open[target].reach_m);
             let o = &mut self.open[target];
             o.last_row = row.index;
             o.last_center = s.center_xy_m;
-            o.last_width = s.width_m;
+            o.reach_m = reach_m;
             append_segment(&mut o.section, row, s, self.columns);
             if self.full_revolution {
                 if let Some(g) = o.section.segments.last_mut() {
@@ -444,15 +478,21 @@ mod tests {
         Row { index, points }
     }
 
-    #[test]
-    fn stacked_arcs_form_one_section_and_close_when_passed() {
-        let mut asm = SectionAssembler::new(
-            0.5,
+    /// An assembler for trunks up to `max_radius_m` with the height filter off.
+    fn loose_assembler(max_radius_m: f64) -> SectionAssembler {
+        SectionAssembler::new(
+            max_radius_m,
             SectionParams {
                 min_height_m: 0.0,
                 min_segments: 1,
+                ..SectionParams::default()
             },
-        );
+        )
+    }
+
+    #[test]
+    fn stacked_arcs_form_one_section_and_close_when_passed() {
+        let mut asm = loose_assembler(0.5);
         let mut closed = Vec::new();
         let mut segs = Vec::new();
         for i in 0..6 {
@@ -477,13 +517,7 @@ mod tests {
 
     #[test]
     fn skipped_row_breaks_a_section() {
-        let mut asm = SectionAssembler::new(
-            0.5,
-            SectionParams {
-                min_height_m: 0.0,
-                min_segments: 1,
-            },
-        );
+        let mut asm = loose_assembler(0.5);
         let mut closed = Vec::new();
         let mut segs = Vec::new();
         for i in [0u32, 1, 3, 4] {
@@ -498,18 +532,59 @@ mod tests {
 
     #[test]
     fn wide_segments_are_dropped() {
-        let mut asm = SectionAssembler::new(
-            0.1,
-            SectionParams {
-                min_height_m: 0.0,
-                min_segments: 1,
-            },
-        );
+        let mut asm = loose_assembler(0.1);
         let mut closed = Vec::new();
         let row = arc_row(0, [4.0, 1.0], 0.3, 0.0);
         let mut segs = Vec::new();
         segment_row(&row.points, 0.5, &mut segs);
         asm.push_row(&row, &segs, &mut closed);
         assert_eq!(asm.counts().segments_kept, 0);
+    }
+
+    /// Rows of a trunk 0.1 m across at 11.5 m, about two beams wide, leaning across the
+    /// beams so that the sampling phase drifts: rows show one to three returns.
+    fn thin_trunk_rows() -> Vec<Row> {
+        (0..30u32)
+            .map(|i| {
+                let a = (0.37 + 0.02 * i as f64).to_radians();
+                let centre = [
+                    11.5 * (45f64.to_radians() + a).cos(),
+                    11.5 * (45f64.to_radians() + a).sin(),
+                ];
+                arc_row(i, centre, 0.05, i as f64 * 0.2)
+            })
+            .collect()
+    }
+
+    fn assemble(rows: &[Row], reach_beams: f64) -> Vec<Section> {
+        let mut asm = loose_assembler(0.5);
+        asm.set_min_reach_beams(reach_beams);
+        let (mut closed, mut segs) = (Vec::new(), Vec::new());
+        for row in rows {
+            segs.clear();
+            segment_row(&row.points, 0.5, &mut segs);
+            asm.push_row(row, &segs, &mut closed);
+        }
+        asm.finish(&mut closed);
+        closed.retain(|s| s.points.len() > 1);
+        closed
+    }
+
+    #[test]
+    fn a_trunk_two_beams_wide_is_one_section_when_the_reach_is_a_beam() {
+        let rows = thin_trunk_rows();
+        let counts: Vec<usize> = rows.iter().map(|r| r.points.len()).collect();
+        assert!(counts.iter().all(|&n| (1..=3).contains(&n)), "{counts:?}");
+        assert!(
+            counts.iter().filter(|&&n| n == 2).count() >= 10,
+            "{counts:?}"
+        );
+        // The paper's reach (half the last width) breaks it wherever the columns shift.
+        let paper = assemble(&rows, 0.0);
+        assert!(paper.len() >= 3, "{} sections {counts:?}", paper.len());
+        // One beam spacing of reach, and one-point rows carrying it: one section.
+        let ours = assemble(&rows, 1.0);
+        assert_eq!(ours.len(), 1, "{} sections", ours.len());
+        assert_eq!(ours[0].segments.len(), 30);
     }
 }

@@ -231,8 +231,7 @@ impl CrossLines {
             };
         };
         let order = self.column_order();
-        let mut assembler =
-            SectionAssembler::new(params.max_trunk_radius_m, params.section.clone());
+        let mut assembler = SectionAssembler::for_params(params);
         // A cross line's beams are the rows: the first and last row are its edges.
         assembler.set_columns(Some(max_row.saturating_add(1)));
         let (mut closed, mut segments, mut line) = (Vec::new(), Vec::new(), Row::default());
