@@ -12,8 +12,17 @@ fn main() -> anyhow::Result<()> {
     let params = common::params_from_env()?;
     let t0 = std::time::Instant::now();
     let mut trunks = 0;
+    let mut stages = [0.0f64; 3];
     for _ in 0..n {
-        trunks = trunkline::trunk::extract(&read.scan, &params)?.trunks.len();
+        let ex = trunkline::trunk::extract(&read.scan, &params)?;
+        trunks = ex.trunks.len();
+        let t = &ex.stats.timings;
+        for (s, v) in stages
+            .iter_mut()
+            .zip([t.segment_assemble_s, t.circle_axis_s, t.dbh_s])
+        {
+            *s += v / n as f64;
+        }
     }
     let dt = t0.elapsed().as_secs_f64() / n as f64;
     let pts = read.scan.point_count() as f64;
@@ -22,6 +31,12 @@ fn main() -> anyhow::Result<()> {
         pts,
         dt * 1e3,
         pts / dt / 1e6
+    );
+    println!(
+        "stages: segments and sections {:.3} ms, circles and axes {:.3} ms, DBH {:.3} ms",
+        stages[0] * 1e3,
+        stages[1] * 1e3,
+        stages[2] * 1e3
     );
     Ok(())
 }
