@@ -425,5 +425,9 @@ mod tests {
         assert!(Params::from_toml_str("[section]\nmin_hieght_m = 1").is_err());
         assert!(Params::from_toml_str("max_trunk_radius_m = \"big\"").is_err());
         assert!(Params::from_toml_str("max_trunk_radius_m = nan").is_err());
+        assert!(Params::from_toml_str("min_trunk_radius_m = -0.01").is_err());
+        assert!(Params::from_toml_str("min_trunk_radius_m = 0.6").is_err());
+        assert!(Params::from_toml_str("[section]\nmin_reach_beams = -1").is_err());
+        assert!(Params::from_toml_str("min_trunk_radius_m = 0.0").is_ok());
     }
 }
