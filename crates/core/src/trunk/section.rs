@@ -4,21 +4,13 @@
 //! open section whose last segment is on the adjacent row (constraint 1) and whose last
 //! mass centre is within half that segment's width (constraint 2); the nearest wins and a
 //! section takes at most one segment per row. A section that the current row did not
-//! extend can never grow again, so it is closed at once. The pairs are found through a
-//! k-d tree (kiddo) over the row's kept segment centres, queried once per open section
-//! with that section's own radius w_last / 2.
+//! extend can never grow again, so it is closed at once. The pairs are found by azimuth:
+//! the row's kept segments sorted by the azimuth of their centres, and each open section
+//! testing those within the angle its reach subtends.
 
 use super::segment::Segment;
 use crate::params::SectionParams;
 use crate::scan::{Point, Row};
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
-
-/// Up to this many (open section, kept segment) pairs in a row, all pairs are tested
-/// directly (squared distances, no square root per pair): the same result as the k-d
-/// tree for less work than building it (callgrind on the bundled nodding scan, per scan:
-/// 27.39 M instructions at 2048, 27.28 M at 4096, 27.26 M at 8192, 27.96 M at 32768).
-/// Long rows with many open sections use the tree.
-const DIRECT_PAIRS_MAX: usize = 4096;
 
 /// One segment as stored in a section: its points are `start..end` of the section's
 /// point buffer.
@@ -154,8 +146,7 @@ pub struct SectionAssembler {
     taken_section: Vec<bool>,
     taken_segment: Vec<Option<usize>>,
     adjacent: Vec<usize>,
-    centres: Vec<[f32; 2]>,
-    segment_of: Vec<usize>,
+    by_azimuth: Vec<(f64, usize)>,
     new_index: Vec<usize>,
     still_open: Vec<OpenSection>,
 }
@@ -178,8 +169,7 @@ impl SectionAssembler {
             taken_section: Vec::new(),
             taken_segment: Vec::new(),
             adjacent: Vec::new(),
-            centres: Vec::new(),
-            segment_of: Vec::new(),
+            by_azimuth: Vec::new(),
             new_index: Vec::new(),
             still_open: Vec::new(),
         }
@@ -260,51 +250,54 @@ impl SectionAssembler {
         );
         let adjacent = &self.adjacent;
         if !adjacent.is_empty() {
-            // Index the kept segments of this row; each open section then asks for the
-            // segments within half its last width (constraint 2, its own radius).
-            self.centres.clear();
-            self.segment_of.clear();
+            // The kept segments sorted by the azimuth of their centres; each open section
+            // then tests those within the angle its reach subtends from the origin
+            // (constraint 2, its own reach): a centre within `reach` of c lies within
+            // asin(reach / |c|) of c's azimuth, so the window only skips pairs the test
+            // would refuse. Azimuths as pseudo-angles: no trigonometry per segment.
+            self.by_azimuth.clear();
             for (si, s) in segments.iter().enumerate().filter(|(_, s)| kept(s)) {
-                self.centres
-                    .push([s.center_xy_m[0] as f32, s.center_xy_m[1] as f32]);
-                self.segment_of.push(si);
+                let c = s.center_xy_m;
+                self.by_azimuth.push((pseudo_angle(c[0], c[1]), si));
             }
-            if self.centres.len() * adjacent.len() <= DIRECT_PAIRS_MAX {
-                // Few pairs: testing them all costs less than building the tree.
-                // Squared distances: one square root per candidate, not per pair.
-                for &k in adjacent.iter() {
-                    let o = &self.open[k];
-                    let reach2 = o.reach_m.powi(2);
-                    for &si in &self.segment_of {
+            self.by_azimuth.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let by_azimuth = &self.by_azimuth;
+            let candidates = &mut self.candidates;
+            for &k in adjacent.iter() {
+                let o = &self.open[k];
+                let reach2 = o.reach_m.powi(2);
+                let mut test = |range: &[(f64, usize)]| {
+                    for &(_, si) in range {
                         let c = segments[si].center_xy_m;
                         let d2 =
                             (o.last_center[0] - c[0]).powi(2) + (o.last_center[1] - c[1]).powi(2);
                         if d2 <= reach2 {
-                            self.candidates.push((d2.sqrt(), si, k));
+                            candidates.push((d2.sqrt(), si, k));
                         }
                     }
+                };
+                let [x, y] = o.last_center;
+                let r = x.hypot(y);
+                // The window's edges: c turned by ± asin(reach / r), widened by 1e-9 of
+                // a turn for rounding.
+                let sin = o.reach_m / r * (1.0 + 1e-9) + 1e-12;
+                if sin.is_nan() || sin >= 1.0 {
+                    test(by_azimuth);
+                    continue;
                 }
-            } else if let Ok(tree) = ImmutableKdTree::<f32, 2>::new_from_slice(&self.centres) {
-                let (open, candidates, segment_of) =
-                    (&self.open, &mut self.candidates, &self.segment_of);
-                for &k in adjacent.iter() {
-                    let o = &open[k];
-                    let q = [o.last_center[0] as f32, o.last_center[1] as f32];
-                    // f32 search radius padded; the exact test below is in f64.
-                    let r = o.reach_m as f32 * (1.0 + 1e-5) + 1e-6;
-                    tree.query(&q)
-                        .within::<SquaredEuclidean<f32>>(r * r)
-                        .unsorted()
-                        .visit(|h| {
-                            let si = segment_of[h.item as usize];
-                            let s = &segments[si];
-                            let d = ((o.last_center[0] - s.center_xy_m[0]).powi(2)
-                                + (o.last_center[1] - s.center_xy_m[1]).powi(2))
-                            .sqrt();
-                            if d <= o.reach_m {
-                                candidates.push((d, si, k));
-                            }
-                        });
+                let cos = (1.0 - sin * sin).sqrt();
+                let (ux, uy) = (x / r, y / r);
+                let lo = pseudo_angle(ux * cos + uy * sin, uy * cos - ux * sin);
+                let hi = pseudo_angle(ux * cos - uy * sin, uy * cos + ux * sin);
+                let from = |a: f64| by_azimuth.partition_point(|e| e.0 < a);
+                let to = |a: f64| by_azimuth.partition_point(|e| e.0 <= a);
+                if lo <= hi {
+                    let (a, b) = (from(lo), to(hi));
+                    test(&by_azimuth[a..b.max(a)]);
+                } else {
+                    // The window wraps past azimuth 0.
+                    test(&by_azimuth[from(lo)..]);
+                    test(&by_azimuth[..to(hi)]);
                 }
             }
         }
@@ -408,6 +401,22 @@ impl SectionAssembler {
             section.segments.clear();
             spare.push(section);
         }
+    }
+}
+
+/// A monotone stand-in for the azimuth of (x, y), in [0, 4): 0 along +x, 1 along +y, 2
+/// along −x, 3 along −y.
+#[inline]
+fn pseudo_angle(x: f64, y: f64) -> f64 {
+    let d = x.abs() + y.abs();
+    if d == 0.0 {
+        return 0.0;
+    }
+    let t = x / d;
+    if y >= 0.0 {
+        1.0 - t
+    } else {
+        3.0 + t
     }
 }
 
@@ -586,5 +595,20 @@ mod tests {
         let ours = assemble(&rows, 1.0);
         assert_eq!(ours.len(), 1, "{} sections", ours.len());
         assert_eq!(ours[0].segments.len(), 30);
+    }
+
+    #[test]
+    fn pseudo_angle_orders_directions_as_the_azimuth_does() {
+        let mut prev = -1.0;
+        for k in 0..3600 {
+            let a = (k as f64 * 0.1).to_radians();
+            let p = pseudo_angle(a.cos(), a.sin());
+            assert!((0.0..4.0).contains(&p) && p > prev, "{k}: {p} after {prev}");
+            prev = p;
+        }
+        assert_eq!(pseudo_angle(2.0, 0.0), 0.0);
+        assert_eq!(pseudo_angle(0.0, 3.0), 1.0);
+        assert_eq!(pseudo_angle(-1.0, 0.0), 2.0);
+        assert_eq!(pseudo_angle(0.0, -1.0), 3.0);
     }
 }
