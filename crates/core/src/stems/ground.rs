@@ -175,49 +175,49 @@ impl Dtm {
     }
 }
 
-/// Fills NaN cells with the mean of their filled neighbours, ring by ring.
+/// Fills NaN cells with the mean of their filled neighbours, ring by ring (each ring
+/// from the cells filled before it; only the cells still missing are visited).
 fn fill_gaps(z: &mut [f64], nx: usize, ny: usize) {
-    if z.iter().all(|v| v.is_nan()) {
+    let mut missing: Vec<usize> = (0..z.len()).filter(|&i| z[i].is_nan()).collect();
+    if missing.len() == z.len() {
         return;
     }
-    loop {
-        let mut next = z.to_vec();
-        let mut missing = 0usize;
-        for iy in 0..ny {
-            for ix in 0..nx {
-                if !z[iy * nx + ix].is_nan() {
-                    continue;
-                }
-                let (mut s, mut n) = (0.0, 0);
-                for (dx, dy) in [
-                    (-1i64, 0i64),
-                    (1, 0),
-                    (0, -1),
-                    (0, 1),
-                    (-1, -1),
-                    (1, 1),
-                    (-1, 1),
-                    (1, -1),
-                ] {
-                    let (jx, jy) = (ix as i64 + dx, iy as i64 + dy);
-                    if jx >= 0 && jy >= 0 && (jx as usize) < nx && (jy as usize) < ny {
-                        let v = z[jy as usize * nx + jx as usize];
-                        if !v.is_nan() {
-                            s += v;
-                            n += 1;
-                        }
+    let mut filled: Vec<(usize, f64)> = Vec::with_capacity(missing.len());
+    while !missing.is_empty() {
+        filled.clear();
+        let grid: &[f64] = z;
+        missing.retain(|&i| {
+            let (ix, iy) = ((i % nx) as i64, (i / nx) as i64);
+            let (mut s, mut n) = (0.0, 0);
+            for (dx, dy) in [
+                (-1i64, 0i64),
+                (1, 0),
+                (0, -1),
+                (0, 1),
+                (-1, -1),
+                (1, 1),
+                (-1, 1),
+                (1, -1),
+            ] {
+                let (jx, jy) = (ix + dx, iy + dy);
+                if jx >= 0 && jy >= 0 && (jx as usize) < nx && (jy as usize) < ny {
+                    let v = grid[jy as usize * nx + jx as usize];
+                    if !v.is_nan() {
+                        s += v;
+                        n += 1;
                     }
                 }
-                if n > 0 {
-                    next[iy * nx + ix] = s / n as f64;
-                } else {
-                    missing += 1;
-                }
             }
-        }
-        z.copy_from_slice(&next);
-        if missing == 0 {
+            if n > 0 {
+                filled.push((i, s / n as f64));
+            }
+            n == 0
+        });
+        if filled.is_empty() {
             return;
+        }
+        for &(i, v) in &filled {
+            z[i] = v;
         }
     }
 }
@@ -227,15 +227,40 @@ fn fill_gaps(z: &mut [f64], nx: usize, ny: usize) {
 /// running extremes over blocks of the window's width (three comparisons a cell, whatever
 /// the window). NaN cells count only where a window holds nothing else.
 fn window_extreme(z: &[f64], nx: usize, k: usize, max: bool) -> Vec<f64> {
-    let pick = |a: f64, b: f64| if max { a.max(b) } else { a.min(b) };
-    let mut s = Scratch::default();
-    let mut rows = vec![0.0; z.len()];
-    for (src, dst) in z.chunks_exact(nx).zip(rows.chunks_exact_mut(nx)) {
-        running_extreme(src, dst, 1, k, pick, &mut s);
+    if max {
+        window_extreme_by(z, nx, k, f64::max)
+    } else {
+        window_extreme_by(z, nx, k, f64::min)
     }
-    // Along Y, each row of the grid a lane of the same running extremes.
+}
+
+/// [`window_extreme`] with `pick` the extreme of two values. Both passes run over whole
+/// rows of the grid as lanes: along Y directly, along X on the transposed grid.
+fn window_extreme_by(
+    z: &[f64],
+    nx: usize,
+    k: usize,
+    pick: impl Fn(f64, f64) -> f64 + Copy,
+) -> Vec<f64> {
+    let ny = z.len() / nx;
+    let mut s = Scratch::default();
+    let transposed = |src: &[f64], cols: usize, dst: &mut [f64]| {
+        let rows = src.len() / cols;
+        for (r, line) in src.chunks_exact(cols).enumerate() {
+            for (c, &v) in line.iter().enumerate() {
+                dst[c * rows + r] = v;
+            }
+        }
+    };
+    // Along X: step ix, lane iy of the transposed grid.
+    let mut t = vec![0.0; z.len()];
+    transposed(z, nx, &mut t);
+    let mut along_x = vec![0.0; z.len()];
+    running_extreme(&t, &mut along_x, ny, k, pick, &mut s);
+    transposed(&along_x, ny, &mut t);
+    // Along Y, each row of the grid a lane.
     let mut out = vec![0.0; z.len()];
-    running_extreme(&rows, &mut out, nx, k, pick, &mut s);
+    running_extreme(&t, &mut out, nx, k, pick, &mut s);
     out
 }
 
