@@ -29,6 +29,7 @@ pub mod band;
 pub mod dbh;
 pub mod detect;
 pub mod ground;
+mod morphology;
 pub mod params;
 pub mod slices;
 pub mod stack;
