@@ -13,7 +13,7 @@
 //! slope; points along one scan line fix only the height, with the local gradient), and
 //! the others are filled from the ground cells around them.
 
-use super::morphology::{fill_gaps, window_extreme};
+use super::morphology::{fill_gaps, window_extreme, Scratch};
 use super::params::StemParams;
 use crate::{Error, Result};
 
@@ -252,9 +252,11 @@ where
     let slope = p.ground_max_slope_rad.tan();
     let mut flagged = vec![false; nx * ny];
     let (mut k, mut prev_w) = (1usize, 1usize);
+    let (mut scratch, mut eroded, mut opened) = (Scratch::default(), Vec::new(), Vec::new());
     while ((2 * k + 1) as f64) * cell <= p.ground_max_window_m.max(3.0 * cell) {
         let w = 2 * k + 1;
-        let opened = window_extreme(&window_extreme(&surface, nx, k, false), nx, k, true);
+        window_extreme(&surface, nx, k, false, &mut scratch, &mut eroded);
+        window_extreme(&eroded, nx, k, true, &mut scratch, &mut opened);
         let dh = if w <= 3 {
             p.ground_initial_dh_m
         } else {
@@ -265,7 +267,7 @@ where
                 flagged[i] = true;
             }
         }
-        surface = opened;
+        std::mem::swap(&mut surface, &mut opened);
         prev_w = w;
         k *= 2;
     }

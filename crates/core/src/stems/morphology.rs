@@ -53,14 +53,22 @@ pub(super) fn fill_gaps(z: &mut [f64], nx: usize, ny: usize) {
 }
 
 /// Square-window minimum (`max = false`) or maximum of half-width `k` cells, the window
-/// clipped at the grid's edges: separable, each pass by van Herk's and Gil & Werman's
-/// running extremes over blocks of the window's width (three comparisons a cell, whatever
-/// the window). NaN cells count only where a window holds nothing else.
-pub(super) fn window_extreme(z: &[f64], nx: usize, k: usize, max: bool) -> Vec<f64> {
+/// clipped at the grid's edges, into `out`: separable, each pass by van Herk's and Gil &
+/// Werman's running extremes over blocks of the window's width (three comparisons a cell,
+/// whatever the window). NaN cells count only where a window holds nothing else. `s`
+/// holds the working buffers, so a sequence of windows allocates once.
+pub(super) fn window_extreme(
+    z: &[f64],
+    nx: usize,
+    k: usize,
+    max: bool,
+    s: &mut Scratch,
+    out: &mut Vec<f64>,
+) {
     if max {
-        window_extreme_by(z, nx, k, f64::max)
+        window_extreme_by(z, nx, k, f64::max, s, out)
     } else {
-        window_extreme_by(z, nx, k, f64::min)
+        window_extreme_by(z, nx, k, f64::min, s, out)
     }
 }
 
@@ -71,9 +79,10 @@ fn window_extreme_by(
     nx: usize,
     k: usize,
     pick: impl Fn(f64, f64) -> f64 + Copy,
-) -> Vec<f64> {
+    s: &mut Scratch,
+    out: &mut Vec<f64>,
+) {
     let ny = z.len() / nx;
-    let mut s = Scratch::default();
     let transposed = |src: &[f64], cols: usize, dst: &mut [f64]| {
         let rows = src.len() / cols;
         for (r, line) in src.chunks_exact(cols).enumerate() {
@@ -82,23 +91,31 @@ fn window_extreme_by(
             }
         }
     };
+    let sized = |mut v: Vec<f64>| {
+        v.clear();
+        v.resize(z.len(), 0.0);
+        v
+    };
+    let mut t = sized(std::mem::take(&mut s.transposed));
+    let mut along_x = sized(std::mem::take(&mut s.along_x));
     // Along X: step ix, lane iy of the transposed grid.
-    let mut t = vec![0.0; z.len()];
     transposed(z, nx, &mut t);
-    let mut along_x = vec![0.0; z.len()];
-    running_extreme(&t, &mut along_x, ny, k, pick, &mut s);
+    running_extreme(&t, &mut along_x, ny, k, pick, s);
     transposed(&along_x, ny, &mut t);
     // Along Y, each row of the grid a lane.
-    let mut out = vec![0.0; z.len()];
-    running_extreme(&t, &mut out, nx, k, pick, &mut s);
-    out
+    out.clear();
+    out.resize(z.len(), 0.0);
+    running_extreme(&t, out, nx, k, pick, s);
+    (s.transposed, s.along_x) = (t, along_x);
 }
 
-/// Buffers of [`running_extreme`], kept between its calls.
+/// Working buffers of [`window_extreme`], kept between its calls.
 #[derive(Default)]
-struct Scratch {
+pub(super) struct Scratch {
     forward: Vec<f64>,
     backward: Vec<f64>,
+    transposed: Vec<f64>,
+    along_x: Vec<f64>,
 }
 
 /// For `values` of n = len / `lanes` steps of `lanes` independent lanes (step i of lane l
@@ -184,6 +201,8 @@ mod tests {
             out
         };
         let mut seed = 7u64;
+        // One set of buffers for every grid and window, as the ground model uses them.
+        let mut scratch = Scratch::default();
         for (nx, ny) in [(1, 1), (1, 9), (7, 3), (17, 17), (40, 23)] {
             let z: Vec<f64> = (0..nx * ny)
                 .map(|_| {
@@ -200,7 +219,9 @@ mod tests {
                 .collect();
             for k in [0, 1, 2, 4, 8, 16, 40] {
                 for max in [false, true] {
-                    let (got, want) = (window_extreme(&z, nx, k, max), brute(&z, nx, ny, k, max));
+                    let mut got = Vec::new();
+                    window_extreme(&z, nx, k, max, &mut scratch, &mut got);
+                    let want = brute(&z, nx, ny, k, max);
                     for (a, b) in got.iter().zip(&want) {
                         assert!(
                             a == b || (a.is_nan() && b.is_nan()),
