@@ -83,6 +83,9 @@ fn main() -> anyhow::Result<()> {
     let columns = scan.points().map(|p| p.column.saturating_add(1)).max();
     let mut asm = SectionAssembler::new(params.max_trunk_radius_m, loose);
     asm.set_columns(columns);
+    if params.additions() {
+        asm.set_min_reach_beams(params.section.min_reach_beams);
+    }
     let (mut all, mut segs): (Vec<Section>, _) = (Vec::new(), Vec::new());
     for row in &scan.rows {
         segs.clear();

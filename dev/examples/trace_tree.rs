@@ -30,6 +30,9 @@ fn main() -> anyhow::Result<()> {
     let columns = sim.scan.points().map(|p| p.column.saturating_add(1)).max();
     let mut asm = SectionAssembler::new(params.max_trunk_radius_m, loose.clone());
     asm.set_columns(columns);
+    if params.additions() {
+        asm.set_min_reach_beams(params.section.min_reach_beams);
+    }
     let mut lines = CrossLines::new();
     let (mut all, mut segs): (Vec<Section>, _) = (Vec::new(), Vec::new());
     for row in &sim.scan.rows {

@@ -185,12 +185,15 @@ pub struct AxisParams {
     /// with planes through one line, so every row cuts it at the same height. Paper
     /// silent; default 0.05 (trunk sections measure 1e-4–2e-3, such clumps 0.09–0.8).
     pub max_centre_flatness: f64,
-    /// A section with enough radius measurements (segments whose two ends are
-    /// silhouettes, two-point ones included) but fewer than `min_valid_circles` segments
-    /// of three points gets its centres from its two-point segments, fitted with the
-    /// common radius (eq. 7 needs two points once R is fixed). Our addition (off in
-    /// paper mode): a trunk two beams wide shows two returns a row and no circle of the
-    /// paper's. Default true.
+    /// Sparse trunks (our addition, off in paper mode): a trunk two beams wide shows one
+    /// or two returns a row and no circle of the paper's. A section at least half of
+    /// whose segments hold at most two points is fitted as one first: its segments of
+    /// more than three points are dropped (clutter or ground joined to it; what is left
+    /// must still pass the height filter), its radius is one for the whole section (the
+    /// mean of its radius measurements, one-return silhouettes counted at half a beam
+    /// step), and every segment whose two ends are silhouettes, two-point ones included,
+    /// gives a centre with that radius (eq. 7 needs two points once R is fixed). When
+    /// that fails the section takes the paper's path. Default true.
     pub two_point_centres: bool,
 }
 
@@ -201,8 +204,8 @@ pub struct ClusterParams {
     /// Vertical tolerance when testing whether a section is above the highest section
     /// of a cluster (insertion rule 1), metres. Neighbouring sections of one tree
     /// overlap by the height one row spans on the trunk, 2 R tan θ for a row inclined θ
-    /// from the horizontal: near a nodding scanner's nod axis rows cross trunks steeply,
-    /// up to 0.3 m for R = 0.25 m at 50°. Paper silent; default 0.3. At 0.1, a section of
+    /// from the horizontal: 0.3 m for R = 0.25 m at 31° (near a nodding scanner's nod
+    /// axis rows cross trunks that steeply and more). Paper silent; default 0.3. At 0.1, a section of
     /// the lowest metre found there since sparse rows are assembled overlapped the
     /// trunk above it by 0.11 m, was taken for a branch, and integration then kept the
     /// lowest metre alone (bundled normal scan; validation mean |e_k| 1.46 mm at 0.1,

@@ -96,8 +96,12 @@ pub fn fit_section(mut section: Section, params: &Params) -> Vec<SectionOutcome>
     // wider segments are something else joined to it (clutter, the ground at its foot).
     let mut sparse_fit = None;
     if params.additions() && params.axis.two_point_centres && mostly_two_points(&section) {
+        // Without its wider rows the section must still pass the height filter.
         let narrow = narrow_rows(&section);
-        if let Some(f) = fit_common_radius(&narrow, params, true) {
+        let fit = narrow
+            .is_tall_enough(&params.section)
+            .then(|| fit_common_radius(&narrow, params, true));
+        if let Some(f) = fit.flatten() {
             sparse_fit = Some(SectionOutcome::Fitted(f));
             section = narrow;
         }

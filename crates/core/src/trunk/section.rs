@@ -278,8 +278,8 @@ impl SectionAssembler {
                 };
                 let [x, y] = o.last_center;
                 let r = x.hypot(y);
-                // The window's edges: c turned by ± asin(reach / r), widened by 1e-9 of
-                // a turn for rounding.
+                // The window's edges: c turned by ± asin(reach / r), the sine widened by
+                // a relative 1e-9 and an absolute 1e-12 for rounding.
                 let sin = o.reach_m / r * (1.0 + 1e-9) + 1e-12;
                 if sin.is_nan() || sin >= 1.0 {
                     test(by_azimuth);

@@ -100,8 +100,10 @@ pub fn sparse_radius_m(
 }
 
 /// Whether a one-return row is a silhouette on both sides: not on a field-of-view edge,
-/// no nearer return on either neighbour beam, and no dropout inside the surface (the
-/// return two beams away continuing it).
+/// no nearer return on either neighbour beam (or, where that beam has none, on the beam
+/// beyond it: a dropout at an occluder's edge may have hit the occluder), and no dropout
+/// inside the surface (the return two beams away continuing it), as the circles' end
+/// checks ([`super::circle`]) rule.
 fn one_return_silhouette(
     g: &SectionSegment,
     p: Vec2,
@@ -117,8 +119,8 @@ fn one_return_silhouette(
         })
     };
     !g.at_fov_edge
-        && !nearer(g.prev_m)
-        && !nearer(g.next_m)
+        && !nearer(g.prev_m.or(g.prev_beyond_m))
+        && !nearer(g.next_m.or(g.next_beyond_m))
         && !continues(g.prev_beyond_m)
         && !continues(g.next_beyond_m)
 }
