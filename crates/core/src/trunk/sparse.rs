@@ -257,5 +257,15 @@ mod tests {
         let hidden = sparse_radius_m(&section, &basis, &circles, &params).unwrap();
         assert!(all < two_mean - 0.01, "{all} vs {two_mean}");
         assert!((hidden - two_mean).abs() < 1e-12, "{hidden} vs {two_mean}");
+        // The same occluder one beam farther, the beam between without return (a dropout
+        // at its edge): still hidden.
+        for g in section.segments.iter_mut().filter(|g| g.end - g.start == 1) {
+            (g.prev_beyond_m, g.prev_m) = (g.prev_m.take(), None);
+        }
+        let past_dropout = sparse_radius_m(&section, &basis, &circles, &params).unwrap();
+        assert!(
+            (past_dropout - two_mean).abs() < 1e-12,
+            "{past_dropout} vs {two_mean}"
+        );
     }
 }
