@@ -23,6 +23,7 @@ use crate::scan::Row;
 use crate::stems::band::CellSlots;
 use crate::stems::ground::PLANE_BAND_M;
 use crate::stems::{build_dtm_from, Dtm, StemParams};
+use smallvec::SmallVec;
 
 /// Allowance for the rounding of f32 coordinates on top of the bound of the module notes,
 /// metres.
@@ -31,6 +32,9 @@ const ROUNDING_M: f32 = 0.01;
 /// Candidates a cell holds before it thins them (a plane through 16–32 points of a
 /// 0.5 m cell: its height to a tenth of the range noise).
 const CELL_CAP: usize = 32;
+
+/// Points a cell holds without a heap allocation (a far cell gets one to four).
+const INLINE_POINTS: usize = 4;
 
 /// The kept points of one ground cell.
 #[derive(Debug, Clone)]
@@ -42,8 +46,9 @@ struct GroundCell {
     /// log2 of the share of candidates kept: every 2^`thin`-th.
     thin: u32,
     /// Points held, at most `CELL_CAP` (a far cell holds one or two: the list grows as
-    /// needed, so memory follows the cells' points, not a fixed block per cell).
-    points: Vec<[f32; 3]>,
+    /// needed, so memory follows the cells' points, not a fixed block per cell; the
+    /// first `INLINE_POINTS` sit in the cell itself, so most far cells allocate nothing).
+    points: SmallVec<[[f32; 3]; INLINE_POINTS]>,
 }
 
 impl GroundCell {
@@ -133,7 +138,7 @@ impl GroundCollector {
             lowest_m: f32::INFINITY,
             seen: 0,
             thin: 0,
-            points: Vec::new(),
+            points: SmallVec::new(),
         });
         // The cell's bounds, shrunk by more than the rounding of the key's product, so
         // that a point inside them has this key.
