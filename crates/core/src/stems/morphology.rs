@@ -6,36 +6,34 @@
 //! window's width, over whole grid rows at a time.
 
 /// Fills NaN cells with the mean of their filled neighbours, ring by ring (each ring
-/// from the cells filled before it; only the cells still missing are visited).
+/// from the cells filled before it; only the cells still missing are visited). The grid
+/// is padded with a border of NaN, so a neighbour needs no bounds check.
 pub(super) fn fill_gaps(z: &mut [f64], nx: usize, ny: usize) {
-    let mut missing: Vec<usize> = (0..z.len()).filter(|&i| z[i].is_nan()).collect();
+    let w = nx + 2;
+    let mut grid = vec![f64::NAN; w * (ny + 2)];
+    for (src, dst) in z.chunks_exact(nx).zip(grid[w..].chunks_exact_mut(w)) {
+        dst[1..=nx].copy_from_slice(src);
+    }
+    let mut missing: Vec<usize> = (0..z.len())
+        .filter(|&i| z[i].is_nan())
+        .map(|i| (i / nx + 1) * w + i % nx + 1)
+        .collect();
     if missing.len() == z.len() {
         return;
     }
+    // The neighbours in the order their values are summed: W, E, S, N, SW, NE, NW, SE.
+    let wi = w as isize;
+    let offsets = [-1, 1, -wi, wi, -wi - 1, wi + 1, wi - 1, 1 - wi];
     let mut filled: Vec<(usize, f64)> = Vec::with_capacity(missing.len());
     while !missing.is_empty() {
         filled.clear();
-        let grid: &[f64] = z;
         missing.retain(|&i| {
-            let (ix, iy) = ((i % nx) as i64, (i / nx) as i64);
             let (mut s, mut n) = (0.0, 0);
-            for (dx, dy) in [
-                (-1i64, 0i64),
-                (1, 0),
-                (0, -1),
-                (0, 1),
-                (-1, -1),
-                (1, 1),
-                (-1, 1),
-                (1, -1),
-            ] {
-                let (jx, jy) = (ix + dx, iy + dy);
-                if jx >= 0 && jy >= 0 && (jx as usize) < nx && (jy as usize) < ny {
-                    let v = grid[jy as usize * nx + jx as usize];
-                    if !v.is_nan() {
-                        s += v;
-                        n += 1;
-                    }
+            for d in offsets {
+                let v = grid[i.wrapping_add_signed(d)];
+                if !v.is_nan() {
+                    s += v;
+                    n += 1;
                 }
             }
             if n > 0 {
@@ -44,11 +42,14 @@ pub(super) fn fill_gaps(z: &mut [f64], nx: usize, ny: usize) {
             n == 0
         });
         if filled.is_empty() {
-            return;
+            break;
         }
         for &(i, v) in &filled {
-            z[i] = v;
+            grid[i] = v;
         }
+    }
+    for (src, dst) in grid[w..].chunks_exact(w).zip(z.chunks_exact_mut(nx)) {
+        dst.copy_from_slice(&src[1..=nx]);
     }
 }
 
