@@ -95,6 +95,14 @@ fn same_surface_at(a: [f64; 2], ra: f64, b: [f64; 2], rb: f64, r_max_m: f64) -> 
     if dot > 0.0 && gap2 * dot > 2.0 * r_max_m * r * cross {
         return false;
     }
+    same_surface_exact(gap2, dot, cross, ra, rb, r_max_m)
+}
+
+/// The exact test of [`same_surface_at`] for the pairs its bounds leave open (a few in a
+/// hundred: kept out of line so that the bounds inline into the row loop).
+#[inline(never)]
+fn same_surface_exact(gap2: f64, dot: f64, cross: f64, ra: f64, rb: f64, r_max_m: f64) -> bool {
+    let rr = ra * rb;
     let inv = 1.0 / rr;
     let cos_d = (dot * inv).clamp(-1.0, 1.0);
     let sin_d = (cross * inv).min(1.0);
