@@ -27,7 +27,10 @@ pub(super) fn fill_gaps(z: &mut [f64], nx: usize, ny: usize) {
     let mut filled: Vec<(usize, f64)> = Vec::with_capacity(missing.len());
     while !missing.is_empty() {
         filled.clear();
-        missing.retain(|&i| {
+        // Keep the cells no neighbour fills yet, in order, at the front.
+        let mut kept = 0;
+        for m in 0..missing.len() {
+            let i = missing[m];
             let (mut s, mut n) = (0.0, 0);
             for d in offsets {
                 let v = grid[i.wrapping_add_signed(d)];
@@ -38,9 +41,12 @@ pub(super) fn fill_gaps(z: &mut [f64], nx: usize, ny: usize) {
             }
             if n > 0 {
                 filled.push((i, s / n as f64));
+            } else {
+                missing[kept] = i;
+                kept += 1;
             }
-            n == 0
-        });
+        }
+        missing.truncate(kept);
         if filled.is_empty() {
             break;
         }
