@@ -79,8 +79,14 @@ pub(super) fn window_extreme(
     }
 }
 
-/// [`window_extreme`] with `pick` the extreme of two values. Both passes run over whole
-/// rows of the grid as lanes: along Y directly, along X on the transposed grid.
+/// Half-widths up to which the window is scanned directly (the running extremes cost
+/// three comparisons a cell plus two transposes; a direct window 2k).
+const SMALL_K: usize = 2;
+
+/// [`window_extreme`] with `pick` the extreme of two values. Both passes of the running
+/// extremes run over whole rows of the grid as lanes: along Y directly, along X on the
+/// transposed grid. (The extreme of a set does not depend on the order it is taken in,
+/// so each shortcut gives the same values.)
 fn window_extreme_by(
     z: &[f64],
     nx: usize,
@@ -90,6 +96,35 @@ fn window_extreme_by(
     out: &mut Vec<f64>,
 ) {
     let ny = z.len() / nx;
+    out.clear();
+    if k + 1 >= nx && k + 1 >= ny {
+        // Every window holds the whole grid.
+        let e = z.iter().copied().fold(f64::NAN, pick);
+        out.resize(z.len(), e);
+        return;
+    }
+    if k <= SMALL_K {
+        // A narrow window directly: 2k comparisons a cell and pass, no transposes.
+        let mut along_x = std::mem::take(&mut s.along_x);
+        along_x.clear();
+        along_x.resize(z.len(), 0.0);
+        for (src, dst) in z.chunks_exact(nx).zip(along_x.chunks_exact_mut(nx)) {
+            for (ix, d) in dst.iter_mut().enumerate() {
+                let window = &src[ix.saturating_sub(k)..=(ix + k).min(nx - 1)];
+                *d = window.iter().copied().fold(f64::NAN, pick);
+            }
+        }
+        out.resize(z.len(), f64::NAN);
+        for (iy, dst) in out.chunks_exact_mut(nx).enumerate() {
+            for jy in iy.saturating_sub(k)..=(iy + k).min(ny - 1) {
+                for (d, &v) in dst.iter_mut().zip(&along_x[jy * nx..(jy + 1) * nx]) {
+                    *d = pick(*d, v);
+                }
+            }
+        }
+        s.along_x = along_x;
+        return;
+    }
     let transposed = |src: &[f64], cols: usize, dst: &mut [f64]| {
         let rows = src.len() / cols;
         for (r, line) in src.chunks_exact(cols).enumerate() {
@@ -110,7 +145,6 @@ fn window_extreme_by(
     running_extreme(&t, &mut along_x, ny, k, pick, s);
     transposed(&along_x, ny, &mut t);
     // Along Y, each row of the grid a lane.
-    out.clear();
     out.resize(z.len(), 0.0);
     running_extreme(&t, out, nx, k, pick, s);
     (s.transposed, s.along_x) = (t, along_x);
