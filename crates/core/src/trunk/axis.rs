@@ -95,9 +95,13 @@ pub fn fit_section(mut section: Section, params: &Params) -> Vec<SectionOutcome>
     // A sparse trunk: its few three-point circles would carry the axis alone, and its
     // wider segments are something else joined to it (clutter, the ground at its foot).
     let mut sparse_fit = None;
-    if params.additions() && params.axis.two_point_centres && mostly_two_points(&section) {
+    let min_points = params.circle.min_segment_points;
+    if params.additions()
+        && params.axis.two_point_centres
+        && mostly_two_points(&section, min_points)
+    {
         // Without its wider rows the section must still pass the height filter.
-        let narrow = narrow_rows(&section);
+        let narrow = narrow_rows(&section, min_points);
         let fit = narrow
             .is_tall_enough(&params.section)
             .then(|| fit_common_radius(&narrow, params, true));

@@ -19,27 +19,29 @@ use super::segment::same_surface;
 use crate::geometry::{Basis, Vec2, Vec3};
 use crate::params::Params;
 
-/// Whether at least half of the section's segments have at most two points: a trunk
-/// about two beams wide, whose rows give no circle of three points.
-pub fn mostly_two_points(section: &Section) -> bool {
+/// Whether at least half of the section's segments have fewer points than a circle
+/// needs (`min_segment_points`, 3 by default: at most two): a trunk about two beams wide,
+/// whose rows give no circle of the paper's.
+pub fn mostly_two_points(section: &Section, min_segment_points: u32) -> bool {
     let two = section
         .segments
         .iter()
-        .filter(|g| g.end - g.start <= 2)
+        .filter(|g| g.end - g.start < min_segment_points)
         .count();
     2 * two >= section.segments.len()
 }
 
-/// The section without its segments of more than three points: a trunk about two beams
-/// wide shows one to three returns a row, depending on the sampling phase.
-pub fn narrow_rows(section: &Section) -> Section {
+/// The section without its segments of more than `min_segment_points` points (3 by
+/// default): a trunk about two beams wide shows one to three returns a row, depending on
+/// the sampling phase.
+pub fn narrow_rows(section: &Section, min_segment_points: u32) -> Section {
     let mut out = Section {
         id: section.id,
         points: Vec::with_capacity(section.points.len()),
         segments: Vec::with_capacity(section.segments.len()),
     };
     for (k, g) in section.segments.iter().enumerate() {
-        if g.end - g.start <= 3 {
+        if g.end - g.start <= min_segment_points {
             let start = out.points.len() as u32;
             out.points.extend_from_slice(section.segment_points(k));
             out.segments.push(SectionSegment {
@@ -199,7 +201,10 @@ mod tests {
         assert!(counts.iter().all(|&n| n == 1 || n == 2), "{counts:?}");
         let params = Params::default();
         let section = section_of(&rows, &params);
-        assert!(mostly_two_points(&section));
+        assert!(mostly_two_points(
+            &section,
+            params.circle.min_segment_points
+        ));
         let [SectionOutcome::Fitted(fit)] = &fit_section(section.clone(), &params)[..] else {
             panic!("not fitted");
         };
