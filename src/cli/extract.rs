@@ -69,7 +69,7 @@ pub struct PipelineArgs {
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
     /// Also run the cross lines: for nodding scanners, stages 1–4 along the columns where
-    /// rows cross trunks steeply, beside the nod axis (our addition; about twice the
+    /// rows cross trunks steeply, beside the nod axis (our addition; about 1.5 times the
     /// time). Same as `[cross] enabled = true` in `--params`.
     #[arg(long)]
     pub cross_lines: bool,

@@ -35,16 +35,15 @@ struct BeamStep {
     pairs: usize,
 }
 
-/// The row's [`BeamStep`]; `None` when it has no pair of points one column apart.
-fn beam_step(points: &[Point]) -> Option<BeamStep> {
+/// The row's [`BeamStep`] from `turns` (the [`turn_rad`] of each pair of consecutive
+/// points); `None` when it has no pair of points one column apart.
+fn beam_step(points: &[Point], turns: &[f64]) -> Option<BeamStep> {
     let mut steps: Vec<f64> = points
         .windows(2)
-        .filter(|w| w[1].column == w[0].column + 1)
-        .map(|w| {
-            let t = turn_rad(&w[0], &w[1]);
-            // A ring turns one way; the other way is a turn of 2π − t.
-            t.min(std::f64::consts::TAU - t)
-        })
+        .zip(turns)
+        .filter(|(w, _)| w[1].column == w[0].column + 1)
+        // A ring turns one way; the other way is a turn of 2π − t.
+        .map(|(_, &t)| t.min(std::f64::consts::TAU - t))
         .collect();
     if steps.is_empty() {
         return None;
@@ -70,7 +69,10 @@ const MIN_PAIRS_TO_TELL: usize = 8;
 /// for rows of fewer than [`MIN_POINTS_TO_TELL`] points that the first test does not
 /// settle.
 pub fn row_wraps(points: &[Point], columns: Option<u32>) -> Option<bool> {
-    let step = beam_step(points);
+    // Each pair's turn once: the beam step, the direction of travel and the widest turn
+    // all use it.
+    let turns: Vec<f64> = points.windows(2).map(|w| turn_rad(&w[0], &w[1])).collect();
+    let step = beam_step(points, &turns);
     if let (Some(n), Some(s)) = (columns, &step) {
         let turn = s.median_rad * n as f64;
         if s.pairs >= MIN_PAIRS_TO_TELL && (turn / std::f64::consts::TAU - 1.0).abs() <= 0.1 {
@@ -81,10 +83,9 @@ pub fn row_wraps(points: &[Point], columns: Option<u32>) -> Option<bool> {
         return None;
     }
     // Direction of travel: the sign of the summed turns between consecutive points.
-    let signed: f64 = points
-        .windows(2)
-        .map(|w| {
-            let t = turn_rad(&w[0], &w[1]);
+    let signed: f64 = turns
+        .iter()
+        .map(|&t| {
             if t > std::f64::consts::PI {
                 t - std::f64::consts::TAU
             } else {
@@ -100,9 +101,10 @@ pub fn row_wraps(points: &[Point], columns: Option<u32>) -> Option<bool> {
     };
     let widest = points
         .windows(2)
-        .map(|w| {
+        .zip(&turns)
+        .map(|(w, &t)| {
             if signed >= 0.0 {
-                turn_rad(&w[0], &w[1])
+                t
             } else {
                 turn_rad(&w[1], &w[0])
             }
