@@ -24,15 +24,12 @@ fn main() -> anyhow::Result<()> {
     let b = tree.pieces[0].bottom_m;
     let params = Params::default();
     // Height filter off, to see the short sections too.
-    let mut loose = params.section.clone();
-    loose.min_segments = 1;
-    loose.min_height_m = 0.0;
+    let mut loose = params.clone();
+    loose.section.min_segments = 1;
+    loose.section.min_height_m = 0.0;
     let columns = sim.scan.points().map(|p| p.column.saturating_add(1)).max();
-    let mut asm = SectionAssembler::new(params.max_trunk_radius_m, loose.clone());
+    let mut asm = SectionAssembler::for_params(&loose);
     asm.set_columns(columns);
-    if params.additions() {
-        asm.set_min_reach_beams(params.section.min_reach_beams);
-    }
     let mut lines = CrossLines::new();
     let (mut all, mut segs): (Vec<Section>, _) = (Vec::new(), Vec::new());
     for row in &sim.scan.rows {
@@ -43,9 +40,7 @@ fn main() -> anyhow::Result<()> {
     }
     asm.finish(&mut all);
     if cross {
-        let mut p = params.clone();
-        p.section = loose;
-        all = lines.assemble(&p).sections;
+        all = lines.assemble(&loose).sections;
     }
     let near = |s: &Section| {
         let n = s.points.len() as f64;

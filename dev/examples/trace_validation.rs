@@ -118,15 +118,12 @@ fn main() -> anyhow::Result<()> {
             cut.join(" ")
         );
     }
-    let mut loose = params.section.clone();
-    loose.min_segments = 1;
-    loose.min_height_m = 0.0;
+    let mut loose = params.clone();
+    loose.section.min_segments = 1;
+    loose.section.min_height_m = 0.0;
     let columns = scan.points().map(|p| p.column.saturating_add(1)).max();
-    let mut asm = SectionAssembler::new(params.max_trunk_radius_m, loose);
+    let mut asm = SectionAssembler::for_params(&loose);
     asm.set_columns(columns);
-    if params.additions() {
-        asm.set_min_reach_beams(params.section.min_reach_beams);
-    }
     let mut all: Vec<Section> = Vec::new();
     for row in &scan.rows {
         segs.clear();

@@ -62,7 +62,7 @@ pub fn radius_upper_bound_m(r_m: f64, delta_rad: f64, alpha_rad: f64) -> f64 {
 
 /// Signed angle from `a` to `b`, radians.
 #[inline]
-fn angle(a: Vec2, b: Vec2) -> f64 {
+pub(super) fn angle(a: Vec2, b: Vec2) -> f64 {
     (a.x * b.y - a.y * b.x).atan2(a.dot(&b))
 }
 

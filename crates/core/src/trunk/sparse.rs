@@ -13,7 +13,7 @@
 //!   and the radius comes out at about one beam step of range (tens of millimetres too
 //!   wide for a 0.06 m trunk at 23 m).
 
-use super::circle::SegmentCircle;
+use super::circle::{angle, SegmentCircle};
 use super::section::{Section, SectionSegment};
 use super::segment::same_surface;
 use crate::geometry::{Basis, Vec2, Vec3};
@@ -66,7 +66,6 @@ pub fn sparse_radius_m(
     params: &Params,
 ) -> Option<f64> {
     let proj = |p: &[f32; 3]| basis.in_plane(&Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
-    let angle = |a: Vec2, b: Vec2| (a.x * b.y - a.y * b.x).atan2(a.dot(&b)).abs();
     let mut steps: Vec<f64> = section
         .segments
         .iter()
@@ -74,7 +73,7 @@ pub fn sparse_radius_m(
         .filter(|(_, g)| g.end - g.start >= 2 && g.last_column > g.first_column)
         .map(|(k, g)| {
             let pts = section.segment_points(k);
-            angle(proj(&pts[0]), proj(&pts[pts.len() - 1]))
+            angle(proj(&pts[0]), proj(&pts[pts.len() - 1])).abs()
                 / (g.last_column - g.first_column) as f64
         })
         .filter(|s| s.is_finite() && *s > 0.0)
