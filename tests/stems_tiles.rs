@@ -8,7 +8,9 @@ use trunkline::sim::{
     SimOptions,
 };
 use trunkline::stems::band::keep_above_lowest_m;
-use trunkline::stems::{extract_stems, extract_stems_tiled, BandCloud, StemParams, StemRun};
+use trunkline::stems::{
+    extract_stems, extract_stems_tiled, BandCloud, HeightBand, StemParams, StemRun,
+};
 use trunkline::trunk::Trunk;
 
 /// A plot of radius 9 m on a 25° slope, five stations (its centre and four 5.5 m
@@ -67,7 +69,8 @@ fn plot_cloud(seed: u64) -> (Scene, Vec<[f64; 3]>) {
 fn tiled(cloud: &[[f64; 3]], p: &StemParams) -> (BandCloud, StemRun) {
     let band = BandCloud::from_points(cloud, p).unwrap();
     let dtm = band.dtm(p).unwrap();
-    let run = extract_stems_tiled(&band, dtm, 0.0, p, &|_, _| {}).unwrap();
+    let in_band = HeightBand::new(&band, &dtm, p);
+    let run = extract_stems_tiled(&in_band, dtm, 0.0, p, &|_, _| {}).unwrap();
     (band, run)
 }
 
@@ -151,7 +154,8 @@ fn a_stem_on_a_tile_border_is_found_once_with_its_dbh() {
         ..StemParams::default()
     };
     let dtm = band.dtm(&params).unwrap();
-    let run = extract_stems_tiled(&band, dtm, 0.0, &params, &|_, _| {}).unwrap();
+    let in_band = HeightBand::new(&band, &dtm, &params);
+    let run = extract_stems_tiled(&in_band, dtm, 0.0, &params, &|_, _| {}).unwrap();
     // Four tiles or more; the border passes 1 cm east of the axis, through the stem.
     assert!(band.extent_m()[2] - x0 > 2.0 * params.tile_size_m);
     assert!(target.radius_m > 0.02);

@@ -51,14 +51,22 @@ fn main() -> anyhow::Result<()> {
     let ground_s = t.elapsed().as_secs_f64();
     println!("ground model     {ground_s:.2} s");
     let t = Instant::now();
-    let e = cloud.detect_multiview(&dtm, &p);
+    let band = trunkline::stems::HeightBand::new(&cloud, &dtm, &p);
+    println!(
+        "height band      {:.2} s ({} points, {:.0} MB)",
+        t.elapsed().as_secs_f64(),
+        band.len(),
+        band.bytes() as f64 / 1e6
+    );
+    let t = Instant::now();
+    let e = band.detect_multiview(&p);
     println!(
         "occlusion test   {:.2} s (hidden {:.2})",
         t.elapsed().as_secs_f64(),
         e.hidden_share
     );
     let t = Instant::now();
-    let run = extract_stems_tiled(&cloud, dtm, ground_s, &p, &|_, _| {})?;
+    let run = extract_stems_tiled(&band, dtm, ground_s, &p, &|_, _| {})?;
     println!(
         "stems in tiles   {:.2} s ({} trunks; slices {:.2} s, stacking {:.2} s summed)",
         t.elapsed().as_secs_f64(),

@@ -9,8 +9,8 @@ use crate::Result;
 use std::path::Path;
 use std::time::Instant;
 use trunkline_core::stems::{
-    extract_stems_tiled, BandCloud, BandCollector, Dtm, Quantum, StemParams, StemRun, TileProgress,
-    ViewEvidence, ViewMode,
+    extract_stems_tiled, BandCloud, BandCollector, Dtm, HeightBand, Quantum, StemParams, StemRun,
+    TileProgress, ViewEvidence, ViewMode,
 };
 
 /// A cloud read for the stem pipeline: the kept points and their ground model.
@@ -20,6 +20,8 @@ pub struct BandRead {
     pub cloud: BandCloud,
     /// The ground model of the whole cloud.
     pub dtm: Dtm,
+    /// The points of `cloud` in the stem pipeline's height band above `dtm`.
+    pub band: HeightBand,
     /// Time to build the ground model, seconds.
     pub ground_s: f64,
     /// Height span of the file (header bounds), metres.
@@ -122,10 +124,13 @@ pub fn read_band(
     let cloud = collector.finish();
     let t = Instant::now();
     let dtm = cloud.dtm(p)?;
+    let ground_s = t.elapsed().as_secs_f64();
+    let band = HeightBand::new(&cloud, &dtm, p);
     Ok(BandRead {
         cloud,
         dtm,
-        ground_s: t.elapsed().as_secs_f64(),
+        band,
+        ground_s,
         height_span_m: b[5] - b[2],
         origin_m,
         origin_moved: origin_m != requested_m,
@@ -138,7 +143,7 @@ impl BandRead {
         match mode {
             ViewMode::Multiview => ViewDecision::Multiview(None),
             _ => {
-                let e = self.cloud.detect_multiview(&self.dtm, p);
+                let e = self.band.detect_multiview(p);
                 if e.points == 0 {
                     ViewDecision::NoEvidence
                 } else if e.multiview {
@@ -155,6 +160,6 @@ impl BandRead {
     ///
     /// Errors: invalid parameters, too many tiles.
     pub fn stems(&self, p: &StemParams, progress: TileProgress<'_>) -> Result<StemRun> {
-        extract_stems_tiled(&self.cloud, self.dtm.clone(), self.ground_s, p, progress)
+        extract_stems_tiled(&self.band, self.dtm.clone(), self.ground_s, p, progress)
     }
 }

@@ -17,6 +17,7 @@
 use super::detect::{detect_multiview_from, ViewEvidence};
 use super::ground::{build_dtm_from, Dtm};
 use super::params::StemParams;
+use crate::geometry::{floor_i64, round_i64};
 use crate::Result;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -161,14 +162,22 @@ impl Quantum {
     }
 
     fn encode(&self, k: usize, v: f64) -> i32 {
-        ((v + self.shift_m[k] - self.offset_m[k]) / self.scale_m[k])
-            .round()
-            .clamp(i32::MIN as f64, i32::MAX as f64) as i32
+        round_i64((v + self.shift_m[k] - self.offset_m[k]) / self.scale_m[k])
+            .clamp(i32::MIN.into(), i32::MAX.into()) as i32
     }
 
     fn decode(&self, k: usize, n: i32) -> f64 {
         (self.scale_m[k] * f64::from(n) + self.offset_m[k]) - self.shift_m[k]
     }
+}
+
+/// The cell column (or row) of coordinate `v` on a grid of `cell_m` from `anchor_m`:
+/// ⌊(v − anchor) / cell⌋. Cells beyond ±2·10⁹ (clouds over 10⁹ cells across) share the
+/// edge cells.
+#[inline]
+fn cell_key(v: f64, anchor_m: f64, cell_m: f64) -> i32 {
+    const EDGE: i64 = 2_000_000_000;
+    floor_i64((v - anchor_m) / cell_m).clamp(-EDGE, EDGE) as i32
 }
 
 /// The kept points of one ground cell.
@@ -256,10 +265,10 @@ impl BandCollector {
         }
         self.lo = [self.lo[0].min(q[0]), self.lo[1].min(q[1])];
         self.hi = [self.hi[0].max(q[0]), self.hi[1].max(q[1])];
-        let fx = ((q[0] - self.anchor_m[0]) / self.cell_m).floor();
-        let fy = ((q[1] - self.anchor_m[1]) / self.cell_m).floor();
-        // Cells beyond ±2³¹ (clouds over 10⁹ cells across) share the edge cells.
-        let key = (fx.clamp(-2e9, 2e9) as i32, fy.clamp(-2e9, 2e9) as i32);
+        let key = (
+            cell_key(q[0], self.anchor_m[0], self.cell_m),
+            cell_key(q[1], self.anchor_m[1], self.cell_m),
+        );
         let n = [0, 1, 2].map(|k| self.quantum.encode(k, q[k]));
         let keep = self.keep;
         let cell = self.slots.get_or_insert(key, || Cell {
@@ -383,19 +392,14 @@ impl BandCloud {
             .flat_map(|c| self.cell_points(c).map(|(q, _)| q))
     }
 
-    /// The kept points within `[x_min, y_min, x_max, y_max]` (closed), in input order.
-    pub fn points_in(&self, rect_m: [f64; 4]) -> Vec<[f64; 3]> {
+    /// Calls `visit` with the index of every cell that meets `[x_min, y_min, x_max,
+    /// y_max]`, in cell order.
+    pub(super) fn visit_cells(&self, rect_m: [f64; 4], mut visit: impl FnMut(usize)) {
         let [x0, y0, x1, y1] = rect_m;
-        let cell_of = |v: f64, a: usize| {
-            ((v - self.anchor_m[a]) / self.cell_m)
-                .floor()
-                .clamp(-2e9, 2e9) as i32
-        };
+        let cell_of = |v: f64, a: usize| cell_key(v, self.anchor_m[a], self.cell_m);
         let (ix0, ix1) = (cell_of(x0, 0), cell_of(x1, 0));
         let (iy0, iy1) = (cell_of(y0, 1), cell_of(y1, 1));
-        let start = self.cells.partition_point(|c| (c.iy, c.ix) < (iy0, ix0));
-        let mut out = Vec::new();
-        let mut k = start;
+        let mut k = self.cells.partition_point(|c| (c.iy, c.ix) < (iy0, ix0));
         while k < self.cells.len() && self.cells[k].iy <= iy1 {
             let c = &self.cells[k];
             if c.ix < ix0 {
@@ -409,14 +413,65 @@ impl BandCloud {
                 k += self.cells[k..].partition_point(|d| d.iy == row + 1 && d.ix < ix0);
                 continue;
             }
-            out.extend(
-                self.cell_points(c)
-                    .filter(|(q, _)| q[0] >= x0 && q[0] <= x1 && q[1] >= y0 && q[1] <= y1),
-            );
+            visit(k);
             k += 1;
         }
-        out.sort_unstable_by_key(|&(_, seq)| seq);
+    }
+
+    /// The kept points of cell `k` (an index of [`Self::visit_cells`]) with their
+    /// places in the input.
+    pub(super) fn points_of_cell(&self, k: usize) -> impl Iterator<Item = ([f64; 3], u32)> + '_ {
+        self.cell_points(&self.cells[k])
+    }
+
+    /// Points held in each cell, in cell order.
+    pub(super) fn cell_lengths(&self) -> impl Iterator<Item = usize> + '_ {
+        self.cells.iter().map(|c| c.points.len())
+    }
+
+    /// The kept points within `[x_min, y_min, x_max, y_max]` (closed), in input order.
+    pub fn points_in(&self, rect_m: [f64; 4]) -> Vec<[f64; 3]> {
+        let [x0, y0, x1, y1] = rect_m;
+        let mut out = Vec::new();
+        self.visit_cells(rect_m, |k| {
+            out.extend(
+                self.points_of_cell(k)
+                    .filter(|(q, _)| q[0] >= x0 && q[0] <= x1 && q[1] >= y0 && q[1] <= y1),
+            );
+        });
+        // Stable radix sort by the input index (unique below 2³² points).
+        radsort::sort_by_key(&mut out, |&(_, seq)| seq);
         out.into_iter().map(|(q, _)| q).collect()
+    }
+
+    /// A copy holding, of each cell, only the points `keep` accepts (cells left empty
+    /// go); the extent and the count of points pushed stay those of this cloud.
+    pub(super) fn retain(&self, mut keep: impl FnMut(&[f64; 3]) -> bool) -> BandCloud {
+        let u = &self.quantum;
+        let mut kept = 0u64;
+        let cells = self
+            .cells
+            .iter()
+            .filter_map(|c| {
+                let points: Vec<Kept> = c
+                    .points
+                    .iter()
+                    .filter(|k| keep(&[0, 1, 2].map(|a| u.decode(a, k.q[a]))))
+                    .copied()
+                    .collect();
+                kept += points.len() as u64;
+                (!points.is_empty()).then_some(Cell {
+                    points,
+                    next_filter: 0,
+                    ..*c
+                })
+            })
+            .collect();
+        BandCloud {
+            cells,
+            kept,
+            ..*self
+        }
     }
 
     /// The ground model of the whole cloud, from the kept points on the grid of the

@@ -15,6 +15,7 @@
 
 use super::morphology::{fill_gaps, window_extreme, Scratch};
 use super::params::StemParams;
+use crate::geometry::round_i64;
 use crate::{Error, Result};
 
 /// A cell's ground points give its plane's tilt only when their standard deviation
@@ -85,11 +86,11 @@ impl Dtm {
 
     /// Cell coordinates of (x, y), clamped to the grid.
     fn cell_of(&self, x: f64, y: f64) -> (usize, usize) {
-        let fx = ((x - self.x0_m) / self.cell_m).round();
-        let fy = ((y - self.y0_m) / self.cell_m).round();
+        let fx = round_i64((x - self.x0_m) / self.cell_m);
+        let fy = round_i64((y - self.y0_m) / self.cell_m);
         (
-            fx.clamp(0.0, (self.nx - 1) as f64) as usize,
-            fy.clamp(0.0, (self.ny - 1) as f64) as usize,
+            fx.clamp(0, self.nx as i64 - 1) as usize,
+            fy.clamp(0, self.ny as i64 - 1) as usize,
         )
     }
 
@@ -101,7 +102,8 @@ impl Dtm {
                 return (0, 0, 0.0);
             }
             let f = v.clamp(-0.5, n as f64 - 0.5);
-            let i = (f.floor().max(0.0) as usize).min(n - 2);
+            // f ≥ −0.5 (or NaN): truncating its positive part is ⌊f⌋ floored at 0.
+            let i = (f.max(0.0) as usize).min(n - 2);
             (i, i + 1, f - i as f64)
         };
         let (ix, jx, tx) = axis((x - self.x0_m) / self.cell_m, self.nx);

@@ -43,16 +43,15 @@ pub struct SliceCounts {
 /// Points binned in square cells of the DBSCAN radius: a point's neighbours within the
 /// radius are in its cell's 3 × 3 block, whose cells lie in three runs of the cells
 /// sorted by (row, column). For one fixed radius this does per query what a k-d tree
-/// does in a few comparisons, and it is built by one sort.
+/// does in a few comparisons, and it is built by one radix sort.
 struct CellGrid {
     /// Point indices, sorted by cell.
     order: Vec<u32>,
-    /// The occupied cells' keys (row << 32 | column), sorted.
-    keys: Vec<u64>,
-    /// Where each cell's points start in `order` (one more entry at the end).
-    starts: Vec<u32>,
-    /// Each point's cell, an index into `keys`.
+    /// Each point's cell, an index into `blocks`.
     cell_of: Vec<u32>,
+    /// Per cell, the three runs of `order` (start, end) its 3 × 3 block covers, found
+    /// once per cell rather than once per query.
+    blocks: Vec<[u32; 6]>,
 }
 
 impl CellGrid {
@@ -73,7 +72,10 @@ impl CellGrid {
             .enumerate()
             .map(|(i, q)| (cell(q[1], y0) << 32 | cell(q[0], x0), i as u32))
             .collect();
-        keyed.sort_unstable();
+        // By cell, then index (a stable radix sort of keys made in index order).
+        radsort::sort_by_key(&mut keyed, |&(key, _)| key);
+        // The occupied cells' keys (row << 32 | column), sorted, and where each cell's
+        // points start in `order` (one more entry at the end).
         let (mut keys, mut starts) = (Vec::new(), Vec::new());
         let mut cell_of = vec![0u32; pts.len()];
         for (k, &(key, i)) in keyed.iter().enumerate() {
@@ -85,24 +87,33 @@ impl CellGrid {
         }
         starts.push(keyed.len() as u32);
         let order = keyed.into_iter().map(|(_, i)| i).collect();
+        let blocks = keys
+            .iter()
+            .map(|&key| {
+                let (row, column) = (key >> 32, key & 0xffff_ffff);
+                let mut b = [0u32; 6];
+                for (k, r) in (row - 1..=row + 1).enumerate() {
+                    let (lo, hi) = (r << 32 | (column - 1), r << 32 | (column + 1));
+                    let first = keys.partition_point(|&k| k < lo);
+                    let last = first + keys[first..].partition_point(|&k| k <= hi);
+                    b[2 * k] = starts[first];
+                    b[2 * k + 1] = starts[last];
+                }
+                b
+            })
+            .collect();
         Some(CellGrid {
             order,
-            keys,
-            starts,
             cell_of,
+            blocks,
         })
     }
 
     /// Calls `visit` with every point of the 3 × 3 block of cells around point `i`.
     fn block(&self, i: usize, mut visit: impl FnMut(u32)) {
-        let key = self.keys[self.cell_of[i] as usize];
-        let (row, column) = (key >> 32, key & 0xffff_ffff);
-        for r in row - 1..=row + 1 {
-            let (lo, hi) = (r << 32 | (column - 1), r << 32 | (column + 1));
-            let first = self.keys.partition_point(|&k| k < lo);
-            let last = first + self.keys[first..].partition_point(|&k| k <= hi);
-            let span = self.starts[first] as usize..self.starts[last] as usize;
-            for &j in &self.order[span] {
+        let b = &self.blocks[self.cell_of[i] as usize];
+        for k in 0..3 {
+            for &j in &self.order[b[2 * k] as usize..b[2 * k + 1] as usize] {
                 visit(j);
             }
         }

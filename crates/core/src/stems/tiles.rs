@@ -12,8 +12,8 @@
 //! stem with more circles, then the tile that holds its position), and none is lost to
 //! a position that moves by rounding between the two tiles' fits.
 
-use super::band::BandCloud;
 use super::ground::Dtm;
+use super::height_band::HeightBand;
 use super::params::StemParams;
 use super::{finish_run, stands_at_kept, stems_in, StemRun, StemStats};
 use crate::{Error, Result};
@@ -110,22 +110,23 @@ fn outside(r: &[f64; 4], x: f64, y: f64) -> f64 {
     dx.max(dy)
 }
 
-/// Runs the stem pipeline on `cloud` tile by tile on its ground model `dtm`
-/// ([`BandCloud::dtm`], built in `ground_s` seconds), tiles in parallel; `progress` hears
+/// Runs the stem pipeline on the points of `band` tile by tile on their ground model
+/// `dtm` ([`super::BandCloud::dtm`], built in `ground_s` seconds; `band` is
+/// [`HeightBand::new`] of the cloud on it), tiles in parallel; `progress` hears
 /// of each finished tile. The result is that of [`super::extract_stems`] on the whole
 /// cloud: trunks nearest the origin first; the slice counts and stage times are summed
 /// over the tiles (points of the borders counted in each tile that takes them).
 ///
 /// Errors: invalid parameters, more than a million tiles.
 pub fn extract_stems_tiled(
-    cloud: &BandCloud,
+    band: &HeightBand,
     dtm: Dtm,
     ground_s: f64,
     params: &StemParams,
     progress: TileProgress<'_>,
 ) -> Result<StemRun> {
     params.validate()?;
-    let extent = cloud.extent_m();
+    let extent = band.extent_m();
     let tiles = if extent.iter().all(|v| v.is_finite()) {
         layout(extent, params)?
     } else {
@@ -136,11 +137,7 @@ pub fn extract_stems_tiled(
         .par_iter()
         .enumerate()
         .map(|(k, tile)| {
-            let points = cloud.points_in(tile.take);
-            let heights: Vec<f64> = points
-                .iter()
-                .map(|q| q[2] - dtm.height_at(q[0], q[1]))
-                .collect();
+            let (points, heights) = band.points_in(tile.take);
             let mut part = stems_in(&points, &heights, &dtm, params);
             part.trunks.retain(|(t, _)| {
                 t.dbh.as_ref().is_some_and(|d| {
@@ -181,7 +178,7 @@ pub fn extract_stems_tiled(
             trunks.push(tc);
         }
     }
-    Ok(finish_run(trunks, dtm, stats, cloud.seen()))
+    Ok(finish_run(trunks, dtm, stats, band.seen()))
 }
 
 #[cfg(test)]

@@ -1,0 +1,159 @@
+//! The kept points of the stem pipeline's height band, with their heights.
+//!
+//! Of a [`BandCloud`]'s points, the slices and the occlusion test use only those
+//! between `min_height_m` and `max_height_m` above the ground model (on a plot, a
+//! seventh of them: the rest is ground and the band's top). Once the ground model is
+//! built, one pass takes each point's height above it and keeps those in the band, cell
+//! by cell, with their heights; the occlusion test and every tile then read these
+//! instead of decoding, placing on the ground and sorting every kept point again. The
+//! points, their order and their heights are those the whole cloud gives.
+
+use super::band::BandCloud;
+use super::detect::{detect_multiview_from, ViewEvidence};
+use super::ground::Dtm;
+use super::params::StemParams;
+
+/// The points of a [`BandCloud`] in the height band, with their heights (see the module
+/// notes).
+#[derive(Debug, Clone)]
+pub struct HeightBand {
+    cloud: BandCloud,
+    /// Height above the ground model of each point, cell by cell, metres.
+    heights_m: Vec<f64>,
+    /// Where each cell's heights start in `heights_m` (one more entry at the end).
+    starts: Vec<usize>,
+}
+
+impl HeightBand {
+    /// The points of `cloud` at least `min_height_m` and less than `max_height_m` above
+    /// `dtm`.
+    pub fn new(cloud: &BandCloud, dtm: &Dtm, p: &StemParams) -> HeightBand {
+        let mut heights_m = Vec::new();
+        let cloud = cloud.retain(|q| {
+            let h = q[2] - dtm.height_at(q[0], q[1]);
+            let keep = h >= p.min_height_m && h < p.max_height_m;
+            if keep {
+                heights_m.push(h);
+            }
+            keep
+        });
+        let mut starts = vec![0];
+        for n in cloud.cell_lengths() {
+            starts.push(starts.last().unwrap_or(&0) + n);
+        }
+        HeightBand {
+            cloud,
+            heights_m,
+            starts,
+        }
+    }
+
+    /// Points in the band.
+    pub fn len(&self) -> usize {
+        self.heights_m.len()
+    }
+
+    /// Whether no point is in the band.
+    pub fn is_empty(&self) -> bool {
+        self.heights_m.is_empty()
+    }
+
+    /// Every point pushed into the collector of the cloud, in the band or not.
+    pub fn seen(&self) -> u64 {
+        self.cloud.seen()
+    }
+
+    /// Horizontal extent of the whole cloud ([`BandCloud::extent_m`]).
+    pub fn extent_m(&self) -> [f64; 4] {
+        self.cloud.extent_m()
+    }
+
+    /// Bytes the points and heights take.
+    pub fn bytes(&self) -> u64 {
+        self.cloud.bytes() + 8 * self.heights_m.len() as u64
+    }
+
+    /// The occlusion test ([`super::detect_multiview`]) on the points of the band.
+    pub fn detect_multiview(&self, p: &StemParams) -> ViewEvidence {
+        detect_multiview_from(
+            || self.cloud.points().zip(self.heights_m.iter().copied()),
+            p,
+        )
+    }
+
+    /// The points within `[x_min, y_min, x_max, y_max]` (closed) and their heights, in
+    /// input order.
+    pub fn points_in(&self, rect_m: [f64; 4]) -> (Vec<[f64; 3]>, Vec<f64>) {
+        let [x0, y0, x1, y1] = rect_m;
+        let mut out: Vec<([f64; 3], f64, u32)> = Vec::new();
+        self.cloud.visit_cells(rect_m, |k| {
+            let h = &self.heights_m[self.starts[k]..self.starts[k + 1]];
+            out.extend(
+                self.cloud
+                    .points_of_cell(k)
+                    .zip(h)
+                    .filter(|((q, _), _)| q[0] >= x0 && q[0] <= x1 && q[1] >= y0 && q[1] <= y1)
+                    .map(|((q, seq), &h)| (q, h, seq)),
+            );
+        });
+        // Stable radix sort by the input index (unique below 2³² points).
+        radsort::sort_by_key(&mut out, |&(_, _, seq)| seq);
+        out.into_iter().map(|(q, h, _)| (q, h)).unzip()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The band's points of a tile are those of the whole kept cloud in that tile whose
+    /// heights lie in the band, in the same order and with the same heights.
+    #[test]
+    fn a_tile_of_the_band_is_the_kept_cloud_filtered_by_height() {
+        let p = StemParams::default();
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let pts: Vec<[f64; 3]> = (0..40_000)
+            .map(|_| {
+                let (x, y) = (rng.random_range(0.0..20.0), rng.random_range(0.0..20.0));
+                let ground = 0.2 * x - 0.1 * y;
+                let z = match rng.random_range(0..3) {
+                    0 => ground + rng.random_range(-0.02..0.02),
+                    1 => ground + rng.random_range(0.0..5.0),
+                    _ => ground + rng.random_range(6.0..20.0),
+                };
+                [x, y, z]
+            })
+            .collect();
+        let cloud = BandCloud::from_points(&pts, &p).unwrap();
+        let dtm = cloud.dtm(&p).unwrap();
+        let band = HeightBand::new(&cloud, &dtm, &p);
+        assert_eq!(band.seen(), pts.len() as u64);
+        let rect = [3.1, 2.2, 11.9, 16.05];
+        let (got, got_h) = band.points_in(rect);
+        let mut want = Vec::new();
+        let mut want_h = Vec::new();
+        for q in cloud.points_in(rect) {
+            let h = q[2] - dtm.height_at(q[0], q[1]);
+            if h >= p.min_height_m && h < p.max_height_m {
+                want.push(q);
+                want_h.push(h);
+            }
+        }
+        assert!(want.len() > 2000, "{}", want.len());
+        assert_eq!(got, want);
+        assert_eq!(got_h, want_h);
+        // The whole band: every kept point in the band, none outside.
+        let all = band.points_in([-1e9, -1e9, 1e9, 1e9]).0.len();
+        let in_band = cloud
+            .points()
+            .filter(|q| {
+                let h = q[2] - dtm.height_at(q[0], q[1]);
+                h >= p.min_height_m && h < p.max_height_m
+            })
+            .count();
+        assert_eq!((all, band.len()), (in_band, in_band));
+        // The occlusion test sees the same points as on the kept cloud.
+        assert_eq!(band.detect_multiview(&p), cloud.detect_multiview(&dtm, &p));
+    }
+}
