@@ -296,11 +296,23 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
             .filter(|&i| ((points[i] - c).norm() - r).abs() <= tol)
             .collect()
     };
-    let count_of = |c: Vec2, r: f64| -> usize {
-        points
-            .iter()
-            .filter(|p| ((*p - c).norm() - r).abs() <= opts.inlier_m)
-            .count()
+    // The votes for (c, r) when they exceed `to_beat` (any count without one). The
+    // count stops once the points left cannot lift it above `to_beat`: a sample only
+    // matters when it beats the best so far.
+    let votes_beating = |c: Vec2, r: f64, to_beat: Option<usize>| -> Option<usize> {
+        const CHUNK: usize = 32;
+        let mut votes = 0usize;
+        for (k, chunk) in points.chunks(CHUNK).enumerate() {
+            votes += chunk
+                .iter()
+                .filter(|p| ((*p - c).norm() - r).abs() <= opts.inlier_m)
+                .count();
+            let left = n.saturating_sub((k + 1) * CHUNK);
+            if to_beat.is_some_and(|b| votes + left <= b) {
+                return None;
+            }
+        }
+        Some(votes)
     };
     let mut best: Option<(usize, Vec2, f64)> = None;
     for _ in 0..opts.samples.max(1) {
@@ -316,8 +328,7 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
         if !(r >= opts.min_radius_m && r <= opts.max_radius_m) {
             continue;
         }
-        let votes = count_of(c, r);
-        if best.is_none_or(|b| votes > b.0) {
+        if let Some(votes) = votes_beating(c, r, best.map(|b| b.0)) {
             best = Some((votes, c, r));
         }
     }

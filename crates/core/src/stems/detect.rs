@@ -29,7 +29,7 @@ pub fn detect_multiview(points: &[[f64; 3]], heights: &[f64], p: &StemParams) ->
     detect_multiview_from(|| points.iter().copied().zip(heights.iter().copied()), p)
 }
 
-/// [`detect_multiview`] over the points and heights `points()` yields (called twice):
+/// [`detect_multiview`] over the points and heights `points()` yields (called once):
 /// the same test on a cloud held in any form, or on the part of it within the height
 /// band (see [`super::band`]).
 pub fn detect_multiview_from<F, I>(points: F, p: &StemParams) -> ViewEvidence
@@ -51,27 +51,25 @@ where
     };
     let in_band = |h: f64| h >= p.min_height_m && h < p.max_height_m;
     let mut nearest: super::band::IntMap<f64> = Default::default();
-    let mut n = 0u64;
+    // Each point's cell and range, kept for the second pass (16 bytes a point of the
+    // band, against computing its three angles again).
+    let mut keyed: Vec<((i32, i32), f64)> = Vec::new();
     for (q, h) in points() {
         if !in_band(h) {
             continue;
         }
-        n += 1;
         let (k, r) = key(&q);
+        keyed.push((k, r));
         let e = nearest.entry(k).or_insert(f64::INFINITY);
         if r < *e {
             *e = r;
         }
     }
-    let mut hidden = 0u64;
-    for (q, h) in points() {
-        if in_band(h) {
-            let (k, r) = key(&q);
-            if r > nearest[&k] + p.detect_margin_m {
-                hidden += 1;
-            }
-        }
-    }
+    let n = keyed.len() as u64;
+    let hidden = keyed
+        .iter()
+        .filter(|(k, r)| *r > nearest[k] + p.detect_margin_m)
+        .count() as u64;
     let hidden_share = if n > 0 { hidden as f64 / n as f64 } else { 0.0 };
     ViewEvidence {
         points: n,
