@@ -47,10 +47,12 @@ pub struct SliceCounts {
 struct CellGrid {
     /// Point indices, sorted by cell.
     order: Vec<u32>,
+    /// Where each cell's points start in `order` (one more entry at the end).
+    starts: Vec<u32>,
     /// Each point's cell, an index into `blocks`.
     cell_of: Vec<u32>,
-    /// Per cell, the three runs of `order` (start, end) its 3 × 3 block covers, found
-    /// once per cell rather than once per query.
+    /// Per cell, the three runs of cells (first, end) its 3 × 3 block covers, found once
+    /// per cell rather than once per query.
     blocks: Vec<[u32; 6]>,
 }
 
@@ -74,8 +76,7 @@ impl CellGrid {
             .collect();
         // By cell, then index (a stable radix sort of keys made in index order).
         radsort::sort_by_key(&mut keyed, |&(key, _)| key);
-        // The occupied cells' keys (row << 32 | column), sorted, and where each cell's
-        // points start in `order` (one more entry at the end).
+        // The occupied cells' keys (row << 32 | column), sorted.
         let (mut keys, mut starts) = (Vec::new(), Vec::new());
         let mut cell_of = vec![0u32; pts.len()];
         for (k, &(key, i)) in keyed.iter().enumerate() {
@@ -96,61 +97,105 @@ impl CellGrid {
                     let (lo, hi) = (r << 32 | (column - 1), r << 32 | (column + 1));
                     let first = keys.partition_point(|&k| k < lo);
                     let last = first + keys[first..].partition_point(|&k| k <= hi);
-                    b[2 * k] = starts[first];
-                    b[2 * k + 1] = starts[last];
+                    b[2 * k] = first as u32;
+                    b[2 * k + 1] = last as u32;
                 }
                 b
             })
             .collect();
         Some(CellGrid {
             order,
+            starts,
             cell_of,
             blocks,
         })
     }
 
+    /// The three runs of cells of the 3 × 3 block around point `i`.
+    fn block_cells(&self, i: usize) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+        let b = &self.blocks[self.cell_of[i] as usize];
+        (0..3).map(move |k| b[2 * k] as usize..b[2 * k + 1] as usize)
+    }
+
     /// Calls `visit` with every point of the 3 × 3 block of cells around point `i`.
     fn block(&self, i: usize, mut visit: impl FnMut(u32)) {
-        let b = &self.blocks[self.cell_of[i] as usize];
-        for k in 0..3 {
-            for &j in &self.order[b[2 * k] as usize..b[2 * k + 1] as usize] {
+        for cells in self.block_cells(i) {
+            let span = self.starts[cells.start] as usize..self.starts[cells.end] as usize;
+            for &j in &self.order[span] {
                 visit(j);
             }
         }
     }
 }
 
+/// What DBSCAN's expansion ([`expand_clusters`]) asks of a set of points.
+trait Neighbourhood {
+    /// The neighbours of point `i` (itself included), into `out`.
+    fn neighbours(&self, i: usize, out: &mut Vec<usize>);
+    /// Point `i` has just been labelled.
+    fn labelled(&mut self, _i: usize) {}
+    /// Whether every point that can be a neighbour of `i` is labelled already: a core
+    /// point `i` then adds nothing to its cluster, so its neighbours need not be found.
+    fn settled(&self, _i: usize) -> bool {
+        false
+    }
+}
+
+/// The grid's neighbourhood, with a count of the points not yet labelled in each cell.
+struct GridNeighbourhood<'a> {
+    pts: &'a [[f32; 2]],
+    grid: CellGrid,
+    r2: f32,
+    unlabelled: Vec<u32>,
+}
+
+impl Neighbourhood for GridNeighbourhood<'_> {
+    fn neighbours(&self, i: usize, out: &mut Vec<usize>) {
+        out.clear();
+        let p = self.pts[i];
+        self.grid.block(i, |j| {
+            let q = self.pts[j as usize];
+            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+            if dx * dx + dy * dy <= self.r2 {
+                out.push(j as usize);
+            }
+        });
+    }
+
+    fn labelled(&mut self, i: usize) {
+        self.unlabelled[self.grid.cell_of[i] as usize] -= 1;
+    }
+
+    fn settled(&self, i: usize) -> bool {
+        self.grid
+            .block_cells(i)
+            .all(|cells| self.unlabelled[cells].iter().all(|&n| n == 0))
+    }
+}
+
 /// DBSCAN labels of `pts` (None = noise), a cluster id per point. Neighbours are the
-/// points within `eps_m` (inclusive), found in a grid of cells of that size.
+/// points within `eps_m` (inclusive), found in a grid of cells of that size; a point
+/// whose block of cells is all labelled already is not searched (it could add nothing).
 pub fn dbscan(pts: &[[f32; 2]], eps_m: f64, min_points: usize) -> Vec<Option<u32>> {
     let mut labels = vec![None; pts.len()];
     let Some(grid) = CellGrid::new(pts, eps_m as f32) else {
         return labels;
     };
-    let r2 = (eps_m * eps_m) as f32;
-    let neighbours = |i: usize, out: &mut Vec<usize>| {
-        out.clear();
-        let p = pts[i];
-        grid.block(i, |j| {
-            let q = pts[j as usize];
-            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
-            if dx * dx + dy * dy <= r2 {
-                out.push(j as usize);
-            }
-        });
+    let unlabelled = grid.starts.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut space = GridNeighbourhood {
+        pts,
+        grid,
+        r2: (eps_m * eps_m) as f32,
+        unlabelled,
     };
-    expand_clusters(&mut labels, min_points, neighbours);
+    expand_clusters(&mut labels, min_points, &mut space);
     labels
 }
 
 /// DBSCAN's expansion over `labels.len()` points, given each point's neighbours (itself
 /// included): seeds in index order, so the labels do not depend on the order in which
-/// `neighbours` lists them.
-fn expand_clusters(
-    labels: &mut [Option<u32>],
-    min_points: usize,
-    neighbours: impl Fn(usize, &mut Vec<usize>),
-) {
+/// the neighbours are listed.
+fn expand_clusters(labels: &mut [Option<u32>], min_points: usize, space: &mut impl Neighbourhood) {
     let mut visited = vec![false; labels.len()];
     let (mut next_id, mut nb, mut queue) = (0u32, Vec::new(), Vec::new());
     for i in 0..labels.len() {
@@ -158,26 +203,45 @@ fn expand_clusters(
             continue;
         }
         visited[i] = true;
-        neighbours(i, &mut nb);
+        space.neighbours(i, &mut nb);
         if nb.len() < min_points {
             continue;
         }
         let id = next_id;
         next_id += 1;
         labels[i] = Some(id);
+        space.labelled(i);
         queue.clear();
-        queue.extend(nb.iter().copied());
-        while let Some(j) = queue.pop() {
-            if labels[j].is_none() {
-                labels[j] = Some(id);
+        // A point joins the cluster (and is labelled) when it is queued: every point
+        // queued belongs to this cluster, and the labels are those of labelling it when
+        // it is taken off the queue.
+        fn join(
+            id: u32,
+            nb: &[usize],
+            labels: &mut [Option<u32>],
+            space: &mut impl Neighbourhood,
+            queue: &mut Vec<usize>,
+        ) {
+            for &k in nb {
+                if labels[k].is_none() {
+                    labels[k] = Some(id);
+                    space.labelled(k);
+                    queue.push(k);
+                }
             }
+        }
+        join(id, &nb, labels, space, &mut queue);
+        while let Some(j) = queue.pop() {
             if visited[j] {
                 continue;
             }
             visited[j] = true;
-            neighbours(j, &mut nb);
+            if space.settled(j) {
+                continue;
+            }
+            space.neighbours(j, &mut nb);
             if nb.len() >= min_points {
-                queue.extend(nb.iter().copied().filter(|&k| labels[k].is_none()));
+                join(id, &nb, labels, space, &mut queue);
             }
         }
     }
@@ -304,6 +368,49 @@ mod tests {
         assert_ne!(l[0], l[1]);
     }
 
+    /// DBSCAN as textbooks give it: neighbours by brute force, seeds in index order, a
+    /// point labelled when taken off its cluster's queue.
+    fn textbook_dbscan(pts: &[[f32; 2]], r2: f32, min_points: usize) -> Vec<Option<u32>> {
+        let neighbours = |i: usize| -> Vec<usize> {
+            (0..pts.len())
+                .filter(|&j| {
+                    let (dx, dy) = (pts[i][0] - pts[j][0], pts[i][1] - pts[j][1]);
+                    dx * dx + dy * dy <= r2
+                })
+                .collect()
+        };
+        let mut labels = vec![None; pts.len()];
+        let mut visited = vec![false; pts.len()];
+        let mut next_id = 0;
+        for i in 0..pts.len() {
+            if visited[i] {
+                continue;
+            }
+            visited[i] = true;
+            let nb = neighbours(i);
+            if nb.len() < min_points {
+                continue;
+            }
+            labels[i] = Some(next_id);
+            let mut queue = nb;
+            while let Some(j) = queue.pop() {
+                if labels[j].is_none() {
+                    labels[j] = Some(next_id);
+                }
+                if visited[j] {
+                    continue;
+                }
+                visited[j] = true;
+                let nb = neighbours(j);
+                if nb.len() >= min_points {
+                    queue.extend(nb.into_iter().filter(|&k| labels[k].is_none()));
+                }
+            }
+            next_id += 1;
+        }
+        labels
+    }
+
     /// The grid's neighbours are the brute-force ones: the same labels on clustered and
     /// scattered points, some on the cells' edges and some exactly the radius apart.
     #[test]
@@ -328,17 +435,17 @@ mod tests {
         for k in 0..40 {
             pts.push([0.25 * k as f32, 12.0]);
         }
+        // A densely sampled stem slice, where most points' blocks fill up with labelled
+        // points before they are taken off the queue (the search is skipped for those).
+        for k in 0..1500 {
+            let a = k as f32 * 2.399_963;
+            let r = 0.15 + 0.01 * rand();
+            pts.push([4.0 + r * a.cos(), -6.0 + r * a.sin()]);
+        }
         for (eps, min_points) in [(0.05, 3), (0.25, 4), (0.1, 10)] {
             let got = dbscan(&pts, eps, min_points);
             let r2 = (eps * eps) as f32;
-            let mut want = vec![None; pts.len()];
-            expand_clusters(&mut want, min_points, |i, out| {
-                out.clear();
-                out.extend((0..pts.len()).filter(|&j| {
-                    let (dx, dy) = (pts[i][0] - pts[j][0], pts[i][1] - pts[j][1]);
-                    dx * dx + dy * dy <= r2
-                }));
-            });
+            let want = textbook_dbscan(&pts, r2, min_points);
             assert_eq!(got, want, "eps {eps}");
             assert!(got.iter().flatten().max().unwrap() > &5);
         }
