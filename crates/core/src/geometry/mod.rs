@@ -20,7 +20,7 @@ pub use frame::{orthonormal_basis, rotation_y_to, Basis};
 pub use homography::{fit_homography_dlt, mean_registration_error, Homography};
 pub use line3::{fit_line3, fit_line3_iter, Line3, LineFit, LineMoments, MomentLine};
 pub use mesh::{frustum, TriMesh};
-pub use rounding::{floor_i64, round_i64};
+pub use rounding::{floor_i64, round_div_i64, round_i64};
 
 /// 3D vector in metres (f64).
 pub type Vec3 = nalgebra::Vector3<f64>;

@@ -17,7 +17,7 @@
 use super::detect::{detect_multiview_from, ViewEvidence};
 use super::ground::{build_dtm_from, Dtm};
 use super::params::StemParams;
-use crate::geometry::{floor_i64, round_i64};
+use crate::geometry::{floor_i64, round_div_i64};
 use crate::Result;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -161,9 +161,16 @@ impl Quantum {
         })
     }
 
+    #[cfg(test)]
     fn encode(&self, k: usize, v: f64) -> i32 {
-        round_i64((v + self.shift_m[k] - self.offset_m[k]) / self.scale_m[k])
-            .clamp(i32::MIN.into(), i32::MAX.into()) as i32
+        self.encode_by(k, v, 1.0 / self.scale_m[k])
+    }
+
+    /// [`Self::encode`] given `inv_scale` = 1 / `scale_m[k]` (the same integer).
+    #[inline]
+    fn encode_by(&self, k: usize, v: f64, inv_scale: f64) -> i32 {
+        let x = v + self.shift_m[k] - self.offset_m[k];
+        round_div_i64(x, self.scale_m[k], inv_scale).clamp(i32::MIN.into(), i32::MAX.into()) as i32
     }
 
     fn decode(&self, k: usize, n: i32) -> f64 {
@@ -217,6 +224,8 @@ pub struct BandCollector {
     keep: i64,
     anchor_m: [f64; 3],
     quantum: Quantum,
+    /// 1 / the quantum's scales.
+    inv_scale: [f64; 3],
     slots: CellSlots<Cell>,
     lo: [f64; 2],
     hi: [f64; 2],
@@ -247,6 +256,7 @@ impl BandCollector {
                 .ceil()
                 .min(1e15) as i64,
             anchor_m,
+            inv_scale: quantum.scale_m.map(|s| 1.0 / s),
             quantum,
             slots: CellSlots::default(),
             lo: [f64::INFINITY; 2],
@@ -269,7 +279,8 @@ impl BandCollector {
             cell_key(q[0], self.anchor_m[0], self.cell_m),
             cell_key(q[1], self.anchor_m[1], self.cell_m),
         );
-        let n = [0, 1, 2].map(|k| self.quantum.encode(k, q[k]));
+        let (u, inv) = (&self.quantum, self.inv_scale);
+        let z = u.encode_by(2, q[2], inv[2]);
         let keep = self.keep;
         let cell = self.slots.get_or_insert(key, || Cell {
             ix: key.0,
@@ -278,8 +289,13 @@ impl BandCollector {
             next_filter: 16,
             points: Vec::new(),
         });
-        cell.lowest = cell.lowest.min(i64::from(n[2]));
-        if i64::from(n[2]) < cell.lowest + keep {
+        cell.lowest = cell.lowest.min(i64::from(z));
+        if i64::from(z) < cell.lowest + keep {
+            let n = [
+                u.encode_by(0, q[0], inv[0]),
+                u.encode_by(1, q[1], inv[1]),
+                z,
+            ];
             cell.points.push(Kept { q: n, seq });
             if cell.points.len() >= cell.next_filter {
                 cell.filter(keep);
