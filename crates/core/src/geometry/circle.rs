@@ -273,6 +273,33 @@ pub struct RobustCircle {
     pub arc_coverage_rad: f64,
 }
 
+/// RANSAC's votes for the circle (c, r): the points within `inlier_m` of it, when they
+/// are more than `to_beat` (any count without one; `None` otherwise). The count stops
+/// once the points left cannot lift it above `to_beat`: a sample only matters when it
+/// beats the best so far.
+fn votes_beating(
+    points: &[Vec2],
+    c: Vec2,
+    r: f64,
+    inlier_m: f64,
+    to_beat: Option<usize>,
+) -> Option<usize> {
+    const CHUNK: usize = 32;
+    let mut votes = 0usize;
+    for (k, chunk) in points.chunks(CHUNK).enumerate() {
+        votes += chunk
+            .iter()
+            .filter(|p| ((*p - c).norm() - r).abs() <= inlier_m)
+            .count();
+        let left = points.len().saturating_sub((k + 1) * CHUNK);
+        if to_beat.is_some_and(|b| votes + left <= b) {
+            return None;
+        }
+    }
+    // (No points: no chunk was counted.)
+    (to_beat.is_none_or(|b| votes > b)).then_some(votes)
+}
+
 /// Robust circle: RANSAC over 3-point circles with radius in range keeps the largest
 /// consensus (within `inlier_m`), Kåsa on it starts a Huber geometric fit (threshold
 /// `inlier_m`) over the points within 2 × `inlier_m` of the consensus circle, and the
@@ -296,24 +323,6 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
             .filter(|&i| ((points[i] - c).norm() - r).abs() <= tol)
             .collect()
     };
-    // The votes for (c, r) when they exceed `to_beat` (any count without one). The
-    // count stops once the points left cannot lift it above `to_beat`: a sample only
-    // matters when it beats the best so far.
-    let votes_beating = |c: Vec2, r: f64, to_beat: Option<usize>| -> Option<usize> {
-        const CHUNK: usize = 32;
-        let mut votes = 0usize;
-        for (k, chunk) in points.chunks(CHUNK).enumerate() {
-            votes += chunk
-                .iter()
-                .filter(|p| ((*p - c).norm() - r).abs() <= opts.inlier_m)
-                .count();
-            let left = n.saturating_sub((k + 1) * CHUNK);
-            if to_beat.is_some_and(|b| votes + left <= b) {
-                return None;
-            }
-        }
-        Some(votes)
-    };
     let mut best: Option<(usize, Vec2, f64)> = None;
     for _ in 0..opts.samples.max(1) {
         let i = rng.random_range(0..n);
@@ -328,7 +337,7 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
         if !(r >= opts.min_radius_m && r <= opts.max_radius_m) {
             continue;
         }
-        if let Some(votes) = votes_beating(c, r, best.map(|b| b.0)) {
+        if let Some(votes) = votes_beating(points, c, r, opts.inlier_m, best.map(|b| b.0)) {
             best = Some((votes, c, r));
         }
     }
@@ -374,6 +383,43 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The early-stopping vote count is the full count whenever it beats the bar, and
+    /// `None` exactly when the full count does not.
+    #[test]
+    fn votes_beating_is_the_full_count_above_the_bar() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+        for _ in 0..300 {
+            let n = rng.random_range(0..200);
+            let c = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let r = rng.random_range(0.05..0.5);
+            let pts: Vec<Vec2> = (0..n)
+                .map(|_| {
+                    let a: f64 = rng.random_range(0.0..6.3);
+                    let d = if rng.random_bool(0.6) {
+                        r
+                    } else {
+                        rng.random_range(0.0..1.0)
+                    };
+                    c + Vec2::new(a.cos(), a.sin()) * d
+                })
+                .collect();
+            let full = pts
+                .iter()
+                .filter(|p| ((*p - c).norm() - r).abs() <= 0.01)
+                .count();
+            assert_eq!(votes_beating(&pts, c, r, 0.01, None), Some(full));
+            for bar in [0, full.saturating_sub(1), full, full + 1, n] {
+                let want = (full > bar).then_some(full);
+                assert_eq!(
+                    votes_beating(&pts, c, r, 0.01, Some(bar)),
+                    want,
+                    "{n} {bar}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn recovers_centre_of_noiseless_arc_from_far_start() {
