@@ -504,7 +504,7 @@ impl BandCloud {
     /// heights are taken above `dtm`.
     pub fn detect_multiview(&self, dtm: &Dtm, p: &StemParams) -> ViewEvidence {
         detect_multiview_from(
-            || self.points().map(|q| (q, q[2] - dtm.height_at(q[0], q[1]))),
+            self.points().map(|q| (q, q[2] - dtm.height_at(q[0], q[1]))),
             p,
         )
     }

@@ -26,17 +26,15 @@ pub struct ViewEvidence {
 /// Runs the occlusion test on `points` (relative to the origin, metres) whose heights
 /// above the ground are `heights`.
 pub fn detect_multiview(points: &[[f64; 3]], heights: &[f64], p: &StemParams) -> ViewEvidence {
-    detect_multiview_from(|| points.iter().copied().zip(heights.iter().copied()), p)
+    detect_multiview_from(points.iter().copied().zip(heights.iter().copied()), p)
 }
 
-/// [`detect_multiview`] over the points and heights `points()` yields (called once):
-/// the same test on a cloud held in any form, or on the part of it within the height
-/// band (see [`super::band`]).
-pub fn detect_multiview_from<F, I>(points: F, p: &StemParams) -> ViewEvidence
-where
-    F: Fn() -> I,
-    I: Iterator<Item = ([f64; 3], f64)>,
-{
+/// [`detect_multiview`] over `points` with their heights: the same test on a cloud held
+/// in any form, or on the part of it within the height band (see [`super::band`]).
+pub fn detect_multiview_from(
+    points: impl IntoIterator<Item = ([f64; 3], f64)>,
+    p: &StemParams,
+) -> ViewEvidence {
     let cell = p.detect_cell_rad;
     let key = |q: &[f64; 3]| -> ((i32, i32), f64) {
         let hr = q[0].hypot(q[1]);
@@ -49,13 +47,12 @@ where
             (hr * hr + q[2] * q[2]).sqrt(),
         )
     };
-    let in_band = |h: f64| h >= p.min_height_m && h < p.max_height_m;
     let mut nearest: super::band::IntMap<f64> = Default::default();
     // Each point's cell and range, kept for the second pass (16 bytes a point of the
     // band, against computing its three angles again).
     let mut keyed: Vec<((i32, i32), f64)> = Vec::new();
-    for (q, h) in points() {
-        if !in_band(h) {
+    for (q, h) in points {
+        if !p.in_height_band(h) {
             continue;
         }
         let (k, r) = key(&q);

@@ -31,7 +31,7 @@ impl HeightBand {
         let mut heights_m = Vec::new();
         let cloud = cloud.retain(|q| {
             let h = q[2] - dtm.height_at(q[0], q[1]);
-            let keep = h >= p.min_height_m && h < p.max_height_m;
+            let keep = p.in_height_band(h);
             if keep {
                 heights_m.push(h);
             }
@@ -75,10 +75,7 @@ impl HeightBand {
 
     /// The occlusion test ([`super::detect_multiview`]) on the points of the band.
     pub fn detect_multiview(&self, p: &StemParams) -> ViewEvidence {
-        detect_multiview_from(
-            || self.cloud.points().zip(self.heights_m.iter().copied()),
-            p,
-        )
+        detect_multiview_from(self.cloud.points().zip(self.heights_m.iter().copied()), p)
     }
 
     /// The points within `[x_min, y_min, x_max, y_max]` (closed) and their heights, in

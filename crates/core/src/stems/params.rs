@@ -173,6 +173,13 @@ fn positive(name: &str, v: f64) -> Result<()> {
 }
 
 impl StemParams {
+    /// Whether a height above the ground lies in the slices' band: at least
+    /// `min_height_m`, below `max_height_m` (the slices, the occlusion test and the
+    /// height band take the same points).
+    pub fn in_height_band(&self, height_m: f64) -> bool {
+        height_m >= self.min_height_m && height_m < self.max_height_m
+    }
+
     /// Whether a robust circle with `inliers` of `of` points, `arc_rad` of arc covered
     /// and an RMS residual of `rms_m` is accepted as a stem circle: at least
     /// `min_circle_points` inliers and `min_inlier_share` of the points, at least

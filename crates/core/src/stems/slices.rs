@@ -212,24 +212,6 @@ fn expand_clusters(labels: &mut [Option<u32>], min_points: usize, space: &mut im
         labels[i] = Some(id);
         space.labelled(i);
         queue.clear();
-        // A point joins the cluster (and is labelled) when it is queued: every point
-        // queued belongs to this cluster, and the labels are those of labelling it when
-        // it is taken off the queue.
-        fn join(
-            id: u32,
-            nb: &[usize],
-            labels: &mut [Option<u32>],
-            space: &mut impl Neighbourhood,
-            queue: &mut Vec<usize>,
-        ) {
-            for &k in nb {
-                if labels[k].is_none() {
-                    labels[k] = Some(id);
-                    space.labelled(k);
-                    queue.push(k);
-                }
-            }
-        }
         join(id, &nb, labels, space, &mut queue);
         while let Some(j) = queue.pop() {
             if visited[j] {
@@ -247,6 +229,25 @@ fn expand_clusters(labels: &mut [Option<u32>], min_points: usize, space: &mut im
     }
 }
 
+/// Labels the unlabelled points of `nb` with cluster `id` and queues them. A point joins
+/// its cluster when it is queued: every point queued belongs to that cluster, so the
+/// labels are those of labelling it when it is taken off the queue.
+fn join(
+    id: u32,
+    nb: &[usize],
+    labels: &mut [Option<u32>],
+    space: &mut impl Neighbourhood,
+    queue: &mut Vec<usize>,
+) {
+    for &k in nb {
+        if labels[k].is_none() {
+            labels[k] = Some(id);
+            space.labelled(k);
+            queue.push(k);
+        }
+    }
+}
+
 /// Cuts the slices, clusters them and fits circles. `heights` are the points' heights
 /// above the ground ([`super::ground::heights_above`]).
 pub fn slice_circles(
@@ -257,7 +258,7 @@ pub fn slice_circles(
     let n_slices = ((p.max_height_m - p.min_height_m) / p.slice_thickness_m).ceil() as usize;
     let mut by_slice: Vec<Vec<u32>> = vec![Vec::new(); n_slices];
     for (i, &h) in heights.iter().enumerate() {
-        if h >= p.min_height_m && h < p.max_height_m {
+        if p.in_height_band(h) {
             let s = ((h - p.min_height_m) / p.slice_thickness_m) as usize;
             if s < n_slices {
                 by_slice[s].push(i as u32);
