@@ -7,6 +7,7 @@
 //! `--untiled`: also run the in-memory pipeline on the whole cloud and compare).
 
 use std::time::Instant;
+use trunkline::io::las_points::PointBatch;
 use trunkline::stems::{extract_stems, extract_stems_tiled, BandCollector, Quantum, StemParams};
 
 fn main() -> anyhow::Result<()> {
@@ -35,8 +36,11 @@ fn main() -> anyhow::Result<()> {
         shift_m: [0.0; 3],
     };
     let mut c = BandCollector::new(&p, [b[0], b[1], b[2]], Some(quantum))?;
-    trunkline::io::las_points::stream_las_xyz(&path, [0.0; 3], &mut |b| {
-        c.extend(b);
+    trunkline::io::las_points::stream_las_points(&path, [0.0; 3], true, &mut |b| {
+        match b {
+            PointBatch::Meters(points) => c.extend(points),
+            PointBatch::Integers(points) => c.extend_quantized(points),
+        }
         Ok(())
     })?;
     let cloud = c.finish();

@@ -176,6 +176,17 @@ fn open_header(path: &Path, file: &mut std::fs::File) -> Result<las::Header> {
 /// Points per chunk of a LAZ file decoded per batch, per decoding thread.
 const CHUNKS_PER_THREAD: u64 = 2;
 
+/// A batch of decoded points, as [`stream_las_points`] hands them on.
+#[derive(Debug, Clone, Copy)]
+pub enum PointBatch<'a> {
+    /// Metres, relative to the origin.
+    Meters(&'a [[f64; 3]]),
+    /// The file's integers: coordinate k of a point is `scale[k] · n + offset[k]` (the
+    /// header's, [`read_las_scale_offset`]), minus the origin; checked as the points of
+    /// [`Self::Meters`] are.
+    Integers(&'a [[i32; 3]]),
+}
+
 /// Streams every point of `path` to `sink` as `[x, y, z]` relative to `origin_m`, metres,
 /// in batches, holding one batch at a time; returns the header summary. LAZ files with a
 /// chunk table decode their chunks in parallel (on as many threads as rayon's global
@@ -189,6 +200,24 @@ pub fn stream_las_xyz(
     origin_m: [f64; 3],
     sink: &mut (dyn FnMut(&[[f64; 3]]) -> Result<()> + Send),
 ) -> Result<LasInfo> {
+    stream_las_points(path, origin_m, false, &mut |batch| match batch {
+        PointBatch::Meters(points) => sink(points),
+        // Not asked for: never sent.
+        PointBatch::Integers(_) => Ok(()),
+    })
+}
+
+/// [`stream_las_xyz`], with the points of chunk-parallel LAZ files handed on as the file's
+/// integers when `integers` is set (the points are the same, and cost no rounding to
+/// store in the file's steps); other files send metres.
+///
+/// Errors: as [`stream_las_xyz`].
+pub fn stream_las_points(
+    path: &Path,
+    origin_m: [f64; 3],
+    integers: bool,
+    sink: &mut (dyn FnMut(PointBatch<'_>) -> Result<()> + Send),
+) -> Result<LasInfo> {
     let info = read_las_info(path)?;
     let announced = info.points;
     std::thread::scope(|s| {
@@ -197,11 +226,14 @@ pub fn stream_las_xyz(
             .stack_size(DECODER_STACK_BYTES)
             .spawn_scoped(s, || {
                 if info.compressed {
-                    if let Some(done) = decode_parallel(path, origin_m, announced, sink)? {
+                    if let Some(done) = decode_parallel(path, origin_m, announced, integers, sink)?
+                    {
                         return Ok(done);
                     }
                 }
-                decode_with(path, origin_m, announced, &mut |b, _| sink(b))
+                decode_with(path, origin_m, announced, &mut |b, _| {
+                    sink(PointBatch::Meters(b))
+                })
             })
             .map_err(|e| Error::io(path, e))?
             .join()
@@ -211,14 +243,15 @@ pub fn stream_las_xyz(
 }
 
 /// Decodes a LAZ file chunk-parallel with `laz`'s `ParLasZipDecompressor`, on a pool of
-/// decoder threads with the decoder's stack. `Ok(None)` when the file has no chunk
-/// table (or a compressor the parallel decoder does not take): the caller reads it
-/// sequentially.
+/// decoder threads with the decoder's stack; batches go to `sink` as integers when
+/// `integers` is set. `Ok(None)` when the file has no chunk table (or a compressor the
+/// parallel decoder does not take): the caller reads it sequentially.
 fn decode_parallel(
     path: &Path,
     origin_m: [f64; 3],
     announced: u64,
-    sink: &mut (dyn FnMut(&[[f64; 3]]) -> Result<()> + Send),
+    integers: bool,
+    sink: &mut (dyn FnMut(PointBatch<'_>) -> Result<()> + Send),
 ) -> Result<Option<u64>> {
     use std::io::{Seek, SeekFrom};
     let corrupt = || Error::format(path, "corrupt compressed LAZ data (the decoder failed)");
@@ -274,24 +307,43 @@ fn decode_parallel(
     };
     let (mut bytes, mut next): (Vec<u8>, Vec<u8>) = (Vec::new(), Vec::new());
     let mut out: Vec<[f64; 3]> = Vec::new();
+    let mut ints: Vec<[i32; 3]> = Vec::new();
     let mut decoded = 0u64;
     let guarded = |f: &mut (dyn FnMut() -> Result<()> + Send)| {
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| pool.install(&mut *f)))
             .map_err(|_| corrupt())?
     };
     guarded(&mut || decode_next(&mut bytes, 0))?;
+    let [ox, oy, oz] = origin_m;
     while decoded < announced {
         let n = bytes.len() / record_len;
         out.clear();
+        ints.clear();
         for (k, r) in bytes.chunks_exact(record_len).enumerate() {
             let int = |o: usize| i32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]]);
-            let p = [t.x.direct(int(0)), t.y.direct(int(4)), t.z.direct(int(8))];
-            out.push(checked_point(path, decoded + k as u64, p, origin_m, true)?);
+            let i = [int(0), int(4), int(8)];
+            let p = [t.x.direct(i[0]), t.y.direct(i[1]), t.z.direct(i[2])];
+            if integers {
+                let q = [p[0] - ox, p[1] - oy, p[2] - oz];
+                // What `checked_point` passes (NaN fails the comparison); it names the
+                // cause of anything else.
+                if !q.iter().all(|v| v.abs() <= super::rows::MAX_OFFSET_M) {
+                    checked_point(path, decoded + k as u64, p, origin_m, true)?;
+                }
+                ints.push(i);
+            } else {
+                out.push(checked_point(path, decoded + k as u64, p, origin_m, true)?);
+            }
         }
         decoded += n as u64;
         let from = decoded;
+        let batch = if integers {
+            PointBatch::Integers(&ints)
+        } else {
+            PointBatch::Meters(&out)
+        };
         guarded(&mut || {
-            let (a, b) = rayon::join(|| decode_next(&mut next, from), || sink(&out));
+            let (a, b) = rayon::join(|| decode_next(&mut next, from), || sink(batch));
             a.and(b)
         })?;
         std::mem::swap(&mut bytes, &mut next);

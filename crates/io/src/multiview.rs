@@ -4,7 +4,7 @@
 //! treat a registered plot or a SLAM submap the same way.
 
 use crate::las::read_las_info;
-use crate::las_points::{read_las_scale_offset, stream_las_xyz};
+use crate::las_points::{read_las_scale_offset, stream_las_points, PointBatch};
 use crate::Result;
 use std::path::Path;
 use std::time::Instant;
@@ -116,9 +116,19 @@ pub fn read_band(
         shift_m: origin_m,
     };
     let mut collector = BandCollector::new(p, anchor, Some(quantum))?;
-    stream_las_xyz(path, origin_m, &mut |batch| {
-        collector.extend(batch);
-        on_points(batch.len() as u64);
+    // The collector's quantum is the file's: its integers are stored as they are.
+    stream_las_points(path, origin_m, true, &mut |batch| {
+        let n = match batch {
+            PointBatch::Meters(points) => {
+                collector.extend(points);
+                points.len()
+            }
+            PointBatch::Integers(points) => {
+                collector.extend_quantized(points);
+                points.len()
+            }
+        };
+        on_points(n as u64);
         Ok(())
     })?;
     let cloud = collector.finish();

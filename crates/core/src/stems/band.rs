@@ -14,13 +14,14 @@
 //! whole cloud's extent) and the same points in the height band, so the stages after it
 //! see what they would see on the whole cloud.
 
+pub(crate) use super::cells::{CellSlots, IntMap};
 use super::detect::{detect_multiview_from, ViewEvidence};
-use super::ground::{build_dtm_from, Dtm};
+use super::dtm::Dtm;
+use super::ground::build_dtm_from;
 use super::params::StemParams;
-use crate::geometry::{floor_i64, round_div_i64};
+pub use super::quantum::Quantum;
+use crate::geometry::floor_i64;
 use crate::Result;
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 
 /// Half-height of the band of ground points a DTM cell's plane is fitted to, metres (the
 /// ground model's).
@@ -49,142 +50,24 @@ pub fn keep_above_lowest_m(p: &StemParams) -> f64 {
         + KEEP_ALLOWANCE_M
 }
 
-/// Multiplicative hash of a cell key (the keys are small integers; SipHash's DoS
-/// resistance buys nothing here and costs a third of the collector's time).
-#[derive(Default)]
-pub(crate) struct KeyHasher(u64);
-
-impl Hasher for KeyHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(u64::from(b));
-        }
-    }
-    fn write_i32(&mut self, v: i32) {
-        self.write_u64(v as u32 as u64);
-    }
-    fn write_u64(&mut self, v: u64) {
-        self.0 = (self.0.rotate_left(26) ^ v).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    }
+/// Height above its cell's lowest point above which a point takes no part in the cell's
+/// ground model, metres: its plane is fitted to the points within `PLANE_BAND_M` of the
+/// lowest after levelling by a gradient of at most s = tan `ground_max_slope_rad`, which
+/// moves a point of the cell by at most `s·c/2` along each axis (c = `ground_cell_m`);
+/// so `2·s·c + PLANE_BAND_M`, and a centimetre for rounding.
+pub fn ground_candidates_m(p: &StemParams) -> f64 {
+    2.0 * p.ground_max_slope_rad.tan() * p.ground_cell_m + PLANE_BAND_M + 0.01
 }
 
-/// A map keyed by small integer pairs, with [`KeyHasher`].
-pub(crate) type IntMap<V> = HashMap<(i32, i32), V, BuildHasherDefault<KeyHasher>>;
-
-/// Grid cells keyed by their (ix, iy), stored in order of first arrival, with the last
-/// cell used remembered (consecutive points of a scan mostly share a cell, so most
-/// points cost no hash look-up). Serves the band collector and the row pipeline's
-/// ground collector ([`crate::trunk::ground`]).
-#[derive(Debug, Clone)]
-pub(crate) struct CellSlots<C> {
-    index: IntMap<u32>,
-    /// The cells, in order of first arrival.
-    pub(crate) cells: Vec<C>,
-    last: Option<((i32, i32), u32)>,
-}
-
-impl<C> Default for CellSlots<C> {
-    fn default() -> Self {
-        CellSlots {
-            index: IntMap::default(),
-            cells: Vec::new(),
-            last: None,
-        }
-    }
-}
-
-impl<C> CellSlots<C> {
-    /// The cell of `key`, made by `make` when `key` is new.
-    #[inline]
-    pub(crate) fn get_or_insert(&mut self, key: (i32, i32), make: impl FnOnce() -> C) -> &mut C {
-        let slot = self.slot_or_insert(key, make);
-        &mut self.cells[slot]
-    }
-
-    /// The index in `cells` of the cell of `key`, made by `make` when `key` is new.
-    #[inline]
-    pub(crate) fn slot_or_insert(&mut self, key: (i32, i32), make: impl FnOnce() -> C) -> usize {
-        let slot = match self.last {
-            Some((k, s)) if k == key => s,
-            _ => {
-                let next = self.cells.len() as u32;
-                let s = *self.index.entry(key).or_insert(next);
-                if s == next {
-                    self.cells.push(make());
-                }
-                self.last = Some((key, s));
-                s
-            }
-        };
-        slot as usize
-    }
-
-    /// The index in `cells` of the cell of `key`, if it has one.
-    pub(crate) fn slot(&self, key: (i32, i32)) -> Option<usize> {
-        self.index.get(&key).map(|&s| s as usize)
-    }
-}
-
-/// How the collector stores coordinates: coordinate k of a point is `(scale_m[k] · n +
-/// offset_m[k]) − shift_m[k]` for an i32 `n` (LAS: the header's scale and offset, and the
-/// origin the points are taken relative to; the points are then stored exactly).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Quantum {
-    /// Step per axis, metres (positive).
-    pub scale_m: [f64; 3],
-    /// Offset per axis, metres.
-    pub offset_m: [f64; 3],
-    /// Subtracted after scaling, metres.
-    pub shift_m: [f64; 3],
-}
-
-impl Quantum {
-    /// Steps of 10 µm from `anchor_m` (points within ±21 km of it): for clouds that come
-    /// as floating point.
-    pub fn around(anchor_m: [f64; 3]) -> Quantum {
-        Quantum {
-            scale_m: [1e-5; 3],
-            offset_m: anchor_m.map(|v| if v.is_finite() { v } else { 0.0 }),
-            shift_m: [0.0; 3],
-        }
-    }
-
-    fn usable(&self) -> bool {
-        (0..3).all(|k| {
-            self.scale_m[k].is_finite()
-                && self.scale_m[k] > 0.0
-                && self.offset_m[k].is_finite()
-                && self.shift_m[k].is_finite()
-        })
-    }
-
-    #[cfg(test)]
-    fn encode(&self, k: usize, v: f64) -> i32 {
-        self.encode_by(k, v, 1.0 / self.scale_m[k])
-    }
-
-    /// [`Self::encode`] given `inv_scale` = 1 / `scale_m[k]` (the same integer).
-    #[inline]
-    fn encode_by(&self, k: usize, v: f64, inv_scale: f64) -> i32 {
-        let x = v + self.shift_m[k] - self.offset_m[k];
-        round_div_i64(x, self.scale_m[k], inv_scale).clamp(i32::MIN.into(), i32::MAX.into()) as i32
-    }
-
-    fn decode(&self, k: usize, n: i32) -> f64 {
-        (self.scale_m[k] * f64::from(n) + self.offset_m[k]) - self.shift_m[k]
-    }
-}
+/// Cells farthest from the anchor, either way ([`cell_key`]).
+const CELL_EDGE: i64 = 2_000_000_000;
 
 /// The cell column (or row) of coordinate `v` on a grid of `cell_m` from `anchor_m`:
 /// ⌊(v − anchor) / cell⌋. Cells beyond ±2·10⁹ (clouds over 10⁹ cells across) share the
 /// edge cells.
 #[inline]
 fn cell_key(v: f64, anchor_m: f64, cell_m: f64) -> i32 {
-    const EDGE: i64 = 2_000_000_000;
-    floor_i64((v - anchor_m) / cell_m).clamp(-EDGE, EDGE) as i32
+    floor_i64((v - anchor_m) / cell_m).clamp(-CELL_EDGE, CELL_EDGE) as i32
 }
 
 /// The kept points of one ground cell.
@@ -230,6 +113,9 @@ pub struct BandCollector {
     lo: [f64; 2],
     hi: [f64; 2],
     seen: u64,
+    /// Every point came in steps of the quantum ([`Self::push_quantized`]): its cell is
+    /// that of its stored coordinates.
+    keys_exact: bool,
 }
 
 impl BandCollector {
@@ -262,25 +148,62 @@ impl BandCollector {
             lo: [f64::INFINITY; 2],
             hi: [f64::NEG_INFINITY; 2],
             seen: 0,
+            keys_exact: true,
         })
     }
 
     /// Takes one point (metres, the frame of the pipeline); non-finite points are counted
     /// and dropped, as the pipeline drops them.
     pub fn push(&mut self, q: [f64; 3]) {
-        let seq = self.seen.min(u64::from(u32::MAX)) as u32;
-        self.seen += 1;
+        let seq = self.next_seq();
+        self.keys_exact = false;
         if !q.iter().all(|v| v.is_finite()) {
             return;
         }
-        self.lo = [self.lo[0].min(q[0]), self.lo[1].min(q[1])];
-        self.hi = [self.hi[0].max(q[0]), self.hi[1].max(q[1])];
-        let key = (
-            cell_key(q[0], self.anchor_m[0], self.cell_m),
-            cell_key(q[1], self.anchor_m[1], self.cell_m),
-        );
-        let (u, inv) = (&self.quantum, self.inv_scale);
+        let (u, inv) = (self.quantum, self.inv_scale);
         let z = u.encode_by(2, q[2], inv[2]);
+        self.place([q[0], q[1]], z, seq, || {
+            [u.encode_by(0, q[0], inv[0]), u.encode_by(1, q[1], inv[1])]
+        });
+    }
+
+    /// Takes one point given in steps of the collector's quantum (a LAS file's integers
+    /// when the quantum is the file's): the point [`Self::push`] takes as metres, stored
+    /// without rounding. The caller has checked that its coordinates are finite.
+    #[inline]
+    pub fn push_quantized(&mut self, n: [i32; 3]) {
+        let seq = self.next_seq();
+        let u = &self.quantum;
+        let xy = [u.decode(0, n[0]), u.decode(1, n[1])];
+        self.place(xy, n[2], seq, || [n[0], n[1]]);
+    }
+
+    /// Takes a batch of points in steps of the quantum ([`Self::push_quantized`] each).
+    pub fn extend_quantized(&mut self, points: &[[i32; 3]]) {
+        for &n in points {
+            self.push_quantized(n);
+        }
+    }
+
+    /// The input index of the next point (saturating at 2³² − 1).
+    #[inline]
+    fn next_seq(&mut self) -> u32 {
+        let seq = self.seen.min(u64::from(u32::MAX)) as u32;
+        self.seen += 1;
+        seq
+    }
+
+    /// Files a finite point (x, y in metres, z in steps of the quantum) in its ground
+    /// cell, and keeps it (its x, y in steps made by `xy`) when it lies within the band
+    /// above the cell's lowest point.
+    #[inline]
+    fn place(&mut self, [x, y]: [f64; 2], z: i32, seq: u32, xy: impl FnOnce() -> [i32; 2]) {
+        self.lo = [self.lo[0].min(x), self.lo[1].min(y)];
+        self.hi = [self.hi[0].max(x), self.hi[1].max(y)];
+        let key = (
+            cell_key(x, self.anchor_m[0], self.cell_m),
+            cell_key(y, self.anchor_m[1], self.cell_m),
+        );
         let keep = self.keep;
         let cell = self.slots.get_or_insert(key, || Cell {
             ix: key.0,
@@ -291,12 +214,11 @@ impl BandCollector {
         });
         cell.lowest = cell.lowest.min(i64::from(z));
         if i64::from(z) < cell.lowest + keep {
-            let n = [
-                u.encode_by(0, q[0], inv[0]),
-                u.encode_by(1, q[1], inv[1]),
-                z,
-            ];
-            cell.points.push(Kept { q: n, seq });
+            let [nx, ny] = xy();
+            cell.points.push(Kept {
+                q: [nx, ny, z],
+                seq,
+            });
             if cell.points.len() >= cell.next_filter {
                 cell.filter(keep);
             }
@@ -338,6 +260,7 @@ impl BandCollector {
             extent_m: [self.lo[0], self.lo[1], self.hi[0], self.hi[1]],
             seen: self.seen,
             kept,
+            keys_exact: self.keys_exact,
         }
     }
 }
@@ -354,6 +277,8 @@ pub struct BandCloud {
     extent_m: [f64; 4],
     seen: u64,
     kept: u64,
+    /// The collector's [`BandCollector::keys_exact`].
+    keys_exact: bool,
 }
 
 impl BandCloud {
@@ -462,17 +387,45 @@ impl BandCloud {
 
     /// A copy holding, of each cell, only the points `keep` accepts (cells left empty
     /// go); the extent and the count of points pushed stay those of this cloud.
-    pub(super) fn retain(&self, mut keep: impl FnMut(&[f64; 3]) -> bool) -> BandCloud {
+    /// `z_window` gives, for a cell's rectangle (`[x_min, y_min, x_max, y_max]`,
+    /// metres, the cell's points all inside), the heights `[lo, hi]` (z, metres) outside
+    /// which `keep` refuses every point of it: those are refused without a call.
+    pub(super) fn retain(
+        &self,
+        mut z_window: impl FnMut([f64; 4]) -> [f64; 2],
+        mut keep: impl FnMut(&[f64; 3]) -> bool,
+    ) -> BandCloud {
         let u = &self.quantum;
+        // The cell's rectangle, widened for the rounding of its points' keys.
+        let slack = 0.01 * self.cell_m;
         let mut kept = 0u64;
         let cells = self
             .cells
             .iter()
             .filter_map(|c| {
+                let x = self.anchor_m[0] + f64::from(c.ix) * self.cell_m;
+                let y = self.anchor_m[1] + f64::from(c.iy) * self.cell_m;
+                // (An edge cell also holds the points beyond it.)
+                let edge = [c.ix, c.iy]
+                    .iter()
+                    .any(|&k| i64::from(k).abs() == CELL_EDGE);
+                let [lo, hi] = if edge {
+                    [f64::NEG_INFINITY, f64::INFINITY]
+                } else {
+                    z_window([
+                        x - slack,
+                        y - slack,
+                        x + self.cell_m + slack,
+                        y + self.cell_m + slack,
+                    ])
+                };
                 let points: Vec<Kept> = c
                     .points
                     .iter()
-                    .filter(|k| keep(&[0, 1, 2].map(|a| u.decode(a, k.q[a]))))
+                    .filter(|k| {
+                        let z = u.decode(2, k.q[2]);
+                        z >= lo && z <= hi && keep(&[u.decode(0, k.q[0]), u.decode(1, k.q[1]), z])
+                    })
                     .copied()
                     .collect();
                 kept += points.len() as u64;
@@ -493,11 +446,40 @@ impl BandCloud {
     /// The ground model of the whole cloud, from the kept points on the grid of the
     /// whole cloud's extent.
     ///
+    /// When the cells are the model's (the collector anchored at the cloud's lowest
+    /// corner, points given in steps of the quantum), only each cell's points within
+    /// [`ground_candidates_m`] of its lowest are read: the others can neither be its
+    /// lowest levelled point nor within the plane's band of it, so the model is the same.
+    ///
     /// Errors: as [`super::build_dtm`].
     pub fn dtm(&self, p: &StemParams) -> Result<Dtm> {
         let e = self.extent_m;
         let extent = e.iter().all(|v| v.is_finite()).then_some(e);
-        build_dtm_from(|| self.points(), extent, p)
+        let model_cells = self.keys_exact
+            && extent.is_some()
+            && self.anchor_m[0] == e[0]
+            && self.anchor_m[1] == e[1]
+            && self.cell_m == p.ground_cell_m;
+        if !model_cells {
+            return build_dtm_from(|| self.points(), extent, p);
+        }
+        let above = (ground_candidates_m(p) / self.quantum.scale_m[2])
+            .ceil()
+            .min(1e15) as i64;
+        let u = self.quantum;
+        build_dtm_from(
+            || {
+                self.cells.iter().flat_map(move |c| {
+                    let top = c.lowest.saturating_add(above);
+                    c.points
+                        .iter()
+                        .filter(move |k| i64::from(k.q[2]) <= top)
+                        .map(move |k| [0, 1, 2].map(|a| u.decode(a, k.q[a])))
+                })
+            },
+            extent,
+            p,
+        )
     }
 
     /// The occlusion test ([`super::detect_multiview`]) on the kept points, whose
@@ -514,6 +496,7 @@ impl BandCloud {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+    use std::collections::HashMap;
 
     /// A sloped floor, low points and a canopy, in random order; with `multipath`, a
     /// point far below the ground.
@@ -649,31 +632,57 @@ mod tests {
         assert!(w.next().is_none(), "input order");
     }
 
+    /// A cloud given in steps of the quantum, anchored at its lowest corner, builds its
+    /// ground model from each cell's candidates only: the model of every kept point, to
+    /// the bit, on a slope steep enough that a cell's ground spans more than the plane's
+    /// band.
     #[test]
-    fn a_las_quantum_gives_the_points_back_bit_for_bit() {
+    fn ground_candidates_give_the_model_of_every_kept_point() {
+        let p = StemParams::default();
+        assert!((ground_candidates_m(&p) - 0.81).abs() < 0.01);
         let u = Quantum {
-            scale_m: [0.001, 0.00025, 0.01],
-            offset_m: [431_250.5, 5_120_007.25, -12.0],
-            shift_m: [431_260.125, 5_120_011.0, 3.7],
+            scale_m: [0.001; 3],
+            offset_m: [0.0; 3],
+            shift_m: [0.0; 3],
         };
-        assert!(u.usable());
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
-        for _ in 0..10_000 {
-            let n: [i32; 3] = [0, 1, 2].map(|_| rng.random_range(-2_000_000..2_000_000));
-            for (k, &nk) in n.iter().enumerate() {
-                // What a LAS reader gives relative to the origin.
-                let v = (u.scale_m[k] * f64::from(nk) + u.offset_m[k]) - u.shift_m[k];
-                assert_eq!(u.encode(k, v), nk);
-                assert_eq!(u.decode(k, nk).to_bits(), v.to_bits());
-            }
-        }
-        let a = Quantum::around([5.0, -3.0, 1.0]);
-        assert!((a.decode(0, a.encode(0, 123.456_789_1)) - 123.456_789_1).abs() <= 5e-6);
-        assert!(!Quantum {
-            scale_m: [0.0; 3],
-            ..a
-        }
-        .usable());
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
+        let ints: Vec<[i32; 3]> = cloud(3, false)
+            .into_iter()
+            .map(|q| {
+                // Steeper than `cloud`'s slope, and rougher ground.
+                let z = q[2] + 0.3 * q[0] + rng.random_range(0.0..0.08);
+                [q[0], q[1], z].map(|v| (v / 0.001).round() as i32)
+            })
+            .collect();
+        let lowest = |a: usize| {
+            ints.iter()
+                .map(|n| f64::from(n[a]) * 0.001)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut c = BandCollector::new(&p, [lowest(0), lowest(1), 0.0], Some(u)).unwrap();
+        c.extend_quantized(&ints);
+        let cloud = c.finish();
+        assert!(cloud.keys_exact);
+        let e = cloud.extent_m();
+        let every = build_dtm_from(|| cloud.points(), Some(e), &p).unwrap();
+        assert!(cloud.dtm(&p).unwrap() == every, "the models differ");
+        // The candidates are a fraction of the kept points.
+        let above = (ground_candidates_m(&p) / 0.001).ceil() as i64;
+        let candidates: usize = cloud
+            .cells
+            .iter()
+            .map(|c| {
+                c.points
+                    .iter()
+                    .filter(|k| i64::from(k.q[2]) <= c.lowest + above)
+                    .count()
+            })
+            .sum();
+        assert!(
+            candidates * 3 < cloud.kept() as usize * 2,
+            "{candidates} of {}",
+            cloud.kept()
+        );
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //! trunks with the same two steps ([`ground_at_stem`], [`fit_breast_circle`]; see
 //! [`crate::trunk::dbh`]).
 
-use super::ground::{Dtm, GroundRing};
+use super::dtm::{Dtm, GroundRing};
 use super::params::StemParams;
 use super::slices::SliceCircle;
 use super::stack::Stem;

@@ -13,9 +13,9 @@
 //! slope; points along one scan line fix only the height, with the local gradient), and
 //! the others are filled from the ground cells around them.
 
+use super::dtm::Dtm;
 use super::morphology::{fill_gaps, window_extreme, Scratch};
 use super::params::StemParams;
-use crate::geometry::round_i64;
 use crate::{Error, Result};
 
 /// A cell's ground points give its plane's tilt only when their standard deviation
@@ -23,160 +23,11 @@ use crate::{Error, Result};
 /// uniformly over a cell: 0.29).
 const MIN_SPREAD: f64 = 0.1;
 
-/// What makes the ground round a stem "seen" ([`Dtm::seen_around`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GroundRing {
-    /// Width of the ring beyond the stem's own cells, metres.
-    pub width_m: f64,
-    /// Ground points a cell of the ring needs to count (not a branch or leaf crossing it).
-    pub min_points: u32,
-    /// Share of the ring's cells that must count.
-    pub min_share: f64,
-}
-
-impl GroundRing {
-    /// Multi-view clouds see the ring from all sides, densely: a quarter of its cells with
-    /// 3 ground points each. (A simulated plot without shrubs, its ground cut away, kept
-    /// at most 14 % so: a neighbour's cut base, a branch.)
-    pub const MULTI_VIEW: GroundRing = GroundRing {
-        width_m: 1.0,
-        min_points: 3,
-        min_share: 0.25,
-    };
-    /// A single scan sees the front of the ring, and far ground on one scan line a metre:
-    /// a tenth of its cells with a ground point (the trunk's own returns are already left
-    /// out of the ground patch it is measured on).
-    pub const SINGLE_VIEW: GroundRing = GroundRing {
-        width_m: 1.0,
-        min_points: 1,
-        min_share: 0.1,
-    };
-}
-
 /// Largest grid the model builds, cells (tiles beyond it).
 const MAX_CELLS: usize = 40_000_000;
 
 /// Half-height of the band of ground points around a cell's plane, metres.
 pub(crate) const PLANE_BAND_M: f64 = 0.1;
-
-/// A digital terrain model on a regular grid.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Dtm {
-    /// X of the centre of cell (0, 0), metres.
-    pub x0_m: f64,
-    /// Y of the centre of cell (0, 0), metres.
-    pub y0_m: f64,
-    /// Cell size, metres.
-    pub cell_m: f64,
-    /// Cells along X.
-    pub nx: usize,
-    /// Cells along Y.
-    pub ny: usize,
-    /// Ground height per cell (row-major, y then x), metres.
-    pub z_m: Vec<f64>,
-    /// Ground points of each cell (those its height is fitted to): more than 0 when its
-    /// height was measured, 0 when it was filled ([`Dtm::measured`]).
-    pub ground_points: Vec<u32>,
-}
-
-impl Dtm {
-    fn index(&self, ix: usize, iy: usize) -> usize {
-        iy * self.nx + ix
-    }
-
-    /// Cell coordinates of (x, y), clamped to the grid.
-    fn cell_of(&self, x: f64, y: f64) -> (usize, usize) {
-        let fx = round_i64((x - self.x0_m) / self.cell_m);
-        let fy = round_i64((y - self.y0_m) / self.cell_m);
-        (
-            fx.clamp(0, self.nx as i64 - 1) as usize,
-            fy.clamp(0, self.ny as i64 - 1) as usize,
-        )
-    }
-
-    /// Ground height at (x, y) by bilinear interpolation of the cell centres, extended
-    /// linearly over the outer half cells (and clamped beyond), metres.
-    pub fn height_at(&self, x: f64, y: f64) -> f64 {
-        let axis = |v: f64, n: usize| -> (usize, usize, f64) {
-            if n < 2 {
-                return (0, 0, 0.0);
-            }
-            let f = v.clamp(-0.5, n as f64 - 0.5);
-            // f ≥ −0.5 (or NaN): truncating its positive part is ⌊f⌋ floored at 0.
-            let i = (f.max(0.0) as usize).min(n - 2);
-            (i, i + 1, f - i as f64)
-        };
-        let (ix, jx, tx) = axis((x - self.x0_m) / self.cell_m, self.nx);
-        let (iy, jy, ty) = axis((y - self.y0_m) / self.cell_m, self.ny);
-        let z = |a, b| self.z_m[self.index(a, b)];
-        (z(ix, iy) * (1.0 - tx) + z(jx, iy) * tx) * (1.0 - ty)
-            + (z(ix, jy) * (1.0 - tx) + z(jx, jy) * tx) * ty
-    }
-
-    /// Whether cell `i` (row-major, y then x) was measured (ground points in it) or
-    /// filled.
-    pub fn measured(&self, i: usize) -> bool {
-        self.ground_points[i] > 0
-    }
-
-    /// Whether each cell was measured ([`Dtm::measured`]), row-major.
-    pub fn measured_cells(&self) -> Vec<bool> {
-        (0..self.ground_points.len())
-            .map(|i| self.measured(i))
-            .collect()
-    }
-
-    /// Whether the cell holding (x, y) was measured (ground points in it).
-    pub fn measured_at(&self, x: f64, y: f64) -> bool {
-        let (ix, iy) = self.cell_of(x, y);
-        self.measured(self.index(ix, iy))
-    }
-
-    /// Whether the ground round a stem of `stem_radius_m` whose axis meets it at (x, y)
-    /// was measured. The ring's cells are those whose centres lie between
-    /// `stem_radius_m + cell` and that plus `rule.width_m` from the axis; a cell counts
-    /// when measured with `rule.min_points` ground points, at most `lowest_z_m` (the
-    /// stem's lowest point) plus its distance high (ground rising at 45°, not a branch or
-    /// crown taken for ground); `rule.min_share` of the cells must count. The cells the
-    /// stem's own surface falls in (centres within `stem_radius_m + 0.71 cell`) are left
-    /// out, so a stem standing on nothing has not seen the ground.
-    pub fn seen_around(
-        &self,
-        x: f64,
-        y: f64,
-        stem_radius_m: f64,
-        lowest_z_m: f64,
-        rule: &GroundRing,
-    ) -> bool {
-        let inner = stem_radius_m.max(0.0) + self.cell_m;
-        let outer = inner + rule.width_m.max(0.0);
-        let k = (outer / self.cell_m).ceil() as isize;
-        let (mut ring, mut ground) = (0u32, 0u32);
-        let (cx, cy) = ((x - self.x0_m) / self.cell_m, (y - self.y0_m) / self.cell_m);
-        let (ci, cj) = (cx.round() as isize, cy.round() as isize);
-        for dy in -k..=k {
-            for dx in -k..=k {
-                let (ix, iy) = (ci + dx, cj + dy);
-                if ix < 0 || iy < 0 || ix as usize >= self.nx || iy as usize >= self.ny {
-                    continue;
-                }
-                let d = (ix as f64 - cx).hypot(iy as f64 - cy) * self.cell_m;
-                if !(inner..=outer).contains(&d) {
-                    continue;
-                }
-                ring += 1;
-                let i = self.index(ix as usize, iy as usize);
-                if self.measured(i)
-                    && self.ground_points[i] >= rule.min_points
-                    && self.z_m[i] <= lowest_z_m + d
-                {
-                    ground += 1;
-                }
-            }
-        }
-        ground > 0 && ground as f64 >= rule.min_share * ring as f64
-    }
-}
 
 /// Builds the DTM of `points` (metres, any frame with Z up).
 ///
@@ -368,23 +219,10 @@ where
     Ok(dtm)
 }
 
-/// Height of each point above `dtm`, metres (NaN for a non-finite point).
-pub fn heights_above(points: &[[f64; 3]], dtm: &Dtm) -> Vec<f64> {
-    points
-        .iter()
-        .map(|q| {
-            if q.iter().all(|v| v.is_finite()) {
-                q[2] - dtm.height_at(q[0], q[1])
-            } else {
-                f64::NAN
-            }
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::stems::dtm::{heights_above, GroundRing};
 
     /// Ground on a plane of slope `deg` with a 0.4 m box (a stump) and a 6 m tall,
     /// 0.3 m wide trunk column standing on it.

@@ -10,7 +10,7 @@
 
 use super::band::BandCloud;
 use super::detect::{detect_multiview_from, ViewEvidence};
-use super::ground::Dtm;
+use super::dtm::Dtm;
 use super::params::StemParams;
 
 /// The points of a [`BandCloud`] in the height band, with their heights (see the module
@@ -28,8 +28,19 @@ impl HeightBand {
     /// The points of `cloud` at least `min_height_m` and less than `max_height_m` above
     /// `dtm`.
     pub fn new(cloud: &BandCloud, dtm: &Dtm, p: &StemParams) -> HeightBand {
+        /// Allowance for the rounding of a height, metres.
+        const ROUNDING_M: f64 = 1e-6;
         let mut heights_m = Vec::new();
-        let cloud = cloud.retain(|q| {
+        // Points below or above the band wherever the ground lies under their cell are
+        // refused without interpolating it.
+        let window = |rect_m: [f64; 4]| {
+            let [lo, hi] = dtm.height_bounds(rect_m);
+            [
+                lo + p.min_height_m - ROUNDING_M,
+                hi + p.max_height_m + ROUNDING_M,
+            ]
+        };
+        let cloud = cloud.retain(window, |q| {
             let h = q[2] - dtm.height_at(q[0], q[1]);
             let keep = p.in_height_band(h);
             if keep {

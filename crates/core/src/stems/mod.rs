@@ -26,12 +26,15 @@
 //! ```
 
 pub mod band;
+mod cells;
 pub mod dbh;
 pub mod detect;
+pub mod dtm;
 pub mod ground;
 pub mod height_band;
 mod morphology;
 pub mod params;
+mod quantum;
 pub mod slices;
 pub mod stack;
 pub mod tiles;
@@ -39,7 +42,8 @@ pub mod tiles;
 pub use band::{BandCloud, BandCollector, Quantum};
 pub use dbh::{measure_dbh, Dbh};
 pub use detect::{detect_multiview, detect_multiview_from, ViewEvidence};
-pub use ground::{build_dtm, build_dtm_from, heights_above, Dtm};
+pub use dtm::{heights_above, Dtm, GroundRing};
+pub use ground::{build_dtm, build_dtm_from};
 pub use height_band::HeightBand;
 pub use params::{StemParams, ViewMode};
 pub use slices::{slice_circles, SliceCircle, SliceCounts};

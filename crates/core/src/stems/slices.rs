@@ -249,7 +249,7 @@ fn join(
 }
 
 /// Cuts the slices, clusters them and fits circles. `heights` are the points' heights
-/// above the ground ([`super::ground::heights_above`]).
+/// above the ground ([`super::dtm::heights_above`]).
 pub fn slice_circles(
     points: &[[f64; 3]],
     heights: &[f64],

@@ -12,7 +12,7 @@
 //! stem with more circles, then the tile that holds its position), and none is lost to
 //! a position that moves by rounding between the two tiles' fits.
 
-use super::ground::Dtm;
+use super::dtm::Dtm;
 use super::height_band::HeightBand;
 use super::params::StemParams;
 use super::{finish_run, stands_at_kept, stems_in, StemRun, StemStats};

@@ -19,7 +19,7 @@
 //! near it, when its points do not reach breast height, or when the circle there fails
 //! (occluded at breast height, seen over too short an arc); `ground_seen` says whether
 //! ground was measured in a ring round the foot ([`crate::stems::Dtm::seen_around`],
-//! [`crate::stems::ground::GroundRing::SINGLE_VIEW`]) or interpolated from farther
+//! [`crate::stems::dtm::GroundRing::SINGLE_VIEW`]) or interpolated from farther
 //! cells of the patch.
 
 use super::axis::SectionFit;
@@ -143,7 +143,7 @@ pub fn measure_trunk_dbh(
             foot.y,
             r,
             trunk.bottom_m.z,
-            &crate::stems::ground::GroundRing::SINGLE_VIEW,
+            &crate::stems::dtm::GroundRing::SINGLE_VIEW,
         ),
         arc_coverage_deg: circle.arc_coverage_rad.to_degrees(),
         circles,
