@@ -252,8 +252,16 @@ pub fn arc_coverage_rad(points: &[Vec2], center_m: Vec2) -> f64 {
 pub struct RobustCircleOptions {
     /// A point is an inlier within this distance of the circle, metres.
     pub inlier_m: f64,
-    /// RANSAC samples (3-point circles) drawn.
+    /// RANSAC samples (3-point circles) drawn, at most.
     pub samples: u32,
+    /// Sampling stops once no sample whose three points all lie within `inlier_m` of a
+    /// circle with more of them than the best so far has been missed with this
+    /// probability: after N = ln(1 − c) / ln(1 − w³) samples for an inlier share w of
+    /// the best (the adaptive trial count of Fischler & Bolles, "Random sample
+    /// consensus", 1981, in Hartley & Zisserman's form). 1 draws every sample.
+    pub confidence: f64,
+    /// Samples drawn before `confidence` may stop the drawing.
+    pub min_samples: u32,
     /// Radii accepted, metres.
     pub min_radius_m: f64,
     /// Radii accepted, metres.
@@ -271,6 +279,8 @@ pub struct RobustCircle {
     pub inliers: Vec<usize>,
     /// Arc coverage of the inliers, radians.
     pub arc_coverage_rad: f64,
+    /// RANSAC samples drawn.
+    pub samples: u32,
 }
 
 /// RANSAC's votes for the circle (c, r): the points within `inlier_m` of it, when they
@@ -300,8 +310,26 @@ fn votes_beating(
     (to_beat.is_none_or(|b| votes > b)).then_some(votes)
 }
 
+/// RANSAC samples needed to draw, with probability `confidence`, at least one sample of
+/// three inliers when a share `inlier_share` of the points are inliers: ln(1 − c) /
+/// ln(1 − w³); infinite for a confidence of 1 (or more), or no inliers.
+fn samples_needed(inlier_share: f64, confidence: f64) -> f64 {
+    if confidence.is_nan() || confidence >= 1.0 {
+        return f64::INFINITY;
+    }
+    let all_three = inlier_share.clamp(0.0, 1.0).powi(3);
+    if all_three >= 1.0 {
+        return 1.0;
+    }
+    let miss = (1.0 - all_three).ln();
+    if miss == 0.0 {
+        return f64::INFINITY;
+    }
+    ((1.0 - confidence.max(0.0)).ln() / miss).ceil().max(1.0)
+}
+
 /// Robust circle: RANSAC over 3-point circles with radius in range keeps the largest
-/// consensus (within `inlier_m`), Kåsa on it starts a Huber geometric fit (threshold
+/// consensus (within `inlier_m`; drawing stops early as `confidence` allows), Kåsa on it starts a Huber geometric fit (threshold
 /// `inlier_m`) over the points within 2 × `inlier_m` of the consensus circle, and the
 /// inliers of that fit are returned with their arc coverage.
 ///
@@ -324,7 +352,11 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
             .collect()
     };
     let mut best: Option<(usize, Vec2, f64)> = None;
-    for _ in 0..opts.samples.max(1) {
+    // Samples needed for the confidence, given the best so far.
+    let mut needed = f64::INFINITY;
+    let mut drawn = 0u32;
+    while drawn < opts.samples.max(1) && f64::from(drawn) < needed {
+        drawn += 1;
         let i = rng.random_range(0..n);
         let j = rng.random_range(0..n);
         let k = rng.random_range(0..n);
@@ -339,6 +371,8 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
         }
         if let Some(votes) = votes_beating(points, c, r, opts.inlier_m, best.map(|b| b.0)) {
             best = Some((votes, c, r));
+            needed = samples_needed(votes as f64 / n as f64, opts.confidence)
+                .max(f64::from(opts.min_samples));
         }
     }
     let (votes, c, r) = best?;
@@ -377,6 +411,7 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
         fit,
         inliers,
         arc_coverage_rad: arc,
+        samples: drawn,
     })
 }
 
@@ -518,6 +553,69 @@ mod tests {
         assert!(cost(f.center_m) <= best.0 + 1e-12);
     }
 
+    /// The adaptive trial count: ln(1 − c) / ln(1 − w³), analytic cases and limits.
+    #[test]
+    fn samples_needed_is_the_trial_count_of_the_confidence() {
+        assert_eq!(samples_needed(0.8, 0.99), 7.0);
+        assert_eq!(samples_needed(0.5, 0.99), 35.0);
+        assert_eq!(samples_needed(0.5, 0.999), 52.0);
+        assert_eq!(samples_needed(1.0, 0.99), 1.0);
+        assert_eq!(samples_needed(0.9, 1.0), f64::INFINITY);
+        assert_eq!(samples_needed(0.0, 0.99), f64::INFINITY);
+        assert_eq!(samples_needed(0.5, 0.0), 1.0);
+        // Brute force: the chance of no all-inlier sample in N draws falls below 1 − c
+        // at N and not before.
+        for w in [0.3f64, 0.55, 0.72, 0.9] {
+            let n = samples_needed(w, 0.99);
+            let miss = |k: f64| (1.0 - w.powi(3)).powf(k);
+            assert!(miss(n) <= 0.01 && miss(n - 1.0) > 0.01, "{w}: {n}");
+        }
+    }
+
+    /// With a confidence below 1, drawing stops once the best consensus makes a better
+    /// sample unlikely, after the floor; the circle is the exhaustive search's.
+    #[test]
+    fn robust_fit_stops_early_on_a_clear_consensus() {
+        let c = Vec2::new(1.0, -2.0);
+        let mut pts = arc(c, 0.2, 0.0, 4.0, 60, 0.002);
+        // A third of the points off the circle.
+        pts.extend((0..30).map(|i| c + Vec2::new(0.3 + 0.01 * i as f64, 0.05 * (i % 4) as f64)));
+        let all = RobustCircleOptions {
+            inlier_m: 0.01,
+            samples: 150,
+            confidence: 1.0,
+            min_samples: 0,
+            min_radius_m: 0.02,
+            max_radius_m: 0.5,
+            seed: 7,
+        };
+        let full = fit_circle_robust(&pts, &all).unwrap();
+        assert_eq!(full.samples, 150);
+        let adaptive = RobustCircleOptions {
+            confidence: 0.99,
+            ..all
+        };
+        let early = fit_circle_robust(&pts, &adaptive).unwrap();
+        // About 2/3 inliers: 15 samples at 99 % once a full consensus is drawn.
+        assert!(
+            early.samples >= 10 && early.samples <= 40,
+            "{}",
+            early.samples
+        );
+        assert!((early.fit.center_m - full.fit.center_m).norm() < 1e-3);
+        assert!((early.fit.radius_m - full.fit.radius_m).abs() < 1e-3);
+        assert_eq!(early.inliers.len(), full.inliers.len());
+        let floored = fit_circle_robust(
+            &pts,
+            &RobustCircleOptions {
+                min_samples: 50,
+                ..adaptive
+            },
+        )
+        .unwrap();
+        assert_eq!(floored.samples, 50);
+    }
+
     #[test]
     fn robust_fit_ignores_outliers_and_reports_coverage() {
         let c = Vec2::new(-4.0, 2.5);
@@ -527,6 +625,8 @@ mod tests {
         let opts = RobustCircleOptions {
             inlier_m: 0.01,
             samples: 200,
+            confidence: 1.0,
+            min_samples: 200,
             min_radius_m: 0.02,
             max_radius_m: 0.5,
             seed: 3,

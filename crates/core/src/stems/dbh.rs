@@ -91,6 +91,8 @@ pub fn fit_breast_circle(
     let opts = RobustCircleOptions {
         inlier_m: p.circle_inlier_m,
         samples: p.ransac_samples.max(100),
+        confidence: 1.0,
+        min_samples: p.ransac_samples.max(100),
         min_radius_m: p.min_radius_m,
         max_radius_m: p.max_radius_m,
         seed: 0xdb4,

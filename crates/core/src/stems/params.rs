@@ -64,8 +64,18 @@ pub struct StemParams {
     /// Inlier distance of the robust circle fit (RANSAC threshold and Huber scale),
     /// metres. Default 0.02 (registration error plus bark roughness).
     pub circle_inlier_m: f64,
-    /// RANSAC samples per cluster. Default 150.
+    /// RANSAC samples per cluster, at most. Default 150.
     pub ransac_samples: u32,
+    /// RANSAC of a slice circle stops once a better consensus than the best so far is
+    /// this unlikely to be left undrawn (the adaptive trial count of Fischler & Bolles,
+    /// "Random sample consensus", 1981): 7 samples for 80 % inliers, 35 for half; 1
+    /// draws all `ransac_samples`. Default 0.99 (the usual choice).
+    pub ransac_confidence: f64,
+    /// Samples drawn before `ransac_confidence` may stop RANSAC. Default 50 (our choice:
+    /// three noisy points on a short arc give a poor circle even when all are on the
+    /// stem, so a sparse slice needs more samples than the trial count assumes; with no
+    /// floor, merged simulated submaps of three scans lost one stem in 26).
+    pub ransac_min_samples: u32,
     /// Smallest stem radius, metres. Default 0.025.
     pub min_radius_m: f64,
     /// Largest stem radius, metres. Default 0.5 (R_max of Song, Sun & Iagnemma).
@@ -140,6 +150,8 @@ impl Default for StemParams {
             min_circle_points: 5,
             circle_inlier_m: 0.02,
             ransac_samples: 150,
+            ransac_confidence: 0.99,
+            ransac_min_samples: 50,
             min_radius_m: 0.025,
             max_radius_m: 0.5,
             min_arc_coverage_rad: 90f64.to_radians(),
@@ -253,6 +265,7 @@ impl StemParams {
         for (name, v) in [
             ("min_inlier_share", self.min_inlier_share),
             ("detect_min_hidden_share", self.detect_min_hidden_share),
+            ("ransac_confidence", self.ransac_confidence),
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(Error::param(
@@ -277,6 +290,12 @@ impl StemParams {
             "stems.ransac_samples",
             self.ransac_samples.into(),
             1,
+            100_000,
+        )?;
+        crate::validate::budget(
+            "stems.ransac_min_samples",
+            self.ransac_min_samples.into(),
+            0,
             100_000,
         )?;
         crate::validate::budget("stems.max_gap_slices", self.max_gap_slices.into(), 0, 1000)?;

@@ -309,6 +309,8 @@ fn fit_slice(
     let opts = RobustCircleOptions {
         inlier_m: p.circle_inlier_m,
         samples: p.ransac_samples,
+        confidence: p.ransac_confidence,
+        min_samples: p.ransac_min_samples,
         min_radius_m: p.min_radius_m,
         max_radius_m: p.max_radius_m,
         seed: 0x5eed_0000 + slice as u64,
