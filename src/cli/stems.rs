@@ -68,14 +68,19 @@ fn bar(len: u64, what: &str) -> ProgressBar {
 /// given back is faulted in again at the next growth (on a 20 M-point plot, a quarter of
 /// a million page faults, a tenth of the run in the kernel). Keeping up to 64 MiB free,
 /// and mapping only blocks of 32 MiB and more, halves those faults for a few MB more
-/// peak memory. Single scans are left with the defaults (their peak would grow by more
-/// than it saves).
+/// peak memory. The decoding and tile threads would each get a heap of their own, which
+/// glibc grows one `mprotect` call per extension, page by page (60,000 calls on that
+/// plot); one heap for all threads, grown 16 MiB ahead, needs about a thousand, and two
+/// threads do not contend for it (their allocations are per batch and per tile). Single
+/// scans are left with the defaults (their peak would grow by more than it saves).
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn keep_freed_memory() {
-    // SAFETY: mallopt only sets two allocator thresholds (under the allocator's lock).
+    // SAFETY: mallopt only sets allocator thresholds (under the allocator's lock).
     unsafe {
         libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20);
         libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_ARENA_MAX, 1);
+        libc::mallopt(libc::M_TOP_PAD, 16 << 20);
     }
 }
 

@@ -177,8 +177,11 @@ pub fn fit_circle_geometric(points: &[Vec2], start: &CircleFit, huber_m: f64) ->
     let mut iterations = 0;
     while iterations < MAX_ITERATIONS {
         iterations += 1;
-        let mut jtj = nalgebra::Matrix3::<f64>::zeros();
-        let mut jtr = nalgebra::Vector3::<f64>::zeros();
+        // JᵀWJ (symmetric: six sums) and JᵀWr, for the Jacobian row (−dx/n, −dy/n, −1)
+        // of a point's residual n − r, each product formed as the full outer product
+        // forms it.
+        let [mut xx, mut xy, mut x1, mut yy, mut y1, mut w1] = [0.0f64; 6];
+        let [mut rx, mut ry, mut r1] = [0.0f64; 3];
         for p in points {
             let d = p - c;
             let n = d.norm();
@@ -191,10 +194,20 @@ pub fn fit_circle_geometric(points: &[Vec2], start: &CircleFit, huber_m: f64) ->
             } else {
                 huber_m / res.abs()
             };
-            let j = nalgebra::Vector3::new(-d.x / n, -d.y / n, -1.0);
-            jtj += j * j.transpose() * w;
-            jtr += j * (res * w);
+            let (jx, jy) = (-d.x / n, -d.y / n);
+            xx += jx * jx * w;
+            xy += jx * jy * w;
+            x1 += -jx * w;
+            yy += jy * jy * w;
+            y1 += -jy * w;
+            w1 += w;
+            let rw = res * w;
+            rx += jx * rw;
+            ry += jy * rw;
+            r1 += -rw;
         }
+        let jtj = nalgebra::Matrix3::new(xx, xy, x1, xy, yy, y1, x1, y1, w1);
+        let jtr = nalgebra::Vector3::new(rx, ry, r1);
         let step = jtj.lu().solve(&(-jtr))?;
         c += Vec2::new(step[0], step[1]);
         r += step[2];
