@@ -94,11 +94,11 @@ fn summary(scores: &[Score]) -> (f64, f64, f64, f64) {
 #[test]
 fn merged_submaps_on_a_25_degree_slope_give_stems_and_dbh() {
     let params = StemParams::default();
-    // Measured (seeds 1–3, 26 stems to find): 3 scans recall 0.885, precision 1.000,
-    // DBH RMSE 0.53 cm, bias −0.27 cm; 4 scans 0.962 / 1.000 / 0.84 / −0.31; 5 scans
-    // 1.000 / 1.000 / 0.26 / −0.00. The misses with 3 scans are stems seen from one
-    // station only, 8–12 m away (5–9 points per slice), and a bent stem.
-    for (n, min_recall) in [(3, 0.88), (4, 0.96), (5, 1.0)] {
+    // Measured (seeds 1–3, 26 stems to find): 3 scans recall 0.962, precision 1.000,
+    // DBH RMSE 0.41 cm, bias −0.14 cm; 4 scans 1.000 / 1.000 / 0.49 / −0.03; 5 scans
+    // 1.000 / 1.000 / 0.24 / −0.02. The miss with 3 scans is a 0.08 m stem with 1–5
+    // points per slice (no slice holds a circle of 5 points).
+    for (n, min_recall) in [(3, 0.95), (4, 1.0), (5, 1.0)] {
         let scores: Vec<Score> = (1..=3)
             .map(|seed| {
                 let scene = plot(seed);
@@ -109,8 +109,8 @@ fn merged_submaps_on_a_25_degree_slope_give_stems_and_dbh() {
         let (recall, precision, rmse, bias) = summary(&scores);
         assert!(recall >= min_recall, "{n} scans: recall {recall}");
         assert!(precision >= 0.96, "{n} scans: precision {precision}");
-        assert!(rmse <= 0.01, "{n} scans: DBH RMSE {rmse}");
-        assert!(bias.abs() <= 0.004, "{n} scans: DBH bias {bias}");
+        assert!(rmse <= 0.006, "{n} scans: DBH RMSE {rmse}");
+        assert!(bias.abs() <= 0.002, "{n} scans: DBH bias {bias}");
     }
 }
 

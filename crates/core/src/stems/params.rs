@@ -56,7 +56,13 @@ pub struct StemParams {
     /// DBSCAN neighbourhood radius in a slice, metres. Default 0.08 (our choice: below
     /// the gap between neighbouring stems, above the point spacing of a 10 m TLS plot).
     pub cluster_eps_m: f64,
-    /// DBSCAN core-point neighbours (the point itself included). Default 4.
+    /// DBSCAN core-point neighbours (the point itself included). Default 3 (dimension +
+    /// 1, the usual least for DBSCAN in the plane): a point of one scan line crossing a
+    /// slice is then a core point when its two neighbours on the line lie within
+    /// `cluster_eps_m`, for a line spacing d·Δθ/cos α (range d, beam step Δθ, incidence
+    /// α) up to `cluster_eps_m`, about 18 m for a 0.25° scanner; with 4 it had to be
+    /// half that, so a stem one station sees from 10–12 m gave no cluster, and nearer
+    /// ones lost their silhouette points and with them arc coverage.
     pub cluster_min_points: u32,
     /// Fewest inliers of a slice circle. Default 5 (our choice: a stem 7 m from a robot's
     /// nodding scanner gives 5–9 points per 0.1 m slice).
@@ -146,7 +152,7 @@ impl Default for StemParams {
             max_height_m: 4.0,
             slice_thickness_m: 0.1,
             cluster_eps_m: 0.08,
-            cluster_min_points: 4,
+            cluster_min_points: 3,
             min_circle_points: 5,
             circle_inlier_m: 0.02,
             ransac_samples: 150,
