@@ -7,7 +7,6 @@
 //! `--untiled`: also run the in-memory pipeline on the whole cloud and compare).
 
 use std::time::Instant;
-use trunkline::io::las_points::PointBatch;
 use trunkline::stems::{extract_stems, extract_stems_tiled, BandCollector, Quantum, StemParams};
 
 fn main() -> anyhow::Result<()> {
@@ -37,10 +36,7 @@ fn main() -> anyhow::Result<()> {
     };
     let mut c = BandCollector::new(&p, [b[0], b[1], b[2]], Some(quantum))?;
     trunkline::io::las_points::stream_las_points(&path, [0.0; 3], true, &mut |b| {
-        match b {
-            PointBatch::Meters(points) => c.extend(points),
-            PointBatch::Integers(points) => c.extend_quantized(points),
-        }
+        trunkline::io::multiview::collect_batch(&mut c, b);
         Ok(())
     })?;
     let cloud = c.finish();

@@ -325,9 +325,8 @@ fn decode_parallel(
             let p = [t.x.direct(i[0]), t.y.direct(i[1]), t.z.direct(i[2])];
             if integers {
                 let q = [p[0] - ox, p[1] - oy, p[2] - oz];
-                // What `checked_point` passes (NaN fails the comparison); it names the
-                // cause of anything else.
-                if !q.iter().all(|v| v.abs() <= super::rows::MAX_OFFSET_M) {
+                // `checked_point` names the cause of anything else.
+                if !super::rows::near_origin(&q) {
                     checked_point(path, decoded + k as u64, p, origin_m, true)?;
                 }
                 ints.push(i);

@@ -91,6 +91,22 @@ pub fn wants_band(path: &Path, mode: ViewMode) -> Result<bool> {
     Ok(!header.has_rows || mode == ViewMode::Multiview)
 }
 
+/// Hands a batch of [`stream_las_points`] to `collector`, whose quantum must be the
+/// file's scale and offset, less the origin (the file's integers are then stored as they
+/// are); returns the points in the batch.
+pub fn collect_batch(collector: &mut BandCollector, batch: PointBatch<'_>) -> usize {
+    match batch {
+        PointBatch::Meters(points) => {
+            collector.extend(points);
+            points.len()
+        }
+        PointBatch::Integers(points) => {
+            collector.extend_quantized(points);
+            points.len()
+        }
+    }
+}
+
 /// Streams `path` once (LAZ chunks decoded in parallel) into the points the stem
 /// pipeline can use, kept as the file's integers relative to the
 /// [`working_origin`] for `origin_m`, and builds the ground model. `on_points` hears of
@@ -116,19 +132,8 @@ pub fn read_band(
         shift_m: origin_m,
     };
     let mut collector = BandCollector::new(p, anchor, Some(quantum))?;
-    // The collector's quantum is the file's: its integers are stored as they are.
     stream_las_points(path, origin_m, true, &mut |batch| {
-        let n = match batch {
-            PointBatch::Meters(points) => {
-                collector.extend(points);
-                points.len()
-            }
-            PointBatch::Integers(points) => {
-                collector.extend_quantized(points);
-                points.len()
-            }
-        };
-        on_points(n as u64);
+        on_points(collect_batch(&mut collector, batch) as u64);
         Ok(())
     })?;
     let cloud = collector.finish();

@@ -99,6 +99,13 @@ impl RowPlan {
     }
 }
 
+/// Whether a point relative to the origin passes [`check_point`]: finite, and within
+/// [`MAX_OFFSET_M`] of it along every axis (NaN fails the comparison).
+#[inline]
+pub(crate) fn near_origin(q: &[f64; 3]) -> bool {
+    q.iter().all(|v| v.abs() <= MAX_OFFSET_M)
+}
+
 /// Checks one point, already relative to the origin: finite, and within
 /// [`MAX_OFFSET_M`] of it. The error names the point by its index in the file, and the
 /// file when `path` is given.
@@ -112,6 +119,9 @@ pub(crate) fn check_point(
         Some(p) => Error::format(p, message),
         None => Error::Input(message),
     };
+    if near_origin(&[x, y, z]) {
+        return Ok(());
+    }
     if !(x.is_finite() && y.is_finite() && z.is_finite()) {
         return Err(named(format!("point {index} has a non-finite coordinate")));
     }

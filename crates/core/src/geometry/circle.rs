@@ -296,6 +296,12 @@ pub struct RobustCircle {
     pub samples: u32,
 }
 
+/// Whether `p` lies within `tol` of the circle (c, r).
+#[inline]
+fn on_circle(p: Vec2, c: Vec2, r: f64, tol: f64) -> bool {
+    ((p - c).norm() - r).abs() <= tol
+}
+
 /// RANSAC's votes for the circle (c, r): the points within `inlier_m` of it, when they
 /// are more than `to_beat` (any count without one; `None` otherwise). The count stops
 /// once the points left cannot lift it above `to_beat`: a sample only matters when it
@@ -312,7 +318,7 @@ fn votes_beating(
     for (k, chunk) in points.chunks(CHUNK).enumerate() {
         votes += chunk
             .iter()
-            .filter(|p| ((*p - c).norm() - r).abs() <= inlier_m)
+            .filter(|&&p| on_circle(p, c, r, inlier_m))
             .count();
         let left = points.len().saturating_sub((k + 1) * CHUNK);
         if to_beat.is_some_and(|b| votes + left <= b) {
@@ -361,7 +367,7 @@ pub fn fit_circle_robust(points: &[Vec2], opts: &RobustCircleOptions) -> Option<
     let mut rng = rand_pcg::Pcg64::seed_from_u64(opts.seed ^ n as u64);
     let inliers_of = |c: Vec2, r: f64, tol: f64| -> Vec<usize> {
         (0..n)
-            .filter(|&i| ((points[i] - c).norm() - r).abs() <= tol)
+            .filter(|&i| on_circle(points[i], c, r, tol))
             .collect()
     };
     let mut best: Option<(usize, Vec2, f64)> = None;

@@ -16,14 +16,11 @@
 
 pub use super::band_cloud::{ground_candidates_m, BandCloud};
 pub(crate) use super::cells::{CellSlots, IntMap};
+use super::ground::PLANE_BAND_M;
 use super::params::StemParams;
 pub use super::quantum::Quantum;
 use crate::geometry::floor_i64;
 use crate::Result;
-
-/// Half-height of the band of ground points a DTM cell's plane is fitted to, metres (the
-/// ground model's).
-pub(super) const PLANE_BAND_M: f64 = 0.1;
 
 /// Rounding allowance on top of the bound of [`keep_above_lowest_m`], metres.
 const KEEP_ALLOWANCE_M: f64 = 0.25;

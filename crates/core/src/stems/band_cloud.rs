@@ -2,21 +2,19 @@
 //! rectangle queries in input order, and the ground model of the whole cloud from each
 //! cell's ground candidates.
 
-use super::band::{cell_key, BandCollector, Cell, Kept, CELL_EDGE, PLANE_BAND_M};
+use super::band::{cell_key, BandCollector, Cell, Kept, CELL_EDGE};
 use super::detect::{detect_multiview_from, ViewEvidence};
 use super::dtm::Dtm;
-use super::ground::build_dtm_from;
+use super::ground::{build_dtm_from, ground_points_above_lowest_m};
 use super::params::StemParams;
 use super::quantum::Quantum;
 use crate::Result;
 
 /// Height above its cell's lowest point above which a point takes no part in the cell's
-/// ground model, metres: its plane is fitted to the points within `PLANE_BAND_M` of the
-/// lowest after levelling by a gradient of at most s = tan `ground_max_slope_rad`, which
-/// moves a point of the cell by at most `s·c/2` along each axis (c = `ground_cell_m`);
-/// so `2·s·c + PLANE_BAND_M`, and a centimetre for rounding.
+/// ground model, metres: the bound of the ground model's ground points
+/// (`PLANE_BAND_M + 2·tan(slope)·cell`), and a centimetre for rounding.
 pub fn ground_candidates_m(p: &StemParams) -> f64 {
-    2.0 * p.ground_max_slope_rad.tan() * p.ground_cell_m + PLANE_BAND_M + 0.01
+    ground_points_above_lowest_m(p) + 0.01
 }
 
 /// The points of a cloud the stem pipeline can use ([`BandCollector::finish`]), by

@@ -29,6 +29,16 @@ const MAX_CELLS: usize = 40_000_000;
 /// Half-height of the band of ground points around a cell's plane, metres.
 pub(crate) const PLANE_BAND_M: f64 = 0.1;
 
+/// Height above a cell's lowest point beyond which no point of the cell is one of its
+/// ground points, metres: the plane is fitted to the points within `PLANE_BAND_M` of the
+/// lowest after levelling by a gradient of at most s = tan `ground_max_slope_rad`, which
+/// moves a point of the cell by at most `s·c/2` along each axis (c = `ground_cell_m`);
+/// hence `PLANE_BAND_M + 2·s·c` (0.80 m at the defaults). Collectors that keep a cell's
+/// ground candidates add their own rounding allowance.
+pub(crate) fn ground_points_above_lowest_m(p: &StemParams) -> f64 {
+    PLANE_BAND_M + 2.0 * p.ground_max_slope_rad.tan() * p.ground_cell_m
+}
+
 /// Builds the DTM of `points` (metres, any frame with Z up).
 ///
 /// Errors: no finite point, or a grid larger than 40 M cells (tile the cloud).

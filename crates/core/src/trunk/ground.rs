@@ -21,7 +21,7 @@
 use crate::geometry::Vec3;
 use crate::scan::Row;
 use crate::stems::band::CellSlots;
-use crate::stems::ground::PLANE_BAND_M;
+use crate::stems::ground::ground_points_above_lowest_m;
 use crate::stems::{build_dtm_from, Dtm, StemParams};
 use smallvec::SmallVec;
 
@@ -108,7 +108,7 @@ impl GroundCollector {
     /// A collector for the ground model of `p` (`ground_cell_m`, `ground_max_slope_rad`;
     /// `p` is assumed valid).
     pub fn new(p: &StemParams) -> Self {
-        let keep = PLANE_BAND_M + 2.0 * p.ground_max_slope_rad.tan() * p.ground_cell_m;
+        let keep = ground_points_above_lowest_m(p);
         GroundCollector {
             cell_m: p.ground_cell_m as f32,
             inv_cell: (1.0 / p.ground_cell_m) as f32,
