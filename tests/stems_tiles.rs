@@ -69,7 +69,7 @@ fn plot_cloud(seed: u64) -> (Scene, Vec<[f64; 3]>) {
 fn tiled(cloud: &[[f64; 3]], p: &StemParams) -> (BandCloud, StemRun) {
     let band = BandCloud::from_points(cloud, p).unwrap();
     let dtm = band.dtm(p).unwrap();
-    let in_band = HeightBand::new(&band, &dtm, p);
+    let in_band = HeightBand::new(&band, &dtm, p).unwrap();
     let run = extract_stems_tiled(&in_band, dtm, 0.0, p, &|_, _| {}).unwrap();
     (band, run)
 }
@@ -154,7 +154,7 @@ fn a_stem_on_a_tile_border_is_found_once_with_its_dbh() {
         ..StemParams::default()
     };
     let dtm = band.dtm(&params).unwrap();
-    let in_band = HeightBand::new(&band, &dtm, &params);
+    let in_band = HeightBand::new(&band, &dtm, &params).unwrap();
     let run = extract_stems_tiled(&in_band, dtm, 0.0, &params, &|_, _| {}).unwrap();
     // Four tiles or more; the border passes 1 cm east of the axis, through the stem.
     assert!(band.extent_m()[2] - x0 > 2.0 * params.tile_size_m);
@@ -210,4 +210,36 @@ fn the_streamed_band_holds_the_points_below_the_band_top_and_no_more() {
         "{kept} {below_top}"
     );
     assert!(band.bytes() <= 17 * band.kept());
+}
+
+/// The plot read in a memory budget a twentieth of its kept points (most of them
+/// written out and read back block by block) gives the trunks of the plot kept in
+/// memory, record for record.
+#[test]
+fn a_plot_read_beyond_its_memory_budget_gives_the_same_trunks() {
+    use trunkline::stems::{BandCollector, MemoryStore};
+    let (_, cloud) = plot_cloud(4);
+    let p = StemParams::default();
+    let (mem, want) = tiled(&cloud, &p);
+    let anchor = [0, 1, 2].map(|a| cloud.iter().map(|q| q[a]).fold(f64::INFINITY, f64::min));
+    let budget = mem.bytes() / 20;
+    let mut c = BandCollector::new(&p, anchor, None)
+        .unwrap()
+        .with_spill(budget, Box::<MemoryStore>::default());
+    for batch in cloud.chunks(50_000) {
+        c.extend(batch);
+        c.check_budget().unwrap();
+    }
+    c.spill_all().unwrap();
+    assert!(c.spilled() >= mem.kept() && c.held_bytes() == 0);
+    let out = c.finish();
+    assert!(out.is_spilled() && out.bytes() < budget);
+    let dtm = out.dtm(&p).unwrap();
+    assert!(dtm == mem.dtm(&p).unwrap());
+    let in_band = HeightBand::new(&out, &dtm, &p).unwrap();
+    let got = extract_stems_tiled(&in_band, dtm, 0.0, &p, &|_, _| {}).unwrap();
+    assert!(want.extraction.trunks.len() >= 10);
+    assert_eq!(got.extraction.trunks, want.extraction.trunks);
+    assert_eq!(got.circles, want.circles);
+    assert_eq!(got.stats.slices, want.stats.slices);
 }

@@ -1,6 +1,7 @@
 //! Times the stages of the streamed stem pipeline on a LAS/LAZ file: decoding alone
 //! (streamed, chunk-parallel), decoding into the band collector, ground model, stems
-//! in tiles. Threads: `RAYON_NUM_THREADS`.
+//! in tiles. Threads: `RAYON_NUM_THREADS`. The collector writes out beyond the default
+//! memory budget, as `extract` does.
 //!
 //! `cargo run --release -p trunkline-dev --example time_band -- PLOT.laz [--decode-only]`
 //! (`--decode-only`: stop after decoding, for timing the decoder alone as a process;
@@ -8,6 +9,24 @@
 
 use std::time::Instant;
 use trunkline::stems::{extract_stems, extract_stems_tiled, BandCollector, Quantum, StemParams};
+
+/// Resident and peak resident memory now, MiB (Linux; zeros elsewhere).
+fn rss() -> String {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let field = |name: &str| {
+        status
+            .lines()
+            .find(|l| l.starts_with(name))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+            .unwrap_or(0)
+            / 1024
+    };
+    format!(
+        "[rss {} MiB, peak {} MiB]",
+        field("VmRSS:"),
+        field("VmHWM:")
+    )
+}
 
 fn main() -> anyhow::Result<()> {
     let path = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_default());
@@ -34,29 +53,37 @@ fn main() -> anyhow::Result<()> {
         offset_m,
         shift_m: [0.0; 3],
     };
-    let mut c = BandCollector::new(&p, [b[0], b[1], b[2]], Some(quantum))?;
+    let store = Box::<trunkline::io::multiview::TempFileStore>::default();
+    let mut c = BandCollector::new(&p, [b[0], b[1], b[2]], Some(quantum))?
+        .with_spill(u64::from(p.read_memory_mib) << 20, store);
     trunkline::io::las_points::stream_las_points(&path, [0.0; 3], true, &mut |b| {
         trunkline::io::multiview::collect_batch(&mut c, b);
-        Ok(())
+        c.check_budget()
     })?;
+    if c.spilled() > 0 {
+        c.spill_all()?;
+    }
+    let spilled = c.spilled();
     let cloud = c.finish();
     println!(
-        "decode + band    {:.2} s ({} kept, {:.0} MB)",
+        "decode + band    {:.2} s ({} kept, {:.0} MB in memory, {spilled} written out) {}",
         t.elapsed().as_secs_f64(),
         cloud.kept(),
-        cloud.bytes() as f64 / 1e6
+        cloud.bytes() as f64 / 1e6,
+        rss()
     );
     let t = Instant::now();
     let dtm = cloud.dtm(&p)?;
     let ground_s = t.elapsed().as_secs_f64();
-    println!("ground model     {ground_s:.2} s");
+    println!("ground model     {ground_s:.2} s {}", rss());
     let t = Instant::now();
-    let band = trunkline::stems::HeightBand::new(&cloud, &dtm, &p);
+    let band = trunkline::stems::HeightBand::new(&cloud, &dtm, &p)?;
     println!(
-        "height band      {:.2} s ({} points, {:.0} MB)",
+        "height band      {:.2} s ({} points, {:.0} MB) {}",
         t.elapsed().as_secs_f64(),
         band.len(),
-        band.bytes() as f64 / 1e6
+        band.bytes() as f64 / 1e6,
+        rss()
     );
     let t = Instant::now();
     let e = band.detect_multiview(&p);
@@ -68,11 +95,12 @@ fn main() -> anyhow::Result<()> {
     let t = Instant::now();
     let run = extract_stems_tiled(&band, dtm, ground_s, &p, &|_, _| {})?;
     println!(
-        "stems in tiles   {:.2} s ({} trunks; slices {:.2} s, stacking {:.2} s summed)",
+        "stems in tiles   {:.2} s ({} trunks; slices {:.2} s, stacking {:.2} s summed) {}",
         t.elapsed().as_secs_f64(),
         run.extraction.trunks.len(),
         run.stats.slices_s,
-        run.stats.stack_s
+        run.stats.stack_s,
+        rss()
     );
     if std::env::args().any(|a| a == "--untiled") {
         let t = Instant::now();

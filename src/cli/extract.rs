@@ -43,7 +43,7 @@ pub struct ExtractArgs {
     /// Also write an MCAP file for Foxglove: per scan a foxglove.SceneUpdate (a cylinder
     /// per trunk), a trunkline.TrunkArray (JSON landmarks) and the input cloud (of a
     /// multi-view cloud, the points the stem pipeline kept: those up to about 6 m above
-    /// the ground).
+    /// the ground; of a plot beyond `[stems] read_memory_mib`, those 0.3–4 m above it).
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap_out: Option<PathBuf>,
     /// Also write the scan's points as LAS/LAZ (`.laz` compresses) with the trunk each

@@ -111,6 +111,19 @@ fn run_multiview(
     let band = multiview::read_band(path, origin_m, p, &mut |n| reading.inc(n))
         .with_context(|| name.clone())?;
     reading.finish_and_clear();
+    if band.spilled > 0 {
+        super::output::note!(
+            "trunkline: {name}: the kept points outgrew {} MiB (stems.read_memory_mib): {} of \
+             them went through a temporary file{}",
+            p.read_memory_mib,
+            band.spilled,
+            if keep_scan {
+                "; the point cloud written holds the stem band's points only"
+            } else {
+                ""
+            }
+        );
+    }
     if band.origin_moved {
         super::output::note!(
             "trunkline: {name}: the cloud lies more than 10 km from the origin {origin_m:?} (a \
@@ -171,7 +184,7 @@ fn run_multiview(
         })
         .with_context(|| name.clone())?;
     tiling.finish_and_clear();
-    let cloud = &band.cloud;
+    let cloud = band.kept_cloud();
     on_run(&run);
     let elapsed = t0.elapsed().as_secs_f64();
     let record = SourceRecord {

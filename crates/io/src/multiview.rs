@@ -5,19 +5,22 @@
 
 use crate::las::read_las_info;
 use crate::las_points::{read_las_scale_offset, stream_las_points, PointBatch};
-use crate::Result;
-use std::path::Path;
+use crate::{Error, Result};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 use trunkline_core::stems::{
-    extract_stems_tiled, BandCloud, BandCollector, Dtm, HeightBand, Quantum, StemParams, StemRun,
-    TileProgress, ViewEvidence, ViewMode,
+    extract_stems_tiled, BandCloud, BandCollector, Dtm, HeightBand, Quantum, SpillStore,
+    StemParams, StemRun, TileProgress, ViewEvidence, ViewMode,
 };
 
 /// A cloud read for the stem pipeline: the kept points and their ground model.
 #[derive(Debug)]
 pub struct BandRead {
-    /// The points up to the stem band above the ground, relative to `origin_m`.
-    pub cloud: BandCloud,
+    /// The points up to the stem band above the ground, relative to `origin_m`; `None`
+    /// when they outgrew the memory budget and went to a temporary file
+    /// ([`StemParams::read_memory_mib`]), which is gone once read.
+    pub cloud: Option<BandCloud>,
     /// The ground model of the whole cloud.
     pub dtm: Dtm,
     /// The points of `cloud` in the stem pipeline's height band above `dtm`.
@@ -30,6 +33,52 @@ pub struct BandRead {
     pub origin_m: [f64; 3],
     /// The origin asked for was replaced by the cloud's centre ([`working_origin`]).
     pub origin_moved: bool,
+    /// Points written to the temporary file (0 when the cloud fitted the budget).
+    pub spilled: u64,
+}
+
+/// The [`SpillStore`] of [`read_band`]: an unnamed temporary file in the system's
+/// temporary folder (`TMPDIR`), made at the first write and deleted by the system when
+/// it is closed, even when the process is killed.
+#[derive(Debug, Default)]
+pub struct TempFileStore {
+    file: Option<std::fs::File>,
+    len: u64,
+}
+
+impl TempFileStore {
+    fn file(&mut self) -> Result<&mut std::fs::File> {
+        if self.file.is_none() {
+            let f = tempfile::tempfile().map_err(|e| Error::io(temp_folder(), e))?;
+            self.file = Some(f);
+        }
+        self.file
+            .as_mut()
+            .ok_or_else(|| Error::Input("temporary file of kept points: none".into()))
+    }
+}
+
+fn temp_folder() -> PathBuf {
+    std::env::temp_dir().join("(temporary file of kept points)")
+}
+
+impl SpillStore for TempFileStore {
+    fn append(&mut self, bytes: &[u8]) -> Result<u64> {
+        let at = self.len;
+        let file = self.file()?;
+        file.seek(SeekFrom::Start(at))
+            .and_then(|_| file.write_all(bytes))
+            .map_err(|e| Error::io(temp_folder(), e))?;
+        self.len += bytes.len() as u64;
+        Ok(at)
+    }
+
+    fn read_at(&mut self, offset: u64, out: &mut [u8]) -> Result<()> {
+        let file = self.file()?;
+        file.seek(SeekFrom::Start(offset))
+            .and_then(|_| file.read_exact(out))
+            .map_err(|e| Error::io(temp_folder(), e))
+    }
 }
 
 /// Height of the working origin above the lowest point of a geo-referenced cloud,
@@ -131,18 +180,27 @@ pub fn read_band(
         offset_m,
         shift_m: origin_m,
     };
-    let mut collector = BandCollector::new(p, anchor, Some(quantum))?;
+    let budget_bytes = u64::from(p.read_memory_mib) << 20;
+    let mut collector = BandCollector::new(p, anchor, Some(quantum))?
+        .with_spill(budget_bytes, Box::<TempFileStore>::default());
     stream_las_points(path, origin_m, true, &mut |batch| {
         on_points(collect_batch(&mut collector, batch) as u64);
-        Ok(())
+        collector.check_budget()
     })?;
+    if collector.spilled() > 0 {
+        // The rest goes too: the ground model and the height band read blocks.
+        collector.spill_all()?;
+        give_back_freed_memory();
+    }
+    let spilled = collector.spilled();
     let cloud = collector.finish();
     let t = Instant::now();
     let dtm = cloud.dtm(p)?;
     let ground_s = t.elapsed().as_secs_f64();
-    let band = HeightBand::new(&cloud, &dtm, p);
+    let band = HeightBand::new(&cloud, &dtm, p)?;
     Ok(BandRead {
-        cloud,
+        cloud: (!cloud.is_spilled()).then_some(cloud),
+        spilled,
         dtm,
         band,
         ground_s,
@@ -152,7 +210,27 @@ pub fn read_band(
     })
 }
 
+/// Hands the pages of the freed point lists back to the system: the allocator keeps
+/// them otherwise (they lie between blocks still in use), and the stages after the
+/// reading would add their memory on top.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn give_back_freed_memory() {
+    // SAFETY: malloc_trim only releases free memory (under the allocator's lock).
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn give_back_freed_memory() {}
+
 impl BandRead {
+    /// The kept points in memory: the whole kept cloud, or the height band's points when
+    /// the kept cloud went to a temporary file.
+    pub fn kept_cloud(&self) -> &BandCloud {
+        self.cloud.as_ref().unwrap_or_else(|| self.band.cloud())
+    }
+
     /// The view decision under `mode` ([`ViewMode::Auto`] runs the occlusion test).
     pub fn decide(&self, mode: ViewMode, p: &StemParams) -> ViewDecision {
         match mode {

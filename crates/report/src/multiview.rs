@@ -33,7 +33,7 @@ pub fn summarize_plot(
             truth: None,
         })
         .collect();
-    let e = band.cloud.extent_m();
+    let e = band.kept_cloud().extent_m();
     let center_m = if e.iter().all(|v| v.is_finite()) {
         [(e[0] + e[2]) / 2.0, (e[1] + e[3]) / 2.0]
     } else {
@@ -41,15 +41,15 @@ pub fn summarize_plot(
     };
     let dtm = &run.dtm;
     let map = slice_map(
-        || band.cloud.points(),
+        || band.kept_cloud().points(),
         |q| q[2] - dtm.height_at(q[0], q[1]),
         MapSlice::around_breast_height(breast_height_m),
         center_m,
     );
-    let kept = band.cloud.kept() as usize;
+    let kept = band.kept_cloud().kept() as usize;
     let side = PointSample {
         points: band
-            .cloud
+            .kept_cloud()
             .points()
             .step_by(kept.div_ceil(SIDE_POINTS).max(1))
             .map(|q| [q[0] as f32, q[1] as f32, q[2] as f32])

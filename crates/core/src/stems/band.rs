@@ -19,6 +19,7 @@ pub(crate) use super::cells::{CellSlots, IntMap};
 use super::ground::PLANE_BAND_M;
 use super::params::StemParams;
 pub use super::quantum::Quantum;
+use super::spill::Spill;
 use crate::geometry::floor_i64;
 use crate::Result;
 
@@ -77,6 +78,14 @@ pub(super) struct Kept {
 }
 
 impl Cell {
+    /// The cell without its points.
+    pub(super) fn clone_empty(&self) -> Cell {
+        Cell {
+            points: Vec::new(),
+            ..*self
+        }
+    }
+
     pub(super) fn filter(&mut self, keep: i64) {
         let top = self.lowest + keep;
         self.points.retain(|k| i64::from(k.q[2]) < top);
@@ -86,16 +95,20 @@ impl Cell {
 
 /// Keeps, of points pushed in any order, those the stem pipeline can use (see the
 /// module notes).
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct BandCollector {
     cell_m: f64,
     /// [`keep_above_lowest_m`] in steps of the quantum.
-    keep: i64,
+    pub(super) keep: i64,
     anchor_m: [f64; 3],
     quantum: Quantum,
     /// 1 / the quantum's scales.
     inv_scale: [f64; 3],
-    slots: CellSlots<Cell>,
+    pub(super) slots: CellSlots<Cell>,
+    /// Points the cells' lists have room for.
+    pub(super) capacity: u64,
+    /// Where the points go beyond a memory budget ([`Self::with_spill`]).
+    pub(super) spill: Option<Spill>,
     lo: [f64; 2],
     hi: [f64; 2],
     seen: u64,
@@ -131,6 +144,8 @@ impl BandCollector {
             inv_scale: quantum.scale_m.map(|s| 1.0 / s),
             quantum,
             slots: CellSlots::default(),
+            capacity: 0,
+            spill: None,
             lo: [f64::INFINITY; 2],
             hi: [f64::NEG_INFINITY; 2],
             seen: 0,
@@ -201,10 +216,14 @@ impl BandCollector {
         cell.lowest = cell.lowest.min(i64::from(z));
         if i64::from(z) < cell.lowest + keep {
             let [nx, ny] = xy();
+            let room = cell.points.capacity();
             cell.points.push(Kept {
                 q: [nx, ny, z],
                 seq,
             });
+            if cell.points.capacity() != room {
+                self.capacity += (cell.points.capacity() - room) as u64;
+            }
             if cell.points.len() >= cell.next_filter {
                 cell.filter(keep);
             }
@@ -228,7 +247,8 @@ impl BandCollector {
         self.slots.cells.iter().map(|c| c.points.len() as u64).sum()
     }
 
-    /// The kept cloud: every cell filtered by its lowest point, in row order.
+    /// The kept cloud: every cell filtered by its lowest point, in row order (with the
+    /// points written out, if any: [`BandCloud::is_spilled`]).
     pub fn finish(self) -> BandCloud {
         let keep = self.keep;
         let mut cells = self.slots.cells;
@@ -237,7 +257,10 @@ impl BandCollector {
             c.points.shrink_to_fit();
         }
         cells.sort_by_key(|c| (c.iy, c.ix));
-        let kept = cells.iter().map(|c| c.points.len() as u64).sum();
+        let spilled = self.spill.as_ref().map_or(0, |s| s.points);
+        let kept = cells.iter().map(|c| c.points.len() as u64).sum::<u64>();
+        let spill = self.spill.and_then(Spill::into_set);
+        let kept = kept + spilled;
         BandCloud {
             cell_m: self.cell_m,
             anchor_m: self.anchor_m,
@@ -247,6 +270,8 @@ impl BandCollector {
             seen: self.seen,
             kept,
             keys_exact: self.keys_exact,
+            keep,
+            spill,
         }
     }
 }

@@ -8,13 +8,28 @@ use super::dtm::Dtm;
 use super::ground::{build_dtm_from, ground_points_above_lowest_m};
 use super::params::StemParams;
 use super::quantum::Quantum;
+use super::spill::SpillSet;
 use crate::Result;
+use std::sync::Arc;
 
 /// Height above its cell's lowest point above which a point takes no part in the cell's
 /// ground model, metres: the bound of the ground model's ground points
 /// (`PLANE_BAND_M + 2·tan(slope)·cell`), and a centimetre for rounding.
 pub fn ground_candidates_m(p: &StemParams) -> f64 {
     ground_points_above_lowest_m(p) + 0.01
+}
+
+/// The points of cell `c` at most `above` steps above its lowest, in metres.
+pub(super) fn ground_candidates(
+    c: &Cell,
+    above: i64,
+    u: Quantum,
+) -> impl Iterator<Item = [f64; 3]> + '_ {
+    let top = c.lowest.saturating_add(above);
+    c.points
+        .iter()
+        .filter(move |k| i64::from(k.q[2]) <= top)
+        .map(move |k| [0, 1, 2].map(|a| u.decode(a, k.q[a])))
 }
 
 /// The points of a cloud the stem pipeline can use ([`BandCollector::finish`]), by
@@ -32,6 +47,12 @@ pub struct BandCloud {
     /// Every point came in steps of the quantum (its cell is that of its stored
     /// coordinates).
     pub(super) keys_exact: bool,
+    /// The collector's keep height ([`super::band::keep_above_lowest_m`]), in steps of
+    /// the quantum.
+    pub(super) keep: i64,
+    /// The points written out beyond the collector's budget ([`super::spill`]); the
+    /// cells then hold only the rest.
+    pub(super) spill: Option<Arc<SpillSet>>,
 }
 
 impl BandCloud {
@@ -55,15 +76,10 @@ impl BandCloud {
         self.seen
     }
 
-    /// Points kept.
+    /// Points kept (of a spilled cloud, counted before the final filtering of the
+    /// points written out by their cells' lowest points, which may drop a few).
     pub fn kept(&self) -> u64 {
         self.kept
-    }
-
-    /// Bytes the kept points take (16 a point, plus the cells).
-    pub fn bytes(&self) -> u64 {
-        self.kept * std::mem::size_of::<Kept>() as u64
-            + self.cells.len() as u64 * std::mem::size_of::<Cell>() as u64
     }
 
     /// Horizontal extent of every finite point pushed, `[x_min, y_min, x_max, y_max]`,
@@ -79,7 +95,8 @@ impl BandCloud {
             .map(move |k| ([0, 1, 2].map(|a| u.decode(a, k.q[a])), k.seq))
     }
 
-    /// Every kept point, metres, cell by cell.
+    /// Every kept point, metres, cell by cell (of a cloud in memory: a spilled cloud's
+    /// points are read with [`Self::blocks`]).
     pub fn points(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
         self.cells
             .iter()
@@ -123,7 +140,8 @@ impl BandCloud {
         self.cells.iter().map(|c| c.points.len())
     }
 
-    /// The kept points within `[x_min, y_min, x_max, y_max]` (closed), in input order.
+    /// The kept points within `[x_min, y_min, x_max, y_max]` (closed), in input order
+    /// (of a cloud in memory).
     pub fn points_in(&self, rect_m: [f64; 4]) -> Vec<[f64; 3]> {
         let [x0, y0, x1, y1] = rect_m;
         let mut out = Vec::new();
@@ -192,7 +210,7 @@ impl BandCloud {
         BandCloud {
             cells,
             kept,
-            ..*self
+            ..self.clone_empty()
         }
     }
 
@@ -203,8 +221,9 @@ impl BandCloud {
     /// corner, points given in steps of the quantum), only each cell's points within
     /// [`ground_candidates_m`] of its lowest are read: the others can neither be its
     /// lowest levelled point nor within the plane's band of it, so the model is the same.
+    /// A spilled cloud is read block by block, once for each pass of the model.
     ///
-    /// Errors: as [`super::build_dtm`].
+    /// Errors: as [`super::build_dtm`]; the store of a spilled cloud fails.
     pub fn dtm(&self, p: &StemParams) -> Result<Dtm> {
         let e = self.extent_m;
         let extent = e.iter().all(|v| v.is_finite()).then_some(e);
@@ -213,26 +232,26 @@ impl BandCloud {
             && self.anchor_m[0] == e[0]
             && self.anchor_m[1] == e[1]
             && self.cell_m == p.ground_cell_m;
-        if !model_cells {
-            return build_dtm_from(|| self.points(), extent, p);
-        }
-        let above = (ground_candidates_m(p) / self.quantum.scale_m[2])
-            .ceil()
-            .min(1e15) as i64;
-        let u = self.quantum;
-        build_dtm_from(
-            || {
-                self.cells.iter().flat_map(move |c| {
-                    let top = c.lowest.saturating_add(above);
-                    c.points
+        // Above each cell's lowest point by more than this, a point takes no part.
+        let above = if model_cells {
+            (ground_candidates_m(p) / self.quantum.scale_m[2])
+                .ceil()
+                .min(1e15) as i64
+        } else {
+            i64::MAX
+        };
+        match self.spill {
+            None => build_dtm_from(
+                || {
+                    self.cells
                         .iter()
-                        .filter(move |k| i64::from(k.q[2]) <= top)
-                        .map(move |k| [0, 1, 2].map(|a| u.decode(a, k.q[a])))
-                })
-            },
-            extent,
-            p,
-        )
+                        .flat_map(|c| ground_candidates(c, above, self.quantum))
+                },
+                extent,
+                p,
+            ),
+            Some(_) => self.spilled_dtm(extent, above, model_cells, p),
+        }
     }
 
     /// The occlusion test ([`super::detect_multiview`]) on the kept points, whose

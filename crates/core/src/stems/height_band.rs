@@ -8,10 +8,12 @@
 //! instead of decoding, placing on the ground and sorting every kept point again. The
 //! points, their order and their heights are those the whole cloud gives.
 
-use super::band::BandCloud;
+use super::band::{BandCloud, Cell};
 use super::detect::{detect_multiview_from, ViewEvidence};
 use super::dtm::Dtm;
 use super::params::StemParams;
+use crate::Result;
+use rayon::prelude::*;
 
 /// The points of a [`BandCloud`] in the height band, with their heights (see the module
 /// notes).
@@ -26,8 +28,68 @@ pub struct HeightBand {
 
 impl HeightBand {
     /// The points of `cloud` at least `min_height_m` and less than `max_height_m` above
-    /// `dtm`.
-    pub fn new(cloud: &BandCloud, dtm: &Dtm, p: &StemParams) -> HeightBand {
+    /// `dtm` (a spilled cloud read block by block, blocks in parallel).
+    ///
+    /// Errors: the store of a spilled cloud fails.
+    pub fn new(cloud: &BandCloud, dtm: &Dtm, p: &StemParams) -> Result<HeightBand> {
+        if !cloud.is_spilled() {
+            return Ok(HeightBand::in_memory(cloud, dtm, p));
+        }
+        let parts: Vec<HeightBand> = cloud
+            .block_groups()
+            .into_par_iter()
+            .map(|(block, cells)| {
+                let b = cloud.load_block(block, &cells)?;
+                Ok(HeightBand::in_memory(&b, dtm, p))
+            })
+            .collect::<Result<_>>()?;
+        // The blocks' cells (moved) and heights, in the order of the whole cloud's cells.
+        let mut order: Vec<(i32, i32, usize, usize)> = parts
+            .iter()
+            .enumerate()
+            .flat_map(|(j, b)| {
+                let cells = b.cloud.cells.iter().enumerate();
+                cells.map(move |(k, c)| (c.iy, c.ix, j, k))
+            })
+            .collect();
+        order.sort_unstable();
+        let mut parts = parts;
+        let mut taken: Vec<Vec<Option<Cell>>> = parts
+            .iter_mut()
+            .map(|b| {
+                std::mem::take(&mut b.cloud.cells)
+                    .into_iter()
+                    .map(Some)
+                    .collect()
+            })
+            .collect();
+        let mut heights_m = Vec::with_capacity(parts.iter().map(|b| b.len()).sum());
+        let mut starts = Vec::with_capacity(order.len() + 1);
+        starts.push(0);
+        let mut cells = Vec::with_capacity(order.len());
+        for (_, _, j, k) in order {
+            let b = &parts[j];
+            heights_m.extend_from_slice(&b.heights_m[b.starts[k]..b.starts[k + 1]]);
+            starts.push(heights_m.len());
+            cells.extend(taken[j][k].take());
+        }
+        drop(parts);
+        let kept = heights_m.len() as u64;
+        let cloud = BandCloud {
+            cells,
+            kept,
+            spill: None,
+            ..cloud.clone_empty()
+        };
+        Ok(HeightBand {
+            cloud,
+            heights_m,
+            starts,
+        })
+    }
+
+    /// [`Self::new`] on a cloud in memory.
+    fn in_memory(cloud: &BandCloud, dtm: &Dtm, p: &StemParams) -> HeightBand {
         /// Allowance for the rounding of a height, metres.
         const ROUNDING_M: f64 = 1e-6;
         let mut heights_m = Vec::new();
@@ -57,6 +119,11 @@ impl HeightBand {
             heights_m,
             starts,
         }
+    }
+
+    /// The band's points as a cloud in memory (the collector's frame and counts).
+    pub fn cloud(&self) -> &BandCloud {
+        &self.cloud
     }
 
     /// Points in the band.
@@ -135,7 +202,7 @@ mod tests {
             .collect();
         let cloud = BandCloud::from_points(&pts, &p).unwrap();
         let dtm = cloud.dtm(&p).unwrap();
-        let band = HeightBand::new(&cloud, &dtm, &p);
+        let band = HeightBand::new(&cloud, &dtm, &p).unwrap();
         assert_eq!(band.seen(), pts.len() as u64);
         let rect = [3.1, 2.2, 11.9, 16.05];
         let (got, got_h) = band.points_in(rect);

@@ -37,6 +37,9 @@ mod morphology;
 pub mod params;
 mod quantum;
 pub mod slices;
+pub mod spill;
+mod spill_read;
+mod spill_store;
 pub mod stack;
 pub mod tiles;
 
@@ -48,6 +51,7 @@ pub use ground::{build_dtm, build_dtm_from};
 pub use height_band::HeightBand;
 pub use params::{StemParams, ViewMode};
 pub use slices::{slice_circles, SliceCircle, SliceCounts};
+pub use spill::{MemoryStore, SpillStore};
 pub use stack::{chain_circles, fit_stem, join_chains, Stem};
 pub use tiles::{extract_stems_tiled, TileProgress};
 

@@ -126,6 +126,12 @@ pub struct StemParams {
     /// position it holds. Default 30.0 (our choice: a border of 2.2 m adds 31% to a tile's
     /// area, and a tile of a dense 1 ha plot holds a few million points).
     pub tile_size_m: f64,
+    /// Memory for the points kept while a LAS/LAZ file is read, MiB: beyond it they go
+    /// to a temporary file in the system's temporary folder and are read back in 32 m
+    /// blocks, so that a plot of any size is read in bounded memory. Default 768 (our
+    /// choice: a 1 ha plot of 50 M points stays in memory, and the whole run then peaks
+    /// near 1.2 GB).
+    pub read_memory_mib: u32,
     /// Multi-view detection: angular cell of the occlusion test, radians. Default
     /// 0.25° = 0.00436 (our choice: the beam step of common scanners).
     pub detect_cell_rad: f64,
@@ -172,6 +178,7 @@ impl Default for StemParams {
             breast_height_m: 1.3,
             dbh_band_half_m: 0.25,
             tile_size_m: 30.0,
+            read_memory_mib: 768,
             detect_cell_rad: 0.25f64.to_radians(),
             detect_margin_m: 0.1,
             detect_min_hidden_share: 0.1,
@@ -305,6 +312,11 @@ impl StemParams {
             100_000,
         )?;
         crate::validate::budget("stems.max_gap_slices", self.max_gap_slices.into(), 0, 1000)?;
+        crate::validate::ensure(
+            (16..=1 << 22).contains(&self.read_memory_mib),
+            "stems.read_memory_mib",
+            format!("{} MiB is outside [16, 4194304]", self.read_memory_mib),
+        )?;
         if self.min_stem_circles < 2 {
             return Err(Error::param(
                 "stems.min_stem_circles",
