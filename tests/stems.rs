@@ -364,3 +364,49 @@ fn a_plot_without_ground_says_its_stems_stand_on_no_measured_ground() {
         trunks.len()
     );
 }
+
+/// A trunk bent at 2.4 m (straight and upright below, leaning 30° above: one line
+/// cannot follow the whole of it) is found as its straight lower part, with its DBH.
+#[test]
+fn a_trunk_bent_above_breast_height_is_found_as_its_straight_lower_part() {
+    let mut pts = Vec::new();
+    for i in 0..80 {
+        for j in 0..80 {
+            pts.push([i as f64 * 0.1 - 4.0, j as f64 * 0.1 - 4.0, 0.0]);
+        }
+    }
+    let (r, bend_m, lean) = (0.15, 2.4, 30f64.to_radians());
+    for k in 0..24_000 {
+        let z = k as f64 * 0.0002;
+        let a = k as f64 * 0.61;
+        // The axis: upright to the bend, then leaning towards +x.
+        let x = if z < bend_m {
+            0.0
+        } else {
+            (z - bend_m) * lean.tan()
+        };
+        pts.push([x + r * a.cos(), r * a.sin(), z]);
+    }
+    let p = StemParams::default();
+    let run = extract_stems(&pts, &p).unwrap();
+    assert_eq!(run.extraction.trunks.len(), 1);
+    let t = &run.extraction.trunks[0];
+    let d = t.dbh.as_ref().unwrap();
+    assert!(
+        (d.diameter_m - 2.0 * r).abs() < 0.003,
+        "DBH {}",
+        d.diameter_m
+    );
+    // The whole stem (to the top of the 4 m band) is refused; its longest lower part
+    // within the e_k bound ends 3.5 m up, the line leaning 9° across the bend (e_k
+    // measures the spread of the distances to the axis, not the axis's bend), and gives
+    // the position at breast height to 1.6 cm.
+    assert!(d.position_m.xy().norm() < 0.02, "{:?}", d.position_m);
+    assert!(t.top_m.z > bend_m && t.top_m.z < 3.7, "top {}", t.top_m.z);
+    assert!(
+        t.direction.z > 10f64.to_radians().cos(),
+        "{:?}",
+        t.direction
+    );
+    assert!(t.fitting_error_m.abs() <= p.max_fitting_error_m);
+}

@@ -158,20 +158,17 @@ pub(crate) fn stems_in(
         let dbh = measure_dbh(s, &circles, dtm, params);
         // One stem per place: a shorter duplicate at the same breast-height position
         // (a branch stub chained beside the stem) is dropped.
-        if !stands_at_kept(&trunks, &dbh.position_m, s.radius_m) {
-            // Trees are tallied once they reach breast height (IUFRO).
-            let ground_z_m = dbh.ground_z_m;
-            if let Some(mut t) = stem_trunk(s, &circles, dbh) {
-                if t.fitting_error_m.abs() <= params.max_fitting_error_m
-                    && t.top_m.z >= ground_z_m + params.breast_height_m
-                {
-                    // The trunk takes its own circles along: tiles are merged later.
-                    let own: Vec<SliceCircle> =
-                        s.circles.iter().map(|&k| circles[k].clone()).collect();
-                    t.section_ids = (0..own.len() as u32).collect();
-                    trunks.push((t, own));
-                }
-            }
+        if stands_at_kept(&trunks, &dbh.position_m, s.radius_m) {
+            continue;
+        }
+        let found = accepted_trunk(s, &circles, dbh, params)
+            .map(|t| (t, s.circles.clone()))
+            .or_else(|| straight_lower_part(s, &circles, dtm, params));
+        if let Some((mut t, used)) = found {
+            // The trunk takes its own circles along: tiles are merged later.
+            let own: Vec<SliceCircle> = used.iter().map(|&k| circles[k].clone()).collect();
+            t.section_ids = (0..own.len() as u32).collect();
+            trunks.push((t, own));
         }
     }
     let stats = StemStats {
@@ -182,6 +179,41 @@ pub(crate) fn stems_in(
         ..StemStats::default()
     };
     StemPart { trunks, stats }
+}
+
+/// The trunk of stem `s` with its DBH, if one line follows it (e_k within
+/// `max_fitting_error_m`) and it reaches breast height (trees are tallied once they
+/// reach it, IUFRO).
+fn accepted_trunk(
+    s: &Stem,
+    circles: &[SliceCircle],
+    dbh: Dbh,
+    params: &StemParams,
+) -> Option<Trunk> {
+    let ground_z_m = dbh.ground_z_m;
+    let t = stem_trunk(s, circles, dbh)?;
+    (t.fitting_error_m.abs() <= params.max_fitting_error_m
+        && t.top_m.z >= ground_z_m + params.breast_height_m)
+        .then_some(t)
+}
+
+/// A stem one line does not follow (a trunk bent or forked above breast height): its
+/// longest lower part that one line does, cut from the top a circle at a time, with its
+/// circles; `None` when no part reaching breast height with half the stem's circles or
+/// more (and `min_stem_circles`) does: cut further, what is left is no longer a bent
+/// trunk's lower part but any run of circles that happens to fit.
+fn straight_lower_part(
+    s: &Stem,
+    circles: &[SliceCircle],
+    dtm: &Dtm,
+    params: &StemParams,
+) -> Option<(Trunk, Vec<usize>)> {
+    let shortest = (params.min_stem_circles as usize).max(s.circles.len().div_ceil(2));
+    (shortest..s.circles.len()).rev().find_map(|k| {
+        let part = fit_stem(s.circles[..k].to_vec(), s.chains, circles, params)?;
+        let dbh = measure_dbh(&part, circles, dtm, params);
+        accepted_trunk(&part, circles, dbh, params).map(|t| (t, part.circles))
+    })
 }
 
 /// Orders the trunks (nearest the origin first), numbers them, gathers their circles

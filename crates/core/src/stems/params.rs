@@ -111,8 +111,9 @@ pub struct StemParams {
     /// Largest |e_k| of a stem (the mean signed distance of its points to its axis
     /// cylinder, eq. 13 of Song, Sun & Iagnemma), metres: the points are inliers of
     /// their slice circles, so a chain whose points sit farther from one straight
-    /// cylinder than this is not one stem (branches and shrubs chained together).
-    /// Default 0.025 (our choice; stems of the real plots measure 0–13 mm).
+    /// cylinder than this is not one stem (branches and shrubs chained together), or
+    /// is a trunk bent above breast height, then cut to its longest lower part within
+    /// the bound. Default 0.025 (our choice; stems of the real plots measure 0–13 mm).
     pub max_fitting_error_m: f64,
     /// Breast height above the ground on the stem's uphill side, metres. Default 1.3
     /// (IUFRO / FAO; 1.37 = 4.5 ft in the US).
