@@ -212,9 +212,9 @@ fn the_streamed_band_holds_the_points_below_the_band_top_and_no_more() {
     assert!(band.bytes() <= 17 * band.kept());
 }
 
-/// The plot read in a memory budget a twentieth of its kept points (most of them
-/// written out and read back block by block) gives the trunks of the plot kept in
-/// memory, record for record.
+/// The plot read in a memory budget a twentieth of its kept points (all of them
+/// written out and read back block by block, and then its height band) gives the
+/// trunks of the plot kept in memory, record for record.
 #[test]
 fn a_plot_read_beyond_its_memory_budget_gives_the_same_trunks() {
     use trunkline::stems::{BandCollector, MemoryStore};
@@ -236,7 +236,9 @@ fn a_plot_read_beyond_its_memory_budget_gives_the_same_trunks() {
     assert!(out.is_spilled() && out.bytes() < budget);
     let dtm = out.dtm(&p).unwrap();
     assert!(dtm == mem.dtm(&p).unwrap());
-    let in_band = HeightBand::new(&out, &dtm, &p).unwrap();
+    // The band written out too: the tiles read it block by block.
+    let in_band = HeightBand::new_spilled(&out, &dtm, &p, Box::<MemoryStore>::default()).unwrap();
+    assert!(in_band.cloud().is_none() && in_band.bytes() == 0);
     let got = extract_stems_tiled(&in_band, dtm, 0.0, &p, &|_, _| {}).unwrap();
     assert!(want.extraction.trunks.len() >= 10);
     assert_eq!(got.extraction.trunks, want.extraction.trunks);

@@ -77,7 +77,8 @@ fn main() -> anyhow::Result<()> {
     let ground_s = t.elapsed().as_secs_f64();
     println!("ground model     {ground_s:.2} s {}", rss());
     let t = Instant::now();
-    let band = trunkline::stems::HeightBand::new(&cloud, &dtm, &p)?;
+    let store = Box::<trunkline::io::multiview::TempFileStore>::default();
+    let band = trunkline::stems::HeightBand::new_spilled(&cloud, &dtm, &p, store)?;
     println!(
         "height band      {:.2} s ({} points, {:.0} MB) {}",
         t.elapsed().as_secs_f64(),
@@ -86,7 +87,7 @@ fn main() -> anyhow::Result<()> {
         rss()
     );
     let t = Instant::now();
-    let e = band.detect_multiview(&p);
+    let e = band.detect_multiview(&p)?;
     println!(
         "occlusion test   {:.2} s (hidden {:.2})",
         t.elapsed().as_secs_f64(),

@@ -108,7 +108,7 @@ fn run_multiview(
     let p = &params.stems;
     let header = trunkline::io::read_las_info(path)?;
     let reading = bar(header.points, "points read");
-    let band = multiview::read_band(path, origin_m, p, &mut |n| reading.inc(n))
+    let band = multiview::read_band(path, origin_m, p, keep_scan, &mut |n| reading.inc(n))
         .with_context(|| name.clone())?;
     reading.finish_and_clear();
     if band.spilled > 0 {
@@ -143,7 +143,7 @@ fn run_multiview(
             origin_m
         )
     };
-    match band.decide(mode, p) {
+    match band.decide(mode, p).with_context(|| name.clone())? {
         ViewDecision::NoEvidence => {
             super::output::warning!(
                 "trunkline: warning: {name}: no point lies {}–{} m above the ground model (the \
@@ -192,12 +192,14 @@ fn run_multiview(
         source: name,
         scans: vec![ScanRecord::new(0, None, origin_m, &run.extraction, elapsed)],
     };
-    // The kept points as one row (for `--mcap-out`), in the frame of the origin.
+    // The kept points as one row (for `--mcap-out`, which reads them kept), in the frame
+    // of the origin.
     let rows = if keep_scan {
         vec![Row {
             index: 0,
             points: cloud
-                .points()
+                .into_iter()
+                .flat_map(|c| c.points())
                 .enumerate()
                 .map(|(i, q)| Point::new(q[0] as f32, q[1] as f32, q[2] as f32, 0, i as u32))
                 .collect(),

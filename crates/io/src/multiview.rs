@@ -159,14 +159,18 @@ pub fn collect_batch(collector: &mut BandCollector, batch: PointBatch<'_>) -> us
 /// Streams `path` once (LAZ chunks decoded in parallel) into the points the stem
 /// pipeline can use, kept as the file's integers relative to the
 /// [`working_origin`] for `origin_m`, and builds the ground model. `on_points` hears of
-/// each decoded batch (its size).
+/// each decoded batch (its size). Kept points beyond `read_memory_mib` go through a
+/// temporary file; then, unless `keep_points` (the caller wants points in memory
+/// afterwards: [`BandRead::kept_cloud`]), the height band does too, and the run holds
+/// no point list that grows with the plot.
 ///
 /// Errors: the file cannot be read, its points are not finite, the parameters are
-/// invalid or the ground grid would be too large.
+/// invalid, the ground grid would be too large, or a temporary file fails.
 pub fn read_band(
     path: &Path,
     origin_m: [f64; 3],
     p: &StemParams,
+    keep_points: bool,
     on_points: &mut (dyn FnMut(u64) + Send),
 ) -> Result<BandRead> {
     let header = read_las_info(path)?;
@@ -197,7 +201,11 @@ pub fn read_band(
     let t = Instant::now();
     let dtm = cloud.dtm(p)?;
     let ground_s = t.elapsed().as_secs_f64();
-    let band = HeightBand::new(&cloud, &dtm, p)?;
+    let band = if keep_points {
+        HeightBand::new(&cloud, &dtm, p)?
+    } else {
+        HeightBand::new_spilled(&cloud, &dtm, p, Box::<TempFileStore>::default())?
+    };
     Ok(BandRead {
         cloud: (!cloud.is_spilled()).then_some(cloud),
         spilled,
@@ -226,17 +234,20 @@ fn give_back_freed_memory() {}
 
 impl BandRead {
     /// The kept points in memory: the whole kept cloud, or the height band's points when
-    /// the kept cloud went to a temporary file.
-    pub fn kept_cloud(&self) -> &BandCloud {
-        self.cloud.as_ref().unwrap_or_else(|| self.band.cloud())
+    /// the kept cloud went to a temporary file; `None` when the band did too (read
+    /// without `keep_points`).
+    pub fn kept_cloud(&self) -> Option<&BandCloud> {
+        self.cloud.as_ref().or_else(|| self.band.cloud())
     }
 
     /// The view decision under `mode` ([`ViewMode::Auto`] runs the occlusion test).
-    pub fn decide(&self, mode: ViewMode, p: &StemParams) -> ViewDecision {
-        match mode {
+    ///
+    /// Errors: the temporary file of the band fails.
+    pub fn decide(&self, mode: ViewMode, p: &StemParams) -> Result<ViewDecision> {
+        Ok(match mode {
             ViewMode::Multiview => ViewDecision::Multiview(None),
             _ => {
-                let e = self.band.detect_multiview(p);
+                let e = self.band.detect_multiview(p)?;
                 if e.points == 0 {
                     ViewDecision::NoEvidence
                 } else if e.multiview {
@@ -245,13 +256,13 @@ impl BandRead {
                     ViewDecision::SingleView(e)
                 }
             }
-        }
+        })
     }
 
     /// The stem pipeline on the kept points, tile by tile (in parallel); `progress`
     /// hears of each finished tile.
     ///
-    /// Errors: invalid parameters, too many tiles.
+    /// Errors: invalid parameters, too many tiles, the temporary file of the band fails.
     pub fn stems(&self, p: &StemParams, progress: TileProgress<'_>) -> Result<StemRun> {
         extract_stems_tiled(&self.band, self.dtm.clone(), self.ground_s, p, progress)
     }

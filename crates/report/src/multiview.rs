@@ -33,7 +33,11 @@ pub fn summarize_plot(
             truth: None,
         })
         .collect();
-    let e = band.kept_cloud().extent_m();
+    // Read with its points kept (`read_band`'s `keep_points`); without them, the map
+    // and the side view are empty.
+    let cloud = band.kept_cloud();
+    let points = || cloud.into_iter().flat_map(|c| c.points());
+    let e = cloud.map_or([f64::NAN; 4], |c| c.extent_m());
     let center_m = if e.iter().all(|v| v.is_finite()) {
         [(e[0] + e[2]) / 2.0, (e[1] + e[3]) / 2.0]
     } else {
@@ -41,16 +45,14 @@ pub fn summarize_plot(
     };
     let dtm = &run.dtm;
     let map = slice_map(
-        || band.kept_cloud().points(),
+        points,
         |q| q[2] - dtm.height_at(q[0], q[1]),
         MapSlice::around_breast_height(breast_height_m),
         center_m,
     );
-    let kept = band.kept_cloud().kept() as usize;
+    let kept = cloud.map_or(0, |c| c.kept()) as usize;
     let side = PointSample {
-        points: band
-            .kept_cloud()
-            .points()
+        points: points()
             .step_by(kept.div_ceil(SIDE_POINTS).max(1))
             .map(|q| [q[0] as f32, q[1] as f32, q[2] as f32])
             .collect(),

@@ -193,10 +193,10 @@ pub fn open_plot(path: &Path, read: &ReadOptions, params: &Params) -> Result<Opt
         return Ok(None);
     }
     let t0 = Instant::now();
-    let band = read_band(path, read.origin_m, p, &mut |_| {})?;
+    let band = read_band(path, read.origin_m, p, true, &mut |_| {})?;
     let read_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    if !band.decide(p.view, p).is_multiview() {
+    if !band.decide(p.view, p)?.is_multiview() {
         return Ok(None);
     }
     let run = band.stems(p, &|_, _| {})?;

@@ -35,18 +35,6 @@ pub fn detect_multiview_from(
     points: impl IntoIterator<Item = ([f64; 3], f64)>,
     p: &StemParams,
 ) -> ViewEvidence {
-    let cell = p.detect_cell_rad;
-    let key = |q: &[f64; 3]| -> ((i32, i32), f64) {
-        let hr = q[0].hypot(q[1]);
-        let az = q[1].atan2(q[0]);
-        let el = q[2].atan2(hr);
-        // Azimuth cells widen towards the poles by 1/cos(elevation).
-        let az_cell = cell / el.cos().max(1e-3);
-        (
-            ((el / cell).floor() as i32, (az / az_cell).floor() as i32),
-            (hr * hr + q[2] * q[2]).sqrt(),
-        )
-    };
     let mut nearest: super::band::IntMap<f64> = Default::default();
     // Each point's cell and range, kept for the second pass (16 bytes a point of the
     // band, against computing its three angles again).
@@ -55,18 +43,63 @@ pub fn detect_multiview_from(
         if !p.in_height_band(h) {
             continue;
         }
-        let (k, r) = key(&q);
+        let (k, r) = view_cell(&q, p);
         keyed.push((k, r));
         let e = nearest.entry(k).or_insert(f64::INFINITY);
         if r < *e {
             *e = r;
         }
     }
-    let n = keyed.len() as u64;
     let hidden = keyed
         .iter()
         .filter(|(k, r)| *r > nearest[k] + p.detect_margin_m)
         .count() as u64;
+    evidence(keyed.len() as u64, hidden, p)
+}
+
+/// [`detect_multiview_from`] on points handed over twice (`points` is called once for
+/// each pass): the same evidence, without holding a cell per point (for a band read
+/// back from a store).
+pub(crate) fn detect_multiview_twice<I>(points: impl Fn() -> I, p: &StemParams) -> ViewEvidence
+where
+    I: Iterator<Item = ([f64; 3], f64)>,
+{
+    let mut nearest: super::band::IntMap<f64> = Default::default();
+    for (q, h) in points() {
+        if p.in_height_band(h) {
+            let (k, r) = view_cell(&q, p);
+            let e = nearest.entry(k).or_insert(f64::INFINITY);
+            if r < *e {
+                *e = r;
+            }
+        }
+    }
+    let (mut n, mut hidden) = (0u64, 0u64);
+    for (q, h) in points() {
+        if p.in_height_band(h) {
+            let (k, r) = view_cell(&q, p);
+            n += 1;
+            hidden += u64::from(nearest.get(&k).is_some_and(|&e| r > e + p.detect_margin_m));
+        }
+    }
+    evidence(n, hidden, p)
+}
+
+/// The angular cell of a point seen from the origin, and its range.
+fn view_cell(q: &[f64; 3], p: &StemParams) -> ((i32, i32), f64) {
+    let cell = p.detect_cell_rad;
+    let hr = q[0].hypot(q[1]);
+    let az = q[1].atan2(q[0]);
+    let el = q[2].atan2(hr);
+    // Azimuth cells widen towards the poles by 1/cos(elevation).
+    let az_cell = cell / el.cos().max(1e-3);
+    (
+        ((el / cell).floor() as i32, (az / az_cell).floor() as i32),
+        (hr * hr + q[2] * q[2]).sqrt(),
+    )
+}
+
+fn evidence(n: u64, hidden: u64, p: &StemParams) -> ViewEvidence {
     let hidden_share = if n > 0 { hidden as f64 / n as f64 } else { 0.0 };
     ViewEvidence {
         points: n,

@@ -9,21 +9,26 @@
 //! points, their order and their heights are those the whole cloud gives.
 
 use super::band::{BandCloud, Cell};
+use super::band_blocks::BandBlocks;
 use super::detect::{detect_multiview_from, ViewEvidence};
 use super::dtm::Dtm;
 use super::params::StemParams;
 use crate::Result;
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// The points of a [`BandCloud`] in the height band, with their heights (see the module
 /// notes).
 #[derive(Debug, Clone)]
 pub struct HeightBand {
-    cloud: BandCloud,
+    pub(super) cloud: BandCloud,
     /// Height above the ground model of each point, cell by cell, metres.
-    heights_m: Vec<f64>,
+    pub(super) heights_m: Vec<f64>,
     /// Where each cell's heights start in `heights_m` (one more entry at the end).
-    starts: Vec<usize>,
+    pub(super) starts: Vec<usize>,
+    /// The band written out block by block ([`Self::new_spilled`]); the cells are then
+    /// empty.
+    pub(super) blocks: Option<Arc<BandBlocks>>,
 }
 
 impl HeightBand {
@@ -85,11 +90,12 @@ impl HeightBand {
             cloud,
             heights_m,
             starts,
+            blocks: None,
         })
     }
 
     /// [`Self::new`] on a cloud in memory.
-    fn in_memory(cloud: &BandCloud, dtm: &Dtm, p: &StemParams) -> HeightBand {
+    pub(super) fn in_memory(cloud: &BandCloud, dtm: &Dtm, p: &StemParams) -> HeightBand {
         /// Allowance for the rounding of a height, metres.
         const ROUNDING_M: f64 = 1e-6;
         let mut heights_m = Vec::new();
@@ -118,22 +124,26 @@ impl HeightBand {
             cloud,
             heights_m,
             starts,
+            blocks: None,
         }
     }
 
-    /// The band's points as a cloud in memory (the collector's frame and counts).
-    pub fn cloud(&self) -> &BandCloud {
-        &self.cloud
+    /// The band's points as a cloud in memory (the collector's frame and counts);
+    /// `None` when the band was written out ([`Self::new_spilled`]).
+    pub fn cloud(&self) -> Option<&BandCloud> {
+        self.blocks.is_none().then_some(&self.cloud)
     }
 
     /// Points in the band.
     pub fn len(&self) -> usize {
-        self.heights_m.len()
+        self.blocks
+            .as_ref()
+            .map_or(self.heights_m.len(), |b| b.points)
     }
 
     /// Whether no point is in the band.
     pub fn is_empty(&self) -> bool {
-        self.heights_m.is_empty()
+        self.len() == 0
     }
 
     /// Every point pushed into the collector of the cloud, in the band or not.
@@ -152,15 +162,37 @@ impl HeightBand {
     }
 
     /// The occlusion test ([`super::detect_multiview`]) on the points of the band.
-    pub fn detect_multiview(&self, p: &StemParams) -> ViewEvidence {
-        detect_multiview_from(self.cloud.points().zip(self.heights_m.iter().copied()), p)
+    ///
+    /// Errors: the store of a band written out fails.
+    pub fn detect_multiview(&self, p: &StemParams) -> Result<ViewEvidence> {
+        match &self.blocks {
+            Some(b) => b.detect_multiview(p),
+            None => Ok(detect_multiview_from(
+                self.cloud.points().zip(self.heights_m.iter().copied()),
+                p,
+            )),
+        }
     }
 
     /// The points within `[x_min, y_min, x_max, y_max]` (closed) and their heights, in
     /// input order.
-    pub fn points_in(&self, rect_m: [f64; 4]) -> (Vec<[f64; 3]>, Vec<f64>) {
-        let [x0, y0, x1, y1] = rect_m;
+    ///
+    /// Errors: the store of a band written out fails.
+    pub fn points_in(&self, rect_m: [f64; 4]) -> Result<(Vec<[f64; 3]>, Vec<f64>)> {
         let mut out: Vec<([f64; 3], f64, u32)> = Vec::new();
+        match &self.blocks {
+            Some(b) => b.gather(rect_m, &mut out)?,
+            None => self.gather(rect_m, &mut out),
+        }
+        // Stable radix sort by the input index (unique below 2³² points).
+        radsort::sort_by_key(&mut out, |&(_, _, seq)| seq);
+        Ok(out.into_iter().map(|(q, h, _)| (q, h)).unzip())
+    }
+
+    /// Appends the points within `rect_m` with their heights and input indices, cell
+    /// by cell (of a band in memory).
+    pub(super) fn gather(&self, rect_m: [f64; 4], out: &mut Vec<([f64; 3], f64, u32)>) {
+        let [x0, y0, x1, y1] = rect_m;
         self.cloud.visit_cells(rect_m, |k| {
             let h = &self.heights_m[self.starts[k]..self.starts[k + 1]];
             out.extend(
@@ -171,9 +203,6 @@ impl HeightBand {
                     .map(|((q, seq), &h)| (q, h, seq)),
             );
         });
-        // Stable radix sort by the input index (unique below 2³² points).
-        radsort::sort_by_key(&mut out, |&(_, _, seq)| seq);
-        out.into_iter().map(|(q, h, _)| (q, h)).unzip()
     }
 }
 
@@ -205,7 +234,7 @@ mod tests {
         let band = HeightBand::new(&cloud, &dtm, &p).unwrap();
         assert_eq!(band.seen(), pts.len() as u64);
         let rect = [3.1, 2.2, 11.9, 16.05];
-        let (got, got_h) = band.points_in(rect);
+        let (got, got_h) = band.points_in(rect).unwrap();
         let mut want = Vec::new();
         let mut want_h = Vec::new();
         for q in cloud.points_in(rect) {
@@ -219,7 +248,7 @@ mod tests {
         assert_eq!(got, want);
         assert_eq!(got_h, want_h);
         // The whole band: every kept point in the band, none outside.
-        let all = band.points_in([-1e9, -1e9, 1e9, 1e9]).0.len();
+        let all = band.points_in([-1e9, -1e9, 1e9, 1e9]).unwrap().0.len();
         let in_band = cloud
             .points()
             .filter(|q| {
@@ -229,6 +258,9 @@ mod tests {
             .count();
         assert_eq!((all, band.len()), (in_band, in_band));
         // The occlusion test sees the same points as on the kept cloud.
-        assert_eq!(band.detect_multiview(&p), cloud.detect_multiview(&dtm, &p));
+        assert_eq!(
+            band.detect_multiview(&p).unwrap(),
+            cloud.detect_multiview(&dtm, &p)
+        );
     }
 }

@@ -26,6 +26,7 @@
 //! ```
 
 pub mod band;
+mod band_blocks;
 mod band_cloud;
 mod cells;
 pub mod dbh;

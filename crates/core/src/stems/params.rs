@@ -129,9 +129,9 @@ pub struct StemParams {
     pub tile_size_m: f64,
     /// Memory for the points kept while a LAS/LAZ file is read, MiB: beyond it they go
     /// to a temporary file in the system's temporary folder and are read back in 32 m
-    /// blocks, so that a plot of any size is read in bounded memory. Default 768 (our
-    /// choice: a 1 ha plot of 50 M points stays in memory, and the whole run then peaks
-    /// near 1.2 GB).
+    /// blocks (the height band too, and the ground candidates beyond it), so that a
+    /// plot of any size is read in bounded memory. Default 768 (our choice: a 20 M-point
+    /// plot stays in memory; plots of 100 M and 200 M points peak near 0.9 GB).
     pub read_memory_mib: u32,
     /// Multi-view detection: angular cell of the occlusion test, radians. Default
     /// 0.25° = 0.00436 (our choice: the beam step of common scanners).

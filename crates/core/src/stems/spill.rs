@@ -194,8 +194,20 @@ mod tests {
         let b = HeightBand::new(&out, &dtm, &p).unwrap();
         assert!(a.len() > 5_000);
         let all = [-1e9, -1e9, 1e9, 1e9];
-        assert_eq!(a.points_in(all), b.points_in(all));
-        assert_eq!(a.detect_multiview(&p), b.detect_multiview(&p));
+        assert_eq!(a.points_in(all).unwrap(), b.points_in(all).unwrap());
+        let e = a.detect_multiview(&p).unwrap();
+        assert_eq!(e, b.detect_multiview(&p).unwrap());
+        // The band written out too: the same points of a tile, in the same order, with
+        // the same heights, and the same occlusion test; nothing of it in memory.
+        let c = HeightBand::new_spilled(&out, &dtm, &p, Box::<MemoryStore>::default()).unwrap();
+        assert!(c.cloud().is_none() && c.bytes() == 0 && c.len() == a.len());
+        let tile = [-9.3, 0.5, 30.2, 1.2];
+        let (tile_a, tile_c) = (a.points_in(tile).unwrap(), c.points_in(tile).unwrap());
+        assert!(tile_a.0.len() > 1_000 && tile_a.0.len() < a.len() / 2);
+        assert_eq!(tile_a, tile_c);
+        assert_eq!(a.points_in(all).unwrap(), c.points_in(all).unwrap());
+        assert!(e.points > 0 && e.hidden_share > 0.0);
+        assert_eq!(e, c.detect_multiview(&p).unwrap());
         // Every block read back is the in-memory cloud's cells of that block.
         let whole: Vec<[f64; 3]> = out
             .blocks()

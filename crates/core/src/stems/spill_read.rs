@@ -38,7 +38,8 @@ impl BandCloud {
 
     /// [`BandCloud::dtm`] of a spilled cloud: with `model_cells`, each cell's points
     /// within `above` steps of its lowest read once (blocks in parallel) and held for
-    /// the model's passes; otherwise every point, the blocks read again at each pass.
+    /// the model's passes while they fit `read_memory_mib`; otherwise (every point when
+    /// the cells are not the model's) the blocks are read again at each pass.
     pub(super) fn spilled_dtm(
         &self,
         extent: Option<[f64; 4]>,
@@ -50,28 +51,45 @@ impl BandCloud {
         let groups = self.block_groups();
         if model_cells {
             // Each cell's candidates (a sixth of the kept points on a plot) read once, the
-            // blocks in parallel, and held for the model's passes.
-            let blocks: Vec<Vec<Cell>> = groups
-                .par_iter()
-                .map(|(block, cells)| {
-                    let mut b = self.load_block(*block, cells)?;
-                    for c in &mut b.cells {
-                        let top = c.lowest.saturating_add(above);
-                        c.points.retain(|k| i64::from(k.q[2]) <= top);
-                        c.points.shrink_to_fit();
-                    }
-                    Ok(b.cells)
-                })
-                .collect::<Result<_>>()?;
-            let cells = || blocks.iter().flatten();
-            return build_dtm_from(
-                || cells().flat_map(|c| ground_candidates(c, above, u)),
-                extent,
-                p,
-            );
+            // blocks in parallel, and held for the model's passes while they fit the
+            // memory budget; beyond it, the passes read the blocks each time.
+            let budget = u64::from(p.read_memory_mib) << 20;
+            let mut blocks: Vec<Vec<Cell>> = Vec::new();
+            let mut bytes = 0u64;
+            for batch in groups.chunks(8) {
+                let read: Vec<Vec<Cell>> = batch
+                    .par_iter()
+                    .map(|(block, cells)| {
+                        let mut b = self.load_block(*block, cells)?;
+                        for c in &mut b.cells {
+                            let top = c.lowest.saturating_add(above);
+                            c.points.retain(|k| i64::from(k.q[2]) <= top);
+                            c.points.shrink_to_fit();
+                        }
+                        Ok(b.cells)
+                    })
+                    .collect::<Result<_>>()?;
+                bytes += read
+                    .iter()
+                    .flatten()
+                    .map(|c| 16 * c.points.len() as u64)
+                    .sum::<u64>();
+                blocks.extend(read);
+                if bytes > budget {
+                    break;
+                }
+            }
+            if bytes <= budget {
+                let cells = || blocks.iter().flatten();
+                return build_dtm_from(
+                    || cells().flat_map(|c| ground_candidates(c, above, u)),
+                    extent,
+                    p,
+                );
+            }
         }
-        // Every point takes part: block by block, each pass of the model reading the
-        // blocks again; the first failure to read one ends the model.
+        // Block by block, each pass of the model reading the blocks again (every point
+        // when the cells are not the model's); the first failure to read one ends it.
         let failed: std::cell::RefCell<Option<Error>> = Default::default();
         let dtm = build_dtm_from(
             || {

@@ -117,7 +117,8 @@ fn outside(r: &[f64; 4], x: f64, y: f64) -> f64 {
 /// cloud: trunks nearest the origin first; the slice counts and stage times are summed
 /// over the tiles (points of the borders counted in each tile that takes them).
 ///
-/// Errors: invalid parameters, more than a million tiles.
+/// Errors: invalid parameters, more than a million tiles, the store of a band written
+/// out fails.
 pub fn extract_stems_tiled(
     band: &HeightBand,
     dtm: Dtm,
@@ -137,7 +138,7 @@ pub fn extract_stems_tiled(
         .par_iter()
         .enumerate()
         .map(|(k, tile)| {
-            let (points, heights) = band.points_in(tile.take);
+            let (points, heights) = band.points_in(tile.take)?;
             let mut part = stems_in(&points, &heights, &dtm, params);
             part.trunks.retain(|(t, _)| {
                 t.dbh.as_ref().is_some_and(|d| {
@@ -145,9 +146,9 @@ pub fn extract_stems_tiled(
                 })
             });
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, tiles.len());
-            (k, part)
+            Ok((k, part))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let mut stats = StemStats {
         ground_s,
         ..StemStats::default()
