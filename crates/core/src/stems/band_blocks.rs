@@ -10,6 +10,7 @@ use super::dtm::Dtm;
 use super::height_band::HeightBand;
 use super::params::StemParams;
 use super::spill::block_of;
+use super::spill_read::FirstFailure;
 use super::spill_store::{decode_chunk, encode_cell, Chunk, SpillStore};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -159,29 +160,21 @@ impl BandBlocks {
 
     /// The occlusion test on the band, reading the blocks twice.
     pub(super) fn detect_multiview(&self, p: &StemParams) -> Result<ViewEvidence> {
-        let failed: std::cell::RefCell<Option<Error>> = Default::default();
+        let failed = FirstFailure::default();
         let e = detect_multiview_twice(
             || {
                 (0..self.blocks.len()).flat_map(|k| {
-                    let band = if failed.borrow().is_some() {
-                        None
-                    } else {
-                        self.load(k)
-                            .map_err(|e| *failed.borrow_mut() = Some(e))
-                            .ok()
-                    };
-                    let band = band.map(|b| {
-                        let h = b.heights_m.clone();
-                        b.cloud.points().zip(h).collect::<Vec<_>>()
-                    });
-                    band.unwrap_or_default()
+                    failed.keep(|| {
+                        let b = self.load(k)?;
+                        Ok(b.cloud
+                            .points()
+                            .zip(b.heights_m.iter().copied())
+                            .collect::<Vec<_>>())
+                    })
                 })
             },
             p,
         );
-        match failed.into_inner() {
-            Some(err) => Err(err),
-            None => Ok(e),
-        }
+        failed.result(e)
     }
 }

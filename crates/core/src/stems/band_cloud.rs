@@ -290,17 +290,11 @@ mod tests {
         // Every point of the height band is kept.
         let band_pts = pts
             .iter()
-            .filter(|q| {
-                let h = q[2] - whole.height_at(q[0], q[1]);
-                h >= p.min_height_m && h < p.max_height_m
-            })
+            .filter(|q| p.in_height_band(q[2] - whole.height_at(q[0], q[1])))
             .count();
         let kept_band = band
             .points()
-            .filter(|q| {
-                let h = q[2] - whole.height_at(q[0], q[1]);
-                h >= p.min_height_m && h < p.max_height_m
-            })
+            .filter(|q| p.in_height_band(q[2] - whole.height_at(q[0], q[1])))
             .count();
         assert_eq!(kept_band, band_pts);
         // A rectangle query is the brute-force filter.

@@ -239,7 +239,7 @@ mod tests {
         let mut want_h = Vec::new();
         for q in cloud.points_in(rect) {
             let h = q[2] - dtm.height_at(q[0], q[1]);
-            if h >= p.min_height_m && h < p.max_height_m {
+            if p.in_height_band(h) {
                 want.push(q);
                 want_h.push(h);
             }
@@ -251,10 +251,7 @@ mod tests {
         let all = band.points_in([-1e9, -1e9, 1e9, 1e9]).unwrap().0.len();
         let in_band = cloud
             .points()
-            .filter(|q| {
-                let h = q[2] - dtm.height_at(q[0], q[1]);
-                h >= p.min_height_m && h < p.max_height_m
-            })
+            .filter(|q| p.in_height_band(q[2] - dtm.height_at(q[0], q[1])))
             .count();
         assert_eq!((all, band.len()), (in_band, in_band));
         // The occlusion test sees the same points as on the kept cloud.

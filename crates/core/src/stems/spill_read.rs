@@ -90,18 +90,11 @@ impl BandCloud {
         }
         // Block by block, each pass of the model reading the blocks again (every point
         // when the cells are not the model's); the first failure to read one ends it.
-        let failed: std::cell::RefCell<Option<Error>> = Default::default();
+        let failed = FirstFailure::default();
         let dtm = build_dtm_from(
             || {
                 groups.iter().flat_map(|(block, cells)| {
-                    let cells = if failed.borrow().is_some() {
-                        Vec::new()
-                    } else {
-                        self.load_block(*block, cells)
-                            .map_err(|e| *failed.borrow_mut() = Some(e))
-                            .map(|b| b.cells)
-                            .unwrap_or_default()
-                    };
+                    let cells = failed.keep(|| self.load_block(*block, cells).map(|b| b.cells));
                     let points: Vec<[f64; 3]> = cells
                         .iter()
                         .flat_map(|c| ground_candidates(c, above, u))
@@ -112,10 +105,7 @@ impl BandCloud {
             extent,
             p,
         );
-        match failed.into_inner() {
-            Some(e) => Err(e),
-            None => dtm,
-        }
+        failed.result(dtm)?
     }
 
     /// Whether some of the kept points were written to a store: then they are read
@@ -161,13 +151,18 @@ impl BandCloud {
     pub(super) fn load_block(&self, block: (i32, i32), cells: &[usize]) -> Result<BandCloud> {
         let mut read: IntMap<Vec<Kept>> = IntMap::default();
         if let Some(set) = &self.spill {
-            let mut store = set.store.lock().unwrap_or_else(|e| e.into_inner());
-            let mut buf = Vec::new();
-            for chunk in set.chunks.get(&block).into_iter().flatten() {
-                buf.resize(chunk.bytes, 0);
-                store.read_at(chunk.offset, &mut buf)?;
-                decode_chunk(&buf, &mut read)?;
+            // Read under the store's lock, decoded outside it (blocks load in parallel).
+            let chunks = set.chunks.get(&block).map_or(&[][..], |c| &c[..]);
+            let mut bytes = vec![0; chunks.iter().map(|c| c.bytes).sum()];
+            {
+                let mut store = set.store.lock().unwrap_or_else(|e| e.into_inner());
+                let mut at = 0;
+                for chunk in chunks {
+                    store.read_at(chunk.offset, &mut bytes[at..at + chunk.bytes])?;
+                    at += chunk.bytes;
+                }
             }
+            decode_chunk(&bytes, &mut read)?;
         }
         let mut kept = 0u64;
         let mut out: Vec<Cell> = cells
@@ -198,5 +193,32 @@ impl BandCloud {
             spill: None,
             ..self.clone_empty()
         })
+    }
+}
+
+/// The first failure to read a block, for a consumer that takes the blocks' points as
+/// an iterator, pass after pass: once one fails, every later block reads as empty, and
+/// [`Self::result`] gives the failure instead of what was built.
+#[derive(Default)]
+pub(super) struct FirstFailure(std::cell::RefCell<Option<Error>>);
+
+impl FirstFailure {
+    /// What `read` gives, or an empty `T` once a read has failed (this one or earlier).
+    pub(super) fn keep<T: Default>(&self, read: impl FnOnce() -> Result<T>) -> T {
+        if self.0.borrow().is_some() {
+            return T::default();
+        }
+        read().unwrap_or_else(|e| {
+            *self.0.borrow_mut() = Some(e);
+            T::default()
+        })
+    }
+
+    /// `built`, unless a read failed.
+    pub(super) fn result<T>(self, built: T) -> Result<T> {
+        match self.0.into_inner() {
+            Some(e) => Err(e),
+            None => Ok(built),
+        }
     }
 }
