@@ -30,26 +30,49 @@ impl Hasher for KeyHasher {
 /// A map keyed by small integer pairs, with [`KeyHasher`].
 pub(crate) type IntMap<V> = HashMap<(i32, i32), V, BuildHasherDefault<KeyHasher>>;
 
+/// Cells per side of a page of the cell index (32: a 4 KiB page of slots).
+const PAGE_BITS: u32 = 5;
+const PAGE_SIDE: i32 = 1 << PAGE_BITS;
+
+/// No cell in this slot of a page.
+const EMPTY: u32 = u32::MAX;
+
 /// Grid cells keyed by their (ix, iy), stored in order of first arrival, with the last
 /// cell used remembered (consecutive points of a scan mostly share a cell, so most
-/// points cost no hash look-up). Serves the band collector and the row pipeline's
-/// ground collector ([`crate::trunk::ground`]).
+/// points cost no look-up). Serves the band collector and the row pipeline's ground
+/// collector ([`crate::trunk::ground`]).
+///
+/// The index is paged: squares of 32 × 32 cells, each a flat array of slots, found by
+/// a hash look-up of the page only when a point leaves the last page used (a cell's
+/// neighbours mostly share its page, so a look-up is one array read).
 #[derive(Debug, Clone)]
 pub(crate) struct CellSlots<C> {
-    index: IntMap<u32>,
+    pages: IntMap<u32>,
+    slots: Vec<Box<[u32; (PAGE_SIDE * PAGE_SIDE) as usize]>>,
     /// The cells, in order of first arrival.
     pub(crate) cells: Vec<C>,
     last: Option<((i32, i32), u32)>,
+    last_page: Option<((i32, i32), u32)>,
 }
 
 impl<C> Default for CellSlots<C> {
     fn default() -> Self {
         CellSlots {
-            index: IntMap::default(),
+            pages: IntMap::default(),
+            slots: Vec::new(),
             cells: Vec::new(),
             last: None,
+            last_page: None,
         }
     }
+}
+
+/// The page of `key` and the key's place in it.
+#[inline]
+fn page_of(key: (i32, i32)) -> ((i32, i32), usize) {
+    let page = (key.0 >> PAGE_BITS, key.1 >> PAGE_BITS);
+    let within = (key.0 & (PAGE_SIDE - 1)) + PAGE_SIDE * (key.1 & (PAGE_SIDE - 1));
+    (page, within as usize)
 }
 
 impl<C> CellSlots<C> {
@@ -63,23 +86,40 @@ impl<C> CellSlots<C> {
     /// The index in `cells` of the cell of `key`, made by `make` when `key` is new.
     #[inline]
     pub(crate) fn slot_or_insert(&mut self, key: (i32, i32), make: impl FnOnce() -> C) -> usize {
-        let slot = match self.last {
-            Some((k, s)) if k == key => s,
+        if let Some((k, s)) = self.last {
+            if k == key {
+                return s as usize;
+            }
+        }
+        let (page, within) = page_of(key);
+        let p = match self.last_page {
+            Some((k, p)) if k == page => p,
             _ => {
-                let next = self.cells.len() as u32;
-                let s = *self.index.entry(key).or_insert(next);
-                if s == next {
-                    self.cells.push(make());
+                let next = self.slots.len() as u32;
+                let p = *self.pages.entry(page).or_insert(next);
+                if p == next {
+                    self.slots
+                        .push(Box::new([EMPTY; (PAGE_SIDE * PAGE_SIDE) as usize]));
                 }
-                self.last = Some((key, s));
-                s
+                self.last_page = Some((page, p));
+                p
             }
         };
-        slot as usize
+        let slot = &mut self.slots[p as usize][within];
+        if *slot == EMPTY {
+            *slot = self.cells.len() as u32;
+            self.cells.push(make());
+        }
+        let s = *slot;
+        self.last = Some((key, s));
+        s as usize
     }
 
     /// The index in `cells` of the cell of `key`, if it has one.
     pub(crate) fn slot(&self, key: (i32, i32)) -> Option<usize> {
-        self.index.get(&key).map(|&s| s as usize)
+        let (page, within) = page_of(key);
+        let p = *self.pages.get(&page)?;
+        let s = self.slots[p as usize][within];
+        (s != EMPTY).then_some(s as usize)
     }
 }

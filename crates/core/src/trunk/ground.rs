@@ -45,9 +45,10 @@ struct GroundCell {
     seen: u32,
     /// log2 of the share of candidates kept: every 2^`thin`-th.
     thin: u32,
-    /// Points held, at most `CELL_CAP` (a far cell holds one or two: the list grows as
-    /// needed, so memory follows the cells' points, not a fixed block per cell; the
-    /// first `INLINE_POINTS` sit in the cell itself, so most far cells allocate nothing).
+    /// Points held, at most `CELL_CAP`. The first `INLINE_POINTS` sit in the cell
+    /// itself, so a far cell, holding one to four, allocates nothing; a cell that gets
+    /// more allocates room for `CELL_CAP` at once (the list would otherwise grow three
+    /// times on its way there, which cost a sixth of the collector's time).
     points: SmallVec<[[f32; 3]; INLINE_POINTS]>,
 }
 
@@ -60,6 +61,10 @@ impl GroundCell {
         self.seen = self.seen.wrapping_add(1);
         if kept {
             self.lowest_m = self.lowest_m.min(q[2]);
+            if self.points.len() == INLINE_POINTS {
+                // Leaving the cell itself: one allocation for all a dense cell holds.
+                self.points.reserve_exact(CELL_CAP - INLINE_POINTS);
+            }
             self.points.push(q);
             if self.points.len() >= CELL_CAP {
                 self.filter(keep_m);

@@ -277,7 +277,7 @@ impl SectionAssembler {
                     }
                 };
                 let [x, y] = o.last_center;
-                let r = x.hypot(y);
+                let r = (x * x + y * y).sqrt();
                 // The window's edges: c turned by ± asin(reach / r), the sine widened by
                 // a relative 1e-9 and an absolute 1e-12 for rounding.
                 let sin = o.reach_m / r * (1.0 + 1e-9) + 1e-12;
