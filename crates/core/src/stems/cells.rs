@@ -123,3 +123,37 @@ impl<C> CellSlots<C> {
         (s != EMPTY).then_some(s as usize)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Keys on both sides of page edges and of zero, revisited in a scrambled order, get
+    /// the slots a plain map of first arrivals gives, and unknown keys get none.
+    #[test]
+    fn paged_slots_match_a_map_of_first_arrivals() {
+        let mut slots: CellSlots<(i32, i32)> = CellSlots::default();
+        let mut want: HashMap<(i32, i32), usize> = HashMap::new();
+        let coords = [
+            -65, -64, -33, -32, -31, -1, 0, 1, 31, 32, 33, 63, 64, 1000, -1000,
+        ];
+        let mut seed = 3u64;
+        for _ in 0..2000 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let a = coords[(seed >> 33) as usize % coords.len()];
+            let b = coords[(seed >> 45) as usize % coords.len()];
+            let next = want.len();
+            let expected = *want.entry((a, b)).or_insert(next);
+            assert_eq!(slots.slot_or_insert((a, b), || (a, b)), expected);
+            assert_eq!(slots.cells[expected], (a, b));
+        }
+        assert_eq!(slots.cells.len(), want.len());
+        for (&k, &s) in &want {
+            assert_eq!(slots.slot(k), Some(s));
+        }
+        assert_eq!(slots.slot((5, 7)), None);
+        assert_eq!(slots.slot((i32::MIN, i32::MAX)), None);
+    }
+}
