@@ -204,13 +204,19 @@ where
         let (cxx, cxy, cyy) = (s[4] / n - mx * mx, s[5] / n - mx * my, s[6] / n - my * my);
         let minor = 0.5 * (cxx + cyy) - (0.25 * (cxx - cyy).powi(2) + cxy * cxy).sqrt();
         let spread = n >= 6.0 && minor >= (MIN_SPREAD * cell).powi(2);
-        let m = nalgebra::Matrix3::new(s[0], s[1], s[2], s[1], s[4], s[5], s[2], s[5], s[6]);
-        let b = nalgebra::Vector3::new(s[3], s[7], s[8]);
+        let solved = spread
+            .then(|| {
+                let m =
+                    nalgebra::Matrix3::new(s[0], s[1], s[2], s[1], s[4], s[5], s[2], s[5], s[6]);
+                m.lu().solve(&nalgebra::Vector3::new(s[3], s[7], s[8]))
+            })
+            .flatten()
+            .filter(|c| c.iter().all(|v| v.is_finite()));
         let g = gradient[i];
-        planes[i] = match m.lu().solve(&b) {
-            Some(c) if spread && c.iter().all(|v| v.is_finite()) => Some([c[0], c[1], c[2]]),
-            _ => Some([(s[3] - g[0] * s[1] - g[1] * s[2]) / n, g[0], g[1]]),
-        };
+        planes[i] = Some(match solved {
+            Some(c) => [c[0], c[1], c[2]],
+            None => [(s[3] - g[0] * s[1] - g[1] * s[2]) / n, g[0], g[1]],
+        });
     }
     let tol: Vec<f64> = (0..nx * ny)
         .map(|i| PLANE_BAND_M + (gradient[i][0].abs() + gradient[i][1].abs()) * cell)

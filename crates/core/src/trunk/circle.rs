@@ -140,8 +140,10 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
     if points.len() < 2 {
         return invalid;
     }
-    let first = proj(&points[0]);
-    let last = proj(&points[points.len() - 1]);
+    // Segments rarely exceed 64 points: the projections stay on the stack.
+    let proj_pts: SmallVec<[Vec2; 64]> = points.iter().map(proj).collect();
+    let first = proj_pts[0];
+    let last = proj_pts[proj_pts.len() - 1];
     let (r_first, r_last) = (first.norm(), last.norm());
     let span = angle(first, last);
     if !(span.abs() > 1e-12 && r_first > 1e-9 && r_last > 1e-9) {
@@ -203,14 +205,10 @@ pub fn fit_segment_circle(points: &[[f32; 3]], ctx: &SegmentContext<'_>) -> Segm
     let mut mean = Vec2::zeros();
     let mut mean_n = 0.0;
     let mut mean_z = 0.0;
-    // Segments rarely exceed 64 points: the projections stay on the stack.
-    let mut proj_pts: SmallVec<[Vec2; 64]> = SmallVec::new();
-    for p in points {
-        let q = proj(p);
+    for (p, q) in points.iter().zip(&proj_pts) {
         mean += q;
         mean_z += p[2] as f64;
         mean_n += Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64).dot(&b.n);
-        proj_pts.push(q);
     }
     let n = points.len() as f64;
     mean /= n;

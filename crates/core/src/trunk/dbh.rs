@@ -23,7 +23,7 @@
 //! cells of the patch.
 
 use super::axis::SectionFit;
-use super::ground::GroundCollector;
+use super::ground::{GroundCollector, NearAxis};
 use super::integrate::Trunk;
 use crate::geometry::Vec3;
 use crate::stems::dbh::{fit_breast_circle, ground_at_stem};
@@ -90,8 +90,11 @@ pub fn measure_trunk_dbh(
     let axis = trunk.axis();
     let r = trunk.radius_m;
     // The trunk's own returns (within the inlier distance of its surface) are not ground.
-    let own = |q: &[f64; 3]| axis.distance_to(&Vec3::new(q[0], q[1], q[2])) < r + p.circle_inlier_m;
-    let dtm = ground.dtm_near(&trunk.bottom_m, params.ground_patch_half_m, p, own)?;
+    let own = NearAxis {
+        axis,
+        within_m: r + p.circle_inlier_m,
+    };
+    let dtm = ground.dtm_near(&trunk.bottom_m, params.ground_patch_half_m, p, Some(&own))?;
     let mut foot = trunk.bottom_m;
     for _ in 0..FOOT_STEPS {
         foot = axis.at_height(dtm.height_at(foot.x, foot.y))?;

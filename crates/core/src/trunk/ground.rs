@@ -18,7 +18,7 @@
 //! Per point the work is one cell look-up (the last cell's bounds are remembered:
 //! consecutive returns of a row mostly share a cell) and a comparison.
 
-use crate::geometry::Vec3;
+use crate::geometry::{Line3, Vec3};
 use crate::scan::Row;
 use crate::stems::band::CellSlots;
 use crate::stems::ground::ground_points_above_lowest_m;
@@ -96,6 +96,40 @@ impl GroundCell {
 fn floor_i32(v: f32) -> i32 {
     let i = v as i32;
     i - (v < i as f32) as i32
+}
+
+/// The points within `within_m` of `axis` (a trunk's own returns, left out of the ground
+/// under it).
+#[derive(Debug, Clone, Copy)]
+pub struct NearAxis {
+    /// The trunk's axis.
+    pub axis: Line3,
+    /// Distance from the axis within which a point is left out, metres.
+    pub within_m: f64,
+}
+
+impl NearAxis {
+    /// Whether point `q` is within `within_m` of the axis.
+    #[inline]
+    pub fn holds(&self, q: &[f64; 3]) -> bool {
+        self.axis.distance_to(&Vec3::new(q[0], q[1], q[2])) < self.within_m
+    }
+
+    /// Whether a point of ground cell (`ix`, `iy`) of side `cell_m` with z in
+    /// [`z0_m`, `z1_m`] may be within `within_m` of the axis: the distance of the box's
+    /// centre, less its half-diagonal (the distance to a line changes no faster than
+    /// the point moves) and a margin for the rounding of the cell keys (a millimetre and
+    /// a millionth of the coordinates, far above the f32 rounding of the keys).
+    fn may_reach(&self, ix: i32, iy: i32, cell_m: f64, z0_m: f64, z1_m: f64) -> bool {
+        let centre = Vec3::new(
+            (ix as f64 + 0.5) * cell_m,
+            (iy as f64 + 0.5) * cell_m,
+            0.5 * (z0_m + z1_m),
+        );
+        let half_diagonal = (0.5 * cell_m.powi(2) + 0.25 * (z1_m - z0_m).powi(2)).sqrt();
+        let margin = 1e-3 + 1e-6 * (centre.x.abs() + centre.y.abs());
+        self.axis.distance_to(&centre) - half_diagonal - margin < self.within_m
+    }
 }
 
 /// Ground candidates of a scan (see the module notes).
@@ -188,7 +222,7 @@ impl GroundCollector {
         centre_m: &Vec3,
         half_m: f64,
         p: &StemParams,
-        exclude: impl Fn(&[f64; 3]) -> bool,
+        exclude: Option<&NearAxis>,
     ) -> Option<Dtm> {
         let (x0, y0) = self.key((centre_m.x - half_m) as f32, (centre_m.y - half_m) as f32);
         let (x1, y1) = self.key((centre_m.x + half_m) as f32, (centre_m.y + half_m) as f32);
@@ -198,12 +232,17 @@ impl GroundCollector {
                 if let Some(s) = self.slots.slot((ix, iy)) {
                     let c = &self.slots.cells[s];
                     let top = c.lowest_m + self.keep_m;
+                    // Only a cell whose box of kept points comes near the axis needs the
+                    // test point by point.
+                    let near = exclude.filter(|e| {
+                        e.may_reach(ix, iy, self.cell_m as f64, c.lowest_m as f64, top as f64)
+                    });
                     points.extend(
                         c.points
                             .iter()
                             .filter(|q| q[2] < top)
                             .map(|q| [q[0] as f64, q[1] as f64, q[2] as f64])
-                            .filter(|q| !exclude(q)),
+                            .filter(|q| !near.is_some_and(|e| e.holds(q))),
                     );
                 }
             }
@@ -276,7 +315,7 @@ mod tests {
             c.push(q[0], q[1], q[2]);
         }
         let (centre, half) = (Vec3::new(0.9, 0.4, 0.0), 3.0);
-        let got = c.dtm_near(&centre, half, &p, |_| false).unwrap();
+        let got = c.dtm_near(&centre, half, &p, None).unwrap();
         let (x0, y0) = ((0.9f64 - half) / 0.5, (0.4f64 - half) / 0.5);
         let (x0, y0) = (x0.floor() * 0.5, y0.floor() * 0.5);
         let extent = [
@@ -340,7 +379,7 @@ mod tests {
         assert_plane(&got, 0.03);
         let p = StemParams::default();
         assert!(c
-            .dtm_near(&Vec3::new(50.0, 50.0, 0.0), 1.0, &p, |_| false)
+            .dtm_near(&Vec3::new(50.0, 50.0, 0.0), 1.0, &p, None)
             .is_none());
     }
 
@@ -367,6 +406,59 @@ mod tests {
         assert_plane(&got, 0.03);
     }
 
+    /// A cell whose box of kept points may reach the axis is never passed over: every
+    /// point within the distance of a tilted axis lies in a cell `may_reach` keeps, and
+    /// most cells of a patch are passed over (the bound is not trivially true).
+    #[test]
+    fn cells_passed_over_hold_no_point_near_the_axis() {
+        let axis = Line3 {
+            point_m: Vec3::new(1.3, -0.7, 0.0),
+            direction: Vec3::new(0.3, -0.2, 1.0).normalize(),
+        };
+        let near = NearAxis {
+            axis,
+            within_m: 0.25,
+        };
+        let (cell, keep) = (0.5, 0.8);
+        let mut seed = 5u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut held, mut passed, mut cells) = (0, 0, 0);
+        for iy in -8..8 {
+            for ix in -8..8 {
+                let lowest = -0.5 + next();
+                let reach = near.may_reach(ix, iy, cell, lowest, lowest + keep);
+                cells += 1;
+                passed += usize::from(!reach);
+                // Random points and the box's corners, where the bound is tightest.
+                for k in 0..208 {
+                    let t = if k < 8 {
+                        [(k & 1) as f64, ((k >> 1) & 1) as f64, (k >> 2) as f64]
+                    } else {
+                        [next(), next(), next()]
+                    };
+                    let q = [
+                        (ix as f64 + t[0]) * cell,
+                        (iy as f64 + t[1]) * cell,
+                        lowest + t[2] * keep,
+                    ];
+                    if near.holds(&q) {
+                        held += 1;
+                        assert!(reach, "cell ({ix}, {iy}) holds {q:?}");
+                    }
+                }
+            }
+        }
+        assert!(
+            held > 100 && passed > cells / 2,
+            "{held} {passed} of {cells}"
+        );
+    }
+
     /// Quantised coordinates put many returns at the same lowest height: a cell keeps
     /// one of them as its lowest and thins the rest like any other.
     #[test]
@@ -378,7 +470,7 @@ mod tests {
         }
         assert!((16..=32).contains(&c.held()), "{}", c.held());
         let dtm = c
-            .dtm_near(&Vec3::new(0.2, 0.2, 0.0), 1.0, &p, |_| false)
+            .dtm_near(&Vec3::new(0.2, 0.2, 0.0), 1.0, &p, None)
             .unwrap();
         assert!((dtm.height_at(0.2, 0.2) - 1.25).abs() < 1e-6);
     }
