@@ -15,8 +15,9 @@
 //! [`crate::stems::build_dtm_from`] gives with every point of the scan in the patch
 //! where the cells are sparse, and its plane through an even sample of them where they
 //! are dense (the lowest point, which the morphological filter uses, is always kept).
-//! Per point the work is one cell look-up (the last cell's bounds are remembered:
-//! consecutive returns of a row mostly share a cell) and a comparison.
+//! Per point the work is its cell key and a comparison: a row's keys are computed in
+//! one pass, and each run of consecutive returns in one cell (most are) costs one cell
+//! look-up.
 
 use crate::geometry::{Line3, Vec3};
 use crate::scan::Row;
@@ -139,8 +140,8 @@ pub struct GroundCollector {
     inv_cell: f32,
     keep_m: f32,
     slots: CellSlots<GroundCell>,
-    /// The last cell used: its index, and its bounds x₀, x₁, y₀, y₁ (metres).
-    last: Option<(usize, [f32; 4])>,
+    /// The cell keys of the row being taken (a buffer kept between rows).
+    keys: Vec<(i32, i32)>,
 }
 
 impl GroundCollector {
@@ -153,7 +154,7 @@ impl GroundCollector {
             inv_cell: (1.0 / p.ground_cell_m) as f32,
             keep_m: keep as f32 + ROUNDING_M,
             slots: CellSlots::default(),
-            last: None,
+            keys: Vec::new(),
         }
     }
 
@@ -164,48 +165,54 @@ impl GroundCollector {
         (f(x), f(y))
     }
 
-    /// Index of the cell of (x, y), made when new.
+    /// Index of the cell of `key`, made when new.
     #[inline]
-    fn slot(&mut self, x: f32, y: f32) -> usize {
-        if let Some((s, [x0, x1, y0, y1])) = self.last {
-            if x >= x0 && x < x1 && y >= y0 && y < y1 {
-                return s;
-            }
-        }
-        let key = self.key(x, y);
-        let s = self.slots.slot_or_insert(key, || GroundCell {
+    fn slot(&mut self, key: (i32, i32)) -> usize {
+        self.slots.slot_or_insert(key, || GroundCell {
             lowest_m: f32::INFINITY,
             seen: 0,
             thin: 0,
             points: SmallVec::new(),
-        });
-        // The cell's bounds, shrunk by more than the rounding of the key's product, so
-        // that a point inside them has this key.
-        let bounds = |k: i32| {
-            let lo = k as f32 * self.cell_m;
-            let margin = 1e-5 + 1e-6 * lo.abs();
-            [lo + margin, lo + self.cell_m - margin]
-        };
-        let ([x0, x1], [y0, y1]) = (bounds(key.0), bounds(key.1));
-        self.last = Some((s, [x0, x1, y0, y1]));
-        s
+        })
     }
 
     /// Takes one point (metres, finite).
     #[inline]
     pub fn push(&mut self, x: f32, y: f32, z: f32) {
-        let s = self.slot(x, y);
+        let s = self.slot(self.key(x, y));
+        let keep_m = self.keep_m;
         let cell = &mut self.slots.cells[s];
-        if z < cell.lowest_m + self.keep_m {
-            cell.take([x, y, z], self.keep_m);
+        if z < cell.lowest_m + keep_m {
+            cell.take([x, y, z], keep_m);
         }
     }
 
-    /// Takes the points of a row (finite, as [`super::Extractor::push_row`] passes them).
+    /// Takes the points of a row (finite, as [`super::Extractor::push_row`] passes them):
+    /// their cell keys first, in one pass, then each run of consecutive points in one
+    /// cell against that cell (consecutive returns of a row mostly share a cell).
     pub fn push_row(&mut self, row: &Row) {
-        for p in &row.points {
-            self.push(p.x, p.y, p.z);
+        let mut keys = std::mem::take(&mut self.keys);
+        keys.clear();
+        keys.extend(row.points.iter().map(|p| self.key(p.x, p.y)));
+        let keep_m = self.keep_m;
+        let mut rest = &row.points[..];
+        let mut rest_keys = &keys[..];
+        while let Some(&key) = rest_keys.first() {
+            let run = rest_keys
+                .iter()
+                .position(|&k| k != key)
+                .unwrap_or(rest_keys.len());
+            let s = self.slot(key);
+            let cell = &mut self.slots.cells[s];
+            for p in &rest[..run] {
+                if p.z < cell.lowest_m + keep_m {
+                    cell.take([p.x, p.y, p.z], keep_m);
+                }
+            }
+            rest = &rest[run..];
+            rest_keys = &rest_keys[run..];
         }
+        self.keys = keys;
     }
 
     /// Points held (some may go at the next filtering).
