@@ -221,9 +221,9 @@ impl GroundCollector {
     }
 
     /// The ground model of the square of half-side `half_m` around `centre_m` (x, y), on
-    /// the cells that square touches, without the points `exclude` names (a trunk's own
-    /// returns); `None` without a point there, or when the model fails (see
-    /// [`build_dtm_from`]).
+    /// the cells that square touches, without the points near the axis `exclude` gives
+    /// (a trunk's own returns); `None` without a point there, or when the model fails
+    /// (see [`build_dtm_from`]).
     pub fn dtm_near(
         &self,
         centre_m: &Vec3,
