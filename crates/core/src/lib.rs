@@ -23,4 +23,7 @@ pub mod stems;
 pub mod trunk;
 pub mod validate;
 
+#[cfg(test)]
+mod test_rng;
+
 pub use error::{Error, Result};

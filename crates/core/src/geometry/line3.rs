@@ -335,13 +335,8 @@ mod tests {
 
     #[test]
     fn closed_form_eigen_matches_the_iterative_solver() {
-        let mut seed = 99u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rng = crate::test_rng::Lcg(99);
+        let mut rnd = || rng.unit() - 0.5;
         for case in 0..2000 {
             // Scatter of points along a random line with random noise (lines, blobs).
             let dir = Vec3::new(rnd(), rnd(), rnd()).normalize();

@@ -137,11 +137,9 @@ mod tests {
         let coords = [
             -65, -64, -33, -32, -31, -1, 0, 1, 31, 32, 33, 63, 64, 1000, -1000,
         ];
-        let mut seed = 3u64;
+        let mut rng = crate::test_rng::Lcg(3);
         for _ in 0..2000 {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            let seed = rng.next_u64();
             let a = coords[(seed >> 33) as usize % coords.len()];
             let b = coords[(seed >> 45) as usize % coords.len()];
             let next = want.len();

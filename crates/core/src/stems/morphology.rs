@@ -241,16 +241,13 @@ mod tests {
             }
             out
         };
-        let mut seed = 7u64;
+        let mut rng = crate::test_rng::Lcg(7);
         // One set of buffers for every grid and window, as the ground model uses them.
         let mut scratch = Scratch::default();
         for (nx, ny) in [(1, 1), (1, 9), (7, 3), (17, 17), (40, 23)] {
             let z: Vec<f64> = (0..nx * ny)
                 .map(|_| {
-                    seed = seed
-                        .wrapping_mul(6364136223846793005)
-                        .wrapping_add(1442695040888963407);
-                    let v = (seed >> 33) as f64 / (1u64 << 31) as f64;
+                    let v = (rng.next_u64() >> 33) as f64 / (1u64 << 31) as f64;
                     if v < 0.1 {
                         f64::NAN
                     } else {

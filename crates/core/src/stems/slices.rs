@@ -418,13 +418,8 @@ mod tests {
     /// scattered points, some on the cells' edges and some exactly the radius apart.
     #[test]
     fn dbscan_on_the_grid_equals_dbscan_by_brute_force() {
-        let mut seed = 3u64;
-        let mut rand = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::test_rng::Lcg(3);
+        let mut rand = move || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
         let mut pts: Vec<[f32; 2]> = Vec::new();
         for c in 0..30 {
             let (cx, cy) = (rand() * 20.0 - 10.0, rand() * 20.0 - 10.0);

@@ -54,6 +54,15 @@ struct GroundCell {
 }
 
 impl GroundCell {
+    /// Takes point `q` when it is a candidate: below the lowest plus the allowance
+    /// `keep_m`.
+    #[inline]
+    fn offer(&mut self, q: [f32; 3], keep_m: f32) {
+        if q[2] < self.lowest_m + keep_m {
+            self.take(q, keep_m);
+        }
+    }
+
     /// Takes a candidate `q` (z below the lowest plus the allowance `keep_m`).
     #[inline]
     fn take(&mut self, q: [f32; 3], keep_m: f32) {
@@ -180,11 +189,7 @@ impl GroundCollector {
     #[inline]
     pub fn push(&mut self, x: f32, y: f32, z: f32) {
         let s = self.slot(self.key(x, y));
-        let keep_m = self.keep_m;
-        let cell = &mut self.slots.cells[s];
-        if z < cell.lowest_m + keep_m {
-            cell.take([x, y, z], keep_m);
-        }
+        self.slots.cells[s].offer([x, y, z], self.keep_m);
     }
 
     /// Takes the points of a row (finite, as [`super::Extractor::push_row`] passes them):
@@ -205,9 +210,7 @@ impl GroundCollector {
             let s = self.slot(key);
             let cell = &mut self.slots.cells[s];
             for p in &rest[..run] {
-                if p.z < cell.lowest_m + keep_m {
-                    cell.take([p.x, p.y, p.z], keep_m);
-                }
+                cell.offer([p.x, p.y, p.z], keep_m);
             }
             rest = &rest[run..];
             rest_keys = &rest_keys[run..];
@@ -282,14 +285,11 @@ mod tests {
     fn scene(spacing_m: f64, trunk_points: usize, box_spacing_m: f64) -> Vec<[f32; 3]> {
         let (gx, gy) = SLOPE;
         let mut pts: Vec<[f32; 3]> = Vec::new();
-        let mut seed = 11u64;
+        let mut rng = crate::test_rng::Lcg(11);
         let n = (10.0 / spacing_m) as usize;
         for i in 0..n {
             for j in 0..n {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                let e = 0.02 * ((seed >> 33) as f64 / (1u64 << 31) as f64 - 0.5);
+                let e = 0.02 * ((rng.next_u64() >> 33) as f64 / (1u64 << 31) as f64 - 0.5);
                 let (x, y) = (-5.0 + i as f64 * spacing_m, -5.0 + j as f64 * spacing_m);
                 pts.push([x as f32, y as f32, (gx * x + gy * y + e) as f32]);
             }
@@ -427,13 +427,8 @@ mod tests {
             within_m: 0.25,
         };
         let (cell, keep) = (0.5, 0.8);
-        let mut seed = 5u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::test_rng::Lcg(5);
+        let mut next = || rng.unit();
         let (mut held, mut passed, mut cells) = (0, 0, 0);
         for iy in -8..8 {
             for ix in -8..8 {

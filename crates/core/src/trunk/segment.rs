@@ -316,13 +316,8 @@ mod tests {
     fn quick_bounds_agree_with_the_exact_test() {
         // Random pairs around the decision boundary: the fast paths never accept a pair
         // the exact D_t test rejects, nor split a pair it accepts.
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::test_rng::Lcg(12345);
+        let mut rnd = || rng.unit();
         let (mut accepted, mut split) = (0, 0);
         for _ in 0..200_000 {
             let (r, a, d) = (
