@@ -402,10 +402,11 @@ impl Extractor {
         self.stats.timings.cluster_integrate_s = t0.elapsed().as_secs_f64();
         if let Some(ground) = &self.ground {
             let t0 = Instant::now();
-            for t in &mut trunks {
-                t.dbh =
-                    measure_trunk_dbh(t, &self.fits, ground, &self.params.dbh, &self.params.stems);
-            }
+            // Each trunk's ground patch and circle are its own: in parallel.
+            let (fits, p) = (&self.fits, &self.params);
+            trunks.par_iter_mut().for_each(|t| {
+                t.dbh = measure_trunk_dbh(t, fits, ground, &p.dbh, &p.stems);
+            });
             self.stats.timings.dbh_s = t0.elapsed().as_secs_f64();
         }
         Extraction {
