@@ -5,6 +5,7 @@
 //! writers. No I/O here.
 
 pub mod circle;
+pub mod circle_robust;
 pub mod frame;
 pub mod homography;
 pub mod line3;
@@ -12,9 +13,9 @@ pub mod mesh;
 pub mod polyline;
 pub mod rounding;
 
-pub use circle::{
-    arc_coverage_rad, circle_through_3, fit_circle_fixed_radius, fit_circle_geometric,
-    fit_circle_kasa, fit_circle_robust, CircleFit, RobustCircle, RobustCircleOptions,
+pub use circle::{fit_circle_fixed_radius, fit_circle_geometric, fit_circle_kasa, CircleFit};
+pub use circle_robust::{
+    arc_coverage_rad, circle_through_3, fit_circle_robust, RobustCircle, RobustCircleOptions,
 };
 pub use frame::{orthonormal_basis, rotation_y_to, Basis};
 pub use homography::{fit_homography_dlt, mean_registration_error, Homography};
