@@ -234,8 +234,9 @@ fn folder_inputs(dir: &Path, depth: u32, out: &mut Vec<(FileKey, PathBuf)>) {
 
 /// Checks the outputs of one command before any work: every destination can be written
 /// ([`check_writable`]), none is one of the `inputs` (a folder input counts with the scan
-/// files in it, as [`folder_inputs`] lists them) and no two are the same file. `outputs` pairs each path with the flag
-/// that gave it, for the message. Devices and FIFOs (written through) may repeat.
+/// files in it, as `folder_inputs` lists them) and no two are the same file. `outputs`
+/// pairs each path with the flag that gave it, for the message. Devices and FIFOs
+/// (written through) may repeat.
 pub fn check_outputs(outputs: &[(&str, &Path)], inputs: &[&Path]) -> Result<()> {
     let mut input_keys = Vec::new();
     for i in inputs {
