@@ -23,13 +23,16 @@ use mcap::read::ChannelAccumulator;
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use std::borrow::Cow;
-use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+mod chunk;
+mod stats;
 mod write;
+use chunk::ChunkCursor;
+pub use stats::McapReadStats;
 pub use write::PointCloudMcapWriter;
 
 /// What to read from an MCAP file.
@@ -96,33 +99,6 @@ impl McapScan {
             data: &self.data,
         }
     }
-}
-
-/// Counts kept while reading.
-#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
-pub struct McapReadStats {
-    /// Messages seen on any topic.
-    pub messages_total: u64,
-    /// Messages on the selected topics.
-    pub messages_selected: u64,
-    /// Scans yielded.
-    pub scans: u64,
-    /// Selected messages that could not be decoded (each yielded as an error).
-    pub messages_skipped: u64,
-    /// Chunks skipped for a bad CRC, length or compression.
-    pub chunks_skipped: u64,
-    /// Selected messages lost in skipped chunks (from the chunks' message indexes).
-    pub messages_in_skipped_chunks: u64,
-    /// Reading stopped early at a file-level error (truncation, bad magic, bad length).
-    pub stopped_early: bool,
-    /// Topics seen with their schema names.
-    pub topics: BTreeMap<String, String>,
-}
-
-struct ChunkCursor {
-    buf: Vec<u8>,
-    pos: usize,
-    index: u64,
 }
 
 /// Streams the PointCloud2 scans of an MCAP file; see the module docs for error
@@ -320,158 +296,6 @@ impl State {
             _ => {}
         }
         None
-    }
-
-    /// Decompresses a chunk and checks its length and CRC.
-    fn decompress_chunk(
-        &self,
-        header: &mcap::records::ChunkHeader,
-        data: &[u8],
-    ) -> std::result::Result<Vec<u8>, String> {
-        let size = header.uncompressed_size;
-        if size > self.opts.max_chunk_bytes {
-            return Err(format!(
-                "announces {size} uncompressed bytes, more than the {} accepted (the memory \
-                 budget of a chunk; `extract --max-chunk-mb` raises it)",
-                self.opts.max_chunk_bytes
-            ));
-        }
-        // Grow with the output, starting from what the input can plausibly back.
-        let start = (size as usize).min(data.len().saturating_mul(16).max(1 << 20));
-        let mut out = Vec::with_capacity(start);
-        let read = |r: &mut dyn Read, out: &mut Vec<u8>| {
-            r.take(size + 1)
-                .read_to_end(out)
-                .map_err(|e| format!("bad {} data: {e}", header.compression))
-        };
-        match header.compression.as_str() {
-            "" => out.extend_from_slice(data),
-            "zstd" => {
-                let mut d = zstd::stream::read::Decoder::new(data)
-                    .map_err(|e| format!("bad zstd data: {e}"))?;
-                read(&mut d, &mut out)?;
-            }
-            "lz4" => {
-                let mut d = lz4::Decoder::new(data).map_err(|e| format!("bad lz4 data: {e}"))?;
-                read(&mut d, &mut out)?;
-            }
-            other => return Err(format!("unsupported compression `{other}`")),
-        }
-        if out.len() as u64 != size {
-            return Err(format!(
-                "decompressed to {} bytes, header says {size}",
-                out.len()
-            ));
-        }
-        if header.uncompressed_crc != 0 {
-            let crc = crc32fast::hash(&out);
-            if crc != header.uncompressed_crc {
-                return Err(format!(
-                    "CRC mismatch (stored {:08x}, computed {crc:08x})",
-                    header.uncompressed_crc
-                ));
-            }
-        }
-        Ok(out)
-    }
-
-    /// Next record inside the current chunk, `None` when it is used up.
-    fn next_in_chunk(&mut self) -> Option<Option<Result<McapScan>>> {
-        let mut c = self.chunk.take()?;
-        let rest = &c.buf[c.pos..];
-        if rest.is_empty() {
-            return Some(None);
-        }
-        let parsed = (rest.len() >= 9)
-            .then(|| {
-                let opcode = rest[0];
-                let mut len = [0u8; 8];
-                len.copy_from_slice(&rest[1..9]);
-                let len = u64::from_le_bytes(len);
-                (len <= (rest.len() - 9) as u64).then_some((opcode, len as usize))
-            })
-            .flatten();
-        let Some((opcode, len)) = parsed else {
-            self.last_chunk_bad = true;
-            self.stats.chunks_skipped += 1;
-            return Some(Some(Err(self.err(format!(
-                "chunk {}: record at byte {} runs past the chunk's end; the rest of the chunk is skipped",
-                c.index, c.pos
-            )))));
-        };
-        let body_at = c.pos + 9;
-        c.pos = body_at + len;
-        // Borrow the body out of the cursor without copying the chunk.
-        let buf = std::mem::take(&mut c.buf);
-        let item = self.on_record(opcode, &buf[body_at..body_at + len], true);
-        c.buf = buf;
-        self.chunk = Some(c);
-        Some(item)
-    }
-
-    fn finish_errors(&mut self) {
-        let listing = || {
-            let t: Vec<String> = self
-                .stats
-                .topics
-                .iter()
-                .map(|(t, s)| format!("{t} ({s})"))
-                .collect();
-            if t.is_empty() {
-                "none".to_string()
-            } else {
-                t.join(", ")
-            }
-        };
-        let mut errors = Vec::new();
-        if self.opts.topics.is_empty() {
-            if !self
-                .stats
-                .topics
-                .values()
-                .any(|s| s.ends_with("PointCloud2"))
-            {
-                errors.push(self.err(format!("no PointCloud2 topic; topics: {}", listing())));
-            }
-        } else {
-            let seen: BTreeSet<&String> = self.stats.topics.keys().collect();
-            for t in &self.opts.topics {
-                if !seen.contains(t) {
-                    errors.push(self.err(format!(
-                        "topic `{t}` not in the file; topics: {}",
-                        listing()
-                    )));
-                }
-            }
-        }
-        errors.reverse();
-        self.tail_errors = errors;
-    }
-
-    fn fatal(&mut self, e: mcap::McapError) -> Error {
-        self.done = true;
-        self.chunk = None;
-        self.stats.stopped_early = true;
-        let cause = match e {
-            mcap::McapError::UnexpectedEof => "file is truncated (it ends inside a record)".into(),
-            mcap::McapError::BadMagic => {
-                "not an MCAP file, or its end is damaged (bad magic)".into()
-            }
-            mcap::McapError::RecordTooLarge { opcode, len } => {
-                format!(
-                    "record (opcode {opcode:#04x}) announces {len} bytes, more than the file holds"
-                )
-            }
-            other => other.to_string(),
-        };
-        let after = match &self.last_selected {
-            Some((topic, i)) => format!("after topic {topic}, message {i}"),
-            None => "before any selected message".to_string(),
-        };
-        self.err(format!(
-            "{cause}, {after} ({} messages read in all)",
-            self.stats.messages_total
-        ))
     }
 }
 
