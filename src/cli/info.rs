@@ -76,7 +76,7 @@ pub fn run(args: InfoArgs) -> Result<()> {
             {
                 outln!(
                     "  {tag:<11} {} projection: row step {:.4} deg, column step {:.4} deg, {:.1}% of points kept, {:.1}% continuing into the next column, {:.1}% of rows occupied, coherence {:.3}",
-                    super::robot::projection_name(c.grid.projection),
+                    super::las_input::projection_name(c.grid.projection),
                     c.grid.row_step_rad.to_degrees(),
                     c.grid.col_step_rad.to_degrees(),
                     c.coherence.kept_share * 100.0,

@@ -128,7 +128,7 @@ fn las_labelled(
     let (done, members, dtm) = match (multiview, stems) {
         (Some(done), Some((members, dtm))) => (done, members, Some(dtm)),
         _ => {
-            let done = super::robot::extract_las_rows(file, input, params)?;
+            let done = super::las_input::extract_las_rows(file, input, params)?;
             let members = TrunkMembership::from_sections(&done.2);
             (done, members, None)
         }

@@ -6,6 +6,7 @@ mod crown;
 mod extract;
 mod info;
 mod labelled;
+mod las_input;
 mod locate;
 mod odometry;
 pub(crate) mod output;
