@@ -18,6 +18,7 @@
 //! `K > ratio_max`. With no other peak `K = 0`; a negative second peak counts as 0.
 //! Regions whose best score is ≤ 0 get no match at all.
 
+use super::correlation::{score_at, template, Planes};
 use super::params::MatchParams;
 use super::regions::FeatureRegion;
 use crate::{Error, Result};
@@ -61,34 +62,6 @@ impl MatchSet {
             .filter(|m| m.ratio <= ratio_max)
             .copied()
             .collect()
-    }
-}
-
-/// An image as three planes of `value − 128` (f32), row-major.
-struct Planes {
-    w: usize,
-    h: usize,
-    c: [Vec<f32>; 3],
-}
-
-impl Planes {
-    fn new(img: &RgbImage) -> Self {
-        let n = img.width() as usize * img.height() as usize;
-        let mut c = [
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-        ];
-        for p in img.pixels() {
-            for (plane, &v) in c.iter_mut().zip(&p.0) {
-                plane.push(f32::from(v) - 128.0);
-            }
-        }
-        Planes {
-            w: img.width() as usize,
-            h: img.height() as usize,
-            c,
-        }
     }
 }
 
@@ -141,49 +114,6 @@ pub fn match_regions(
     Ok(MatchSet { candidates })
 }
 
-/// Sum over the window at `(cx, cy)` of image 2 of the three channel NCCs with the
-/// zero-mean template `t` (norms `tn`).
-#[inline]
-fn score_at(
-    p2: &Planes,
-    t: &[f32],
-    tn: &[f32; 3],
-    cx: usize,
-    cy: usize,
-    hw: usize,
-    hh: usize,
-) -> f32 {
-    let ww = 2 * hw + 1;
-    let n = (ww * (2 * hh + 1)) as f64;
-    let mut total = 0.0f32;
-    for k in 0..3 {
-        if tn[k] <= 0.0 {
-            continue;
-        }
-        let plane = &p2.c[k];
-        let tk = &t[k * ww * (2 * hh + 1)..][..ww * (2 * hh + 1)];
-        let (mut s, mut s2, mut st) = (0.0f64, 0.0f64, 0.0f64);
-        for (row, trow) in tk.chunks_exact(ww).enumerate() {
-            let y = cy + row - hh;
-            let src = &plane[y * p2.w + cx - hw..][..ww];
-            let (mut a, mut b, mut c) = (0.0f32, 0.0f32, 0.0f32);
-            for (&v, &tv) in src.iter().zip(trow) {
-                a += v;
-                b += v * v;
-                c += v * tv;
-            }
-            s += f64::from(a);
-            s2 += f64::from(b);
-            st += f64::from(c);
-        }
-        let var2 = s2 - s * s / n; // n · δ²(channel of image 2)
-        if var2 > 1e-6 * n {
-            total += (st / (f64::from(tn[k]) * var2.sqrt())) as f32;
-        }
-    }
-    total
-}
-
 /// Half window sizes for region `r` centred at `(cx, cy)`, shrunk to fit the image.
 fn window(
     r: &FeatureRegion,
@@ -198,41 +128,6 @@ fn window(
     let hw = clamp_half(r.bbox.width()).min(cx).min(w - 1 - cx);
     let hh = clamp_half(r.bbox.height()).min(cy).min(h - 1 - cy);
     (hw >= 1 && hh >= 1).then_some((hw, hh))
-}
-
-/// Copies the window at `(cx, cy)` of `p` into `t`, zero-mean per channel; returns the
-/// channel norms `√Σ(t²)` (0 for a flat channel), or `None` when all three are flat.
-fn template(
-    p: &Planes,
-    cx: usize,
-    cy: usize,
-    hw: usize,
-    hh: usize,
-    t: &mut Vec<f32>,
-) -> Option<[f32; 3]> {
-    let ww = 2 * hw + 1;
-    let area = ww * (2 * hh + 1);
-    t.clear();
-    let mut tn = [0f32; 3];
-    for (k, norm) in tn.iter_mut().enumerate() {
-        let start = t.len();
-        for y in cy - hh..=cy + hh {
-            t.extend_from_slice(&p.c[k][y * p.w + cx - hw..][..ww]);
-        }
-        let tk = &mut t[start..];
-        let mean = tk.iter().map(|&v| f64::from(v)).sum::<f64>() / area as f64;
-        let mut ss = 0.0f64;
-        for v in tk.iter_mut() {
-            *v -= mean as f32;
-            ss += f64::from(*v) * f64::from(*v);
-        }
-        *norm = if ss > 1e-6 * area as f64 {
-            ss.sqrt() as f32
-        } else {
-            0.0
-        };
-    }
-    tn.iter().any(|&v| v > 0.0).then_some(tn)
 }
 
 /// The search grid: disparities `d_min..=d_max` along `e`, offsets `−slack..=slack` along

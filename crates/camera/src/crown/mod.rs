@@ -41,6 +41,7 @@
 //! assert!(out.points.iter().all(|p| (p.camera_m.z - 40.0).abs() < 1.0));
 //! ```
 
+mod correlation;
 pub mod depth;
 pub mod input;
 pub mod lsystem;
