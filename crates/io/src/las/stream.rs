@@ -17,17 +17,18 @@ const STREAM_ROWS_IN_FLIGHT: usize = 4;
 
 /// Decodes a file with `row` and `column` dimensions row by row, handing each row to
 /// `on_row` as soon as the next one starts (points sorted by column, the nearest kept
-/// per column, as [`read_las`](super::read_las) gives them), without holding the scan.
+/// per column, as [`read_las`] gives them), without holding the scan.
 ///
 /// Returns `Ok(None)` when the file cannot be streamed: rows would be virtual or built
 /// from rings, or its points are not grouped row by row in one monotonic order. Rows may
-/// already have been handed over then; start again with [`read_las`](super::read_las). Errors are those of
-/// [`read_las`](super::read_las) and those `on_row` returns.
+/// already have been handed over then; start again with [`read_las`]. Errors are those
+/// of [`read_las`] and those `on_row` returns.
 ///
-/// The file is decoded on a thread of its own while
-/// `on_row` runs on the caller's, a few rows behind: `on_row` may use rayon even when
-/// the caller is a rayon worker (a worker blocked on a thread that waits for the pool
-/// would deadlock it).
+/// The file is decoded on a thread of its own while `on_row` runs on the caller's, a few
+/// rows behind: `on_row` may use rayon even when the caller is a rayon worker (a worker
+/// blocked on a thread that waits for the pool would deadlock it).
+///
+/// [`read_las`]: super::read_las
 pub fn stream_las_rows(
     path: &Path,
     opts: &ReadOptions,
