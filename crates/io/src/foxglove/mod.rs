@@ -8,7 +8,6 @@
 //! dropped unfinished, nothing is left behind.
 
 use super::landmarks::TrunkRecord;
-use super::pointcloud2;
 use crate::geometry::Vec3;
 use crate::trunk::{Label, Trunk};
 use foxglove::messages::{
@@ -238,10 +237,4 @@ pub fn scene_update(s: &SceneScan<'_>) -> SceneUpdate {
 }
 
 /// The schema of passed-through PointCloud2 messages written by trunkline itself.
-pub fn pointcloud2_schema() -> (&'static str, &'static str, &'static [u8]) {
-    (
-        pointcloud2::SCHEMA_NAME,
-        "ros2msg",
-        pointcloud2::SCHEMA_TEXT.as_bytes(),
-    )
-}
+pub use crate::pointcloud2::mcap_schema as pointcloud2_schema;

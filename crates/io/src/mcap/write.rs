@@ -33,13 +33,8 @@ impl PointCloudMcapWriter {
             opts = opts.chunk_size(chunk_size);
         }
         let mut writer = opts.create(std::io::BufWriter::new(file)).map_err(err)?;
-        let schema_id = writer
-            .add_schema(
-                crate::pointcloud2::SCHEMA_NAME,
-                "ros2msg",
-                crate::pointcloud2::SCHEMA_TEXT.as_bytes(),
-            )
-            .map_err(err)?;
+        let (name, encoding, text) = crate::pointcloud2::mcap_schema();
+        let schema_id = writer.add_schema(name, encoding, text).map_err(err)?;
         Ok(PointCloudMcapWriter {
             path: path.to_path_buf(),
             writer,

@@ -37,6 +37,12 @@ pub use scan::{
     cloud_to_scan, pointcloud2_from_scan, CloudEncoding, CloudLayout, CloudScan, FieldAccess,
 };
 
+/// The schema record of PointCloud2 channels in the MCAP files trunkline writes: name,
+/// encoding and text.
+pub fn mcap_schema() -> (&'static str, &'static str, &'static [u8]) {
+    (SCHEMA_NAME, "ros2msg", SCHEMA_TEXT.as_bytes())
+}
+
 /// Schema name of the message in MCAP files (`ros2msg` encoding).
 pub const SCHEMA_NAME: &str = "sensor_msgs/msg/PointCloud2";
 
